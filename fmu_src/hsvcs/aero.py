@@ -1,0 +1,102 @@
+"""Piston-theory aerodynamics, linearized about the airfoil thickness slope
+(SPEC section 5).
+
+Net upward pressure ``dp = -(4 q / (M U)) f(eta) v`` with the normal wash of
+the camber line ``v = w_t + U w_y - h_dot - (y - y_p) alpha_dot - U alpha``
+and the order factor ``f = 1 + k1 M s + k2 M^2 s^2`` (s = +tau_w ahead of
+mid-chord, -tau_w behind).  Everything that does not depend on the flight
+condition is integrated once into :class:`PistonOperators`; a condition then
+costs a weighted sum of three stacked arrays.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .basis import Field
+from .quadrature import QuadratureRule
+
+
+def order_coefficients(order: int, gamma: float) -> tuple[float, float, float]:
+    """(k0, k1, k2) of f = k0 + k1 M s + k2 M^2 s^2 for piston order 1, 2 or 3."""
+    if order not in (1, 2, 3):
+        raise ValueError(f"piston_order = {order!r} is out of range: allowed 1, 2 or 3")
+    k1 = 0.5 * (gamma + 1.0) if order >= 2 else 0.0
+    k2 = 0.25 * (gamma + 1.0) if order == 3 else 0.0
+    return 1.0, k1, k2
+
+
+def thickness_slope(eta: np.ndarray, thickness_ratio: float) -> np.ndarray:
+    """Upper-surface slope s of the double wedge: +tau_w for eta < 1/2, else -tau_w."""
+    return np.where(np.asarray(eta) < 0.5, thickness_ratio, -thickness_ratio)
+
+
+def check_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> list[str]:
+    """Warnings (also issued) where piston theory is outside its validity range."""
+    msgs = []
+    if mach < 2.0:
+        msgs.append(f"mach = {mach:g} < 2: piston theory is not valid (use M >= 2-3)")
+    if mach * thickness_ratio > 1.0:
+        msgs.append(f"mach * thickness_ratio = {mach * thickness_ratio:g} > 1: "
+                    "piston theory loses accuracy")
+    if abs(mach * alpha) > 1.0:
+        msgs.append(f"|mach * alpha| = {abs(mach * alpha):g} > 1: piston theory loses accuracy")
+    for m in msgs:
+        warnings.warn(m, stacklevel=2)
+    return msgs
+
+
+@dataclass(frozen=True)
+class PistonOperators:
+    """Condition-independent parts, stacked over the power p = 0, 1, 2 of s.
+
+    Test functions T are the n basis functions followed by the lift (1) and
+    the pivot-moment (-(y - y_p)) weights, so the first n rows are generalized
+    forces and the last two the loads.
+
+    - ``damping[p]  = integral s^p T phi^T dA``     (n+2, n) [m^2]
+    - ``stiffness[p] = integral s^p T phi_y^T dA``  (n+2, n) [m]
+    - ``forcing[p]  = integral s^p T [1, y - y_p] dA`` (n+2, 2) [m^2, m^3]
+    """
+
+    damping: np.ndarray
+    stiffness: np.ndarray
+    forcing: np.ndarray
+
+    @classmethod
+    def integrate(cls, phi: Field, rule: QuadratureRule, thickness_ratio: float,
+                  pivot: float) -> "PistonOperators":
+        s = thickness_slope(rule.eta, thickness_ratio)
+        arm = rule.y - pivot
+        test = np.vstack([phi.v, np.ones_like(arm), -arm])
+        rhs = np.vstack([np.ones_like(arm), arm])
+        parts = [[(test * (rule.weight * s**p)) @ b.T for p in range(3)]
+                 for b in (phi.v, phi.y, rhs)]
+        return cls(*(np.stack(ps) for ps in parts))
+
+    def project(self, modes: np.ndarray) -> "PistonOperators":
+        """The same operators in the coordinates q_ritz = modes @ q_modal."""
+        n = modes.shape[0]
+
+        def rows(a: np.ndarray) -> np.ndarray:
+            return np.concatenate([np.einsum("ki,pkj->pij", modes, a[:, :n]), a[:, n:]], axis=1)
+
+        return PistonOperators(rows(self.damping) @ modes, rows(self.stiffness) @ modes,
+                               rows(self.forcing))
+
+    def at(self, mach: float, q_inf: float, a_inf: float, order: int,
+           gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(G_damp, G_stiff, G_force) at a flight condition, SI.
+
+        Generalized forces on the test functions:
+        ``-G_damp q_t - G_stiff q + G_force @ [h_dot + U alpha, alpha_dot]``.
+        The first n rows of G_damp and G_stiff are CA [N s/m] and KA [N/m].
+        """
+        k = np.asarray(order_coefficients(order, gamma)) * mach ** np.arange(3)
+        u = mach * a_inf
+        coef = 4.0 * q_inf / (mach * u)
+        return (coef * np.tensordot(k, self.damping, 1),
+                coef * u * np.tensordot(k, self.stiffness, 1),
+                coef * np.tensordot(k, self.forcing, 1))

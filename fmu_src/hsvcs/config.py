@@ -1,0 +1,243 @@
+"""Configuration: TOML loading, validation and the typed, immutable objects.
+
+Every quantity is SI (lengths in m, angles in rad, temperatures as differences
+in K).  A configuration file only lists what differs from the defaults of
+SPEC.md (thesis Table 1, the F-104-like surface); unknown keys are errors.
+
+Bad values raise :class:`ConfigError` naming the key, the value and the
+allowed range.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown or out of its allowed range."""
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic plate material."""
+
+    youngs_modulus: float = 79.1e9  # E [Pa]
+    density: float = 550.0  # rho [kg/m^3]
+    thermal_expansion: float = 12.8e-6 * 1.8  # alpha_T [1/K] (12.8e-6 /degF)
+    poisson_ratio: float = 0.333  # nu [-]
+
+
+@dataclass(frozen=True)
+class PlanformConfig:
+    """Trapezoidal, swept planform (SPEC section 1)."""
+
+    span: float = 3.15  # a [m], root to tip along x
+    root_chord: float = 3.15  # c_r [m]
+    taper: float = 1.0  # r = c_tip / c_r
+    sweep: float = 0.0  # Lambda [rad] of the chord line at sweep_reference, + = tip downstream
+    sweep_reference: float = 0.25  # f_ref, chord fraction of the swept line
+    plate_thickness: float = 0.07  # h_p [m]
+
+
+@dataclass(frozen=True)
+class Airfoil:
+    """Symmetric double wedge and the pivot of the all-moving surface."""
+
+    thickness_ratio: float = 0.0336  # tau_w [-]
+    pivot: float | None = None  # y_p [m]; None = root mid-chord c_r / 2
+
+
+@dataclass(frozen=True)
+class Heating:
+    """Chordwise temperature profile dT = T_ref * tau(eta) (SPEC section 4).
+
+    ``profile``: "edge" -> tau = amplitude * (2 eta - 1)^2 (zero at mid-chord),
+    "uniform" -> tau = amplitude, "table" -> piecewise linear through
+    (eta, tau) scaled by amplitude.
+    """
+
+    profile: str = "edge"
+    amplitude: float = 1.35
+    eta: tuple[float, ...] = ()
+    tau: tuple[float, ...] = ()
+
+    def tau_of_eta(self, eta: np.ndarray) -> np.ndarray:
+        """Normalized temperature rise tau(eta) [-] at chord fractions eta."""
+        eta = np.asarray(eta, dtype=float)
+        if self.profile == "edge":
+            return self.amplitude * (2.0 * eta - 1.0) ** 2
+        if self.profile == "uniform":
+            return np.full_like(eta, self.amplitude)
+        return self.amplitude * np.interp(eta, self.eta, self.tau)
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """Ritz basis sizes, modal reduction and aerodynamic model."""
+
+    terms: int = 5  # N, deflection polynomials per direction (N^2 terms)
+    stress_terms: int = 5  # N_F, stress-function polynomials per direction
+    n_modes: int = 15  # retained cold modes; 0 = keep the full Ritz basis
+    piston_order: int = 2  # 1, 2 or 3
+    gamma: float = 1.4  # ratio of specific heats
+
+
+@dataclass(frozen=True)
+class SurfaceConfig:
+    """Complete, validated description of one control surface model."""
+
+    name: str = "square"
+    material: Material = field(default_factory=Material)
+    planform: PlanformConfig = field(default_factory=PlanformConfig)
+    airfoil: Airfoil = field(default_factory=Airfoil)
+    heating: Heating = field(default_factory=Heating)
+    discretization: Discretization = field(default_factory=Discretization)
+
+    @property
+    def pivot(self) -> float:
+        """Pivot line y_p [m] (default root mid-chord)."""
+        p = self.airfoil.pivot
+        return 0.5 * self.planform.root_chord if p is None else p
+
+    def with_overrides(self, **overrides: Any) -> "SurfaceConfig":
+        """Return a validated copy with flat overrides, e.g. ``taper=0.75``.
+
+        Accepted keys are the field names of the sections (``taper``,
+        ``sweep``, ``plate_thickness``, ``pivot``, ``n_modes``, ``terms``,
+        ``stress_terms``, ``piston_order``, ``profile``, ``amplitude`` ...).
+        """
+        sections = {s: getattr(self, s) for s in _SECTIONS}
+        changes: dict[str, dict[str, Any]] = {s: {} for s in _SECTIONS}
+        for key, value in overrides.items():
+            if value is None:
+                continue
+            for s, obj in sections.items():
+                if key in {f.name for f in fields(obj)}:
+                    changes[s][key] = value
+                    break
+            else:
+                raise ConfigError(f"unknown override '{key}'")
+        new = replace(self, **{s: replace(sections[s], **c) for s, c in changes.items() if c})
+        validate(new)
+        return new
+
+
+_SECTIONS = {
+    "material": Material,
+    "planform": PlanformConfig,
+    "airfoil": Airfoil,
+    "heating": Heating,
+    "discretization": Discretization,
+}
+
+
+def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key} = {value!r} is out of range: allowed {allowed}")
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def validate(cfg: SurfaceConfig) -> None:
+    """Raise ConfigError for the first value outside its allowed range."""
+    m, p, a, h, d = cfg.material, cfg.planform, cfg.airfoil, cfg.heating, cfg.discretization
+    for key, v in [
+        ("material.youngs_modulus", m.youngs_modulus),
+        ("material.density", m.density),
+        ("material.thermal_expansion", m.thermal_expansion),
+        ("planform.span", p.span),
+        ("planform.root_chord", p.root_chord),
+        ("planform.plate_thickness", p.plate_thickness),
+    ]:
+        _check(key, v, _finite(v) and v > 0, "> 0 (finite)")
+    _check("material.poisson_ratio", m.poisson_ratio,
+           _finite(m.poisson_ratio) and 0 < m.poisson_ratio < 0.5, "0 < nu < 0.5")
+    _check("planform.taper", p.taper, _finite(p.taper) and 0 < p.taper <= 1, "0 < taper <= 1")
+    _check("planform.sweep", p.sweep, _finite(p.sweep) and abs(p.sweep) < math.radians(60),
+           "|sweep| < 1.0472 rad (60 deg)")
+    _check("planform.sweep_reference", p.sweep_reference,
+           _finite(p.sweep_reference) and 0 <= p.sweep_reference <= 1, "0 <= f_ref <= 1")
+    _check("planform.plate_thickness", p.plate_thickness,
+           p.plate_thickness < 0.5 * min(p.span, p.root_chord * p.taper),
+           "< half the smallest in-plane dimension (thin plate)")
+    _check("airfoil.thickness_ratio", a.thickness_ratio,
+           _finite(a.thickness_ratio) and 0 <= a.thickness_ratio < 0.5, "0 <= tau_w < 0.5")
+    if a.pivot is not None:
+        _check("airfoil.pivot", a.pivot, _finite(a.pivot), "a finite chordwise position [m]")
+    _check("heating.profile", h.profile, h.profile in ("edge", "uniform", "table"),
+           "'edge', 'uniform' or 'table'")
+    _check("heating.amplitude", h.amplitude, _finite(h.amplitude), "a finite number")
+    if h.profile == "table":
+        eta = np.asarray(h.eta, dtype=float)
+        tau = np.asarray(h.tau, dtype=float)
+        _check("heating.eta", list(h.eta), eta.ndim == 1 and eta.size >= 2,
+               "at least two chord fractions")
+        _check("heating.tau", list(h.tau), tau.shape == eta.shape and np.all(np.isfinite(tau)),
+               f"{eta.size} finite values (one per eta)")
+        _check("heating.eta", list(h.eta), bool(np.all(np.diff(eta) > 0)), "strictly increasing")
+        _check("heating.eta", list(h.eta), bool(eta[0] >= 0 and eta[-1] <= 1), "values in [0, 1]")
+    for key, v, lo, hi in [
+        ("discretization.terms", d.terms, 1, 14),
+        ("discretization.stress_terms", d.stress_terms, 1, 14),
+        ("discretization.piston_order", d.piston_order, 1, 3),
+    ]:
+        _check(key, v, isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi,
+               f"an integer in [{lo}, {hi}]")
+    _check("discretization.n_modes", d.n_modes,
+           isinstance(d.n_modes, int) and 0 <= d.n_modes <= d.terms**2,
+           f"an integer in [0, terms^2 = {d.terms**2}] (0 = full Ritz basis)")
+    _check("discretization.gamma", d.gamma, _finite(d.gamma) and d.gamma > 1, "> 1")
+
+
+def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> SurfaceConfig:
+    """Build and validate a SurfaceConfig from nested mappings (TOML layout)."""
+    data = dict(data)
+    name = data.pop("name", Path(source).stem if source != "<mapping>" else "custom")
+    kwargs: dict[str, Any] = {}
+    for section, cls in _SECTIONS.items():
+        values = dict(data.pop(section, {}) or {})
+        known = {f.name for f in fields(cls)}
+        for key in values:
+            if key not in known:
+                raise ConfigError(
+                    f"{source}: unknown key '{section}.{key}'; allowed: {', '.join(sorted(known))}")
+        if section == "heating":
+            for k in ("eta", "tau"):
+                if k in values:
+                    values[k] = tuple(float(v) for v in values[k])
+        for key, v in values.items():
+            if isinstance(v, int) and not isinstance(v, bool) and \
+                    isinstance(getattr(cls(), key), float):
+                values[key] = float(v)
+        kwargs[section] = cls(**values)
+    if data:
+        raise ConfigError(f"{source}: unknown key(s) {sorted(data)}; allowed sections: "
+                          f"{', '.join(_SECTIONS)} and 'name'")
+    cfg = SurfaceConfig(name=str(name), **kwargs)
+    try:
+        validate(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    return cfg
+
+
+def load_config(path: str | Path | None = None) -> SurfaceConfig:
+    """Load a TOML configuration; ``None`` gives the default square plate."""
+    if path is None:
+        return SurfaceConfig()
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file '{path}' does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file '{path}' is not valid TOML: {exc}") from None
+    return from_mapping(data, source=str(path))

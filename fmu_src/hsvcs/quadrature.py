@@ -1,0 +1,63 @@
+"""Gauss-Legendre quadrature on the mapped trapezoid (SPEC section 3).
+
+The unit square (xi, eta) maps onto the planform by x = a xi,
+y = y_le(x) + c(x) eta, dA = a c(x) dxi deta.  The chord is split at
+eta = 1/2 so that the piston-theory slope jump and the kink of the default
+temperature profile fall on an element boundary.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import Planform
+
+
+@dataclass(frozen=True)
+class QuadratureRule:
+    """Points and weights on the planform; arrays of shape (n_points,)."""
+
+    x: np.ndarray  # [m]
+    y: np.ndarray  # [m]
+    eta: np.ndarray  # chord fraction [-]
+    weight: np.ndarray  # area weight [m^2]; sum = planform area
+
+    def integrate(self, values: np.ndarray) -> np.ndarray:
+        """Integral over the planform of values sampled at the points (last axis)."""
+        return values @ self.weight
+
+
+def gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n-point Gauss-Legendre nodes and weights on [0, 1]."""
+    t, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (t + 1.0), 0.5 * w
+
+
+def trapezoid_rule(planform: Planform, n_span: int, n_chord_half: int) -> QuadratureRule:
+    """Tensor Gauss rule: n_span points in xi, n_chord_half points in each chord half.
+
+    Exact for polynomial integrands of degree <= 2 n - 1 in each of xi and eta.
+    """
+    xi, wx = gauss_01(n_span)
+    e, we = gauss_01(n_chord_half)
+    eta = np.concatenate([0.5 * e, 0.5 + 0.5 * e])
+    weta = np.concatenate([0.5 * we, 0.5 * we])
+    XI, ETA = np.meshgrid(xi, eta, indexing="ij")
+    W = np.outer(wx, weta)
+    x = planform.span * XI
+    c = planform.chord(x)
+    y = planform.leading_edge(x) + c * ETA
+    w = W * planform.span * c
+    return QuadratureRule(x.ravel(), y.ravel(), ETA.ravel(), w.ravel())
+
+
+def default_points(terms: int, stress_terms: int) -> tuple[int, int]:
+    """Point counts that integrate the bases' products exactly (with margin).
+
+    The deflection products are of degree <= 4N+1 in xi and 4N-4 in eta; the
+    stress-function products reach about 2(N_F + 6) in each direction.
+    """
+    deg = max(4 * terms + 2, 2 * (stress_terms + 7) + 2)
+    n = deg // 2 + 2
+    return n, max(n // 2 + 2, 6)

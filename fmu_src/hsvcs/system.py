@@ -1,0 +1,115 @@
+"""The reduced model and the linear system at a flight condition (SPEC sections 6, 8).
+
+``M q_tt + CA q_t + (K + T_ref KT1 + KA) q = QI + QA`` projected on the first
+``n_modes`` mass-normalized cold modes.  State ``x = [q; q_t]`` (2n), inputs
+``u = [alpha, alpha_dot, alpha_ddot, h_dot, h_ddot]`` (rad, rad/s, rad/s^2,
+m/s, m/s^2), outputs ``y = [tip_displacement, Q_1..Q_n, lift, pivot_moment]``
+(m, N, N, N m).  Building a condition costs a few small matrix sums.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import SurfaceConfig, load_config
+from .structure import natural_modes
+from .surface import Operators, SurfaceMatrices, build_surface
+from .thermal import buckling_delta_t
+
+INPUT_NAMES = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
+INPUT_UNITS = ("rad", "rad/s", "rad/s2", "m/s", "m/s2")
+
+
+def output_names(n: int) -> tuple[str, ...]:
+    """Names of the outputs y of :meth:`ReducedModel.state_space`."""
+    return ("tip_displacement", *(f"Q[{k}]" for k in range(1, n + 1)), "lift", "pivot_moment")
+
+
+@dataclass(frozen=True)
+class ReducedModel:
+    """A surface reduced onto ``n`` cold modes (or its full Ritz basis, in modal form)."""
+
+    surface: SurfaceMatrices
+    modes: np.ndarray  # (n_ritz, n) mass-normalized cold mode shapes
+    omega: np.ndarray  # (n,) cold circular frequencies [rad/s]
+    ops: Operators  # modal operators (M = I, K = diag(omega^2))
+
+    @property
+    def config(self) -> SurfaceConfig:
+        return self.surface.config
+
+    @property
+    def n(self) -> int:
+        """Number of modal coordinates."""
+        return self.ops.n
+
+    @property
+    def buckling_delta_t(self) -> float | None:
+        """Smallest T_ref [K] at which this reduced model buckles (None: never)."""
+        return buckling_delta_t(self.ops.K, self.ops.KT1)
+
+    def structural_stiffness(self, delta_t: float) -> np.ndarray:
+        """K + T_ref KT1 [N/m] in modal coordinates."""
+        return self.ops.K + delta_t * self.ops.KT1
+
+    def aero(self, mach: float, q_inf: float, a_inf: float,
+             order: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Piston-theory (G_damp, G_stiff, G_force); see PistonOperators.at."""
+        d = self.config.discretization
+        return self.ops.aero.at(mach, q_inf, a_inf, order or d.piston_order, d.gamma)
+
+    def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float,
+                    order: int | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of the linear system at a condition, SI (module docstring)."""
+        n = self.n
+        Gd, Gs, Gf = self.aero(mach, q_inf, a_inf, order)
+        U = mach * a_inf
+        Minv = np.linalg.inv(self.ops.M)
+        Kt = self.structural_stiffness(delta_t) + Gs[:n]
+        # columns of the rigid-input map for the test functions (n modes + lift + moment)
+        Bt = np.zeros((n + 2, 5))
+        Bt[:, 0] = U * Gf[:, 0]
+        Bt[:, 1] = Gf[:, 1]
+        Bt[:, 3] = Gf[:, 0]
+        Bt[:n, 2] = self.ops.inertial[:, 1]
+        Bt[:n, 4] = self.ops.inertial[:, 0]
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Kt, -Minv @ Gd[:n]]])
+        B = np.vstack([np.zeros((n, 5)), Minv @ Bt[:n]])
+        C = np.zeros((n + 3, 2 * n))
+        D = np.zeros((n + 3, 5))
+        C[0, :n] = self.ops.tip
+        D[1:n + 1] = Bt[:n]
+        C[n + 1:, :n] = -Gs[n:]
+        C[n + 1:, n:] = -Gd[n:]
+        D[n + 1:] = Bt[n:]
+        return A, B, C, D
+
+    def frequencies_hz(self, delta_t: float = 0.0) -> np.ndarray:
+        """Natural frequencies [Hz] of the heated reduced plate without flow."""
+        return natural_modes(self.structural_stiffness(delta_t), self.ops.M)[0] / (2 * np.pi)
+
+
+def reduce(surface: SurfaceMatrices, n_modes: int | None = None) -> ReducedModel:
+    """Project on the first ``n_modes`` cold modes (0 or None from config; 0 = all)."""
+    n = surface.config.discretization.n_modes if n_modes is None else n_modes
+    n_ritz = surface.ritz.n
+    n = n_ritz if n in (0, None) else n
+    if not 1 <= n <= n_ritz:
+        raise ValueError(f"n_modes = {n} is out of range: allowed 1..{n_ritz} (0 = all)")
+    omega, modes = natural_modes(surface.ritz.K, surface.ritz.M, n)
+    return ReducedModel(surface, modes, omega, surface.ritz.project(modes))
+
+
+def load_model(config: str | Path | SurfaceConfig | None = None, **overrides: Any) -> ReducedModel:
+    """Load a configuration (path, object or None for the default square plate),
+    apply flat overrides (taper, sweep [rad], plate_thickness [m], pivot [m],
+    n_modes, terms, stress_terms, piston_order, profile, amplitude, ...), build
+    and reduce it."""
+    cfg = config if isinstance(config, SurfaceConfig) else load_config(config)
+    if overrides:
+        cfg = cfg.with_overrides(**overrides)
+    return reduce(build_surface(cfg))

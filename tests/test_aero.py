@@ -1,0 +1,99 @@
+"""Piston theory against closed forms (SPEC section 5)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hsvcs.aero import PistonOperators, order_coefficients
+from hsvcs.basis import Field
+from hsvcs.config import SurfaceConfig
+from hsvcs.surface import build_surface
+from hsvcs.system import INPUT_NAMES, reduce
+
+GAMMA, TAU = 1.4, 0.0336
+MACH, A_INF, Q_INF = 10.0, 301.7, 1.2e5
+ALPHA = INPUT_NAMES.index("alpha")
+
+
+def _model(order: int, **over):
+    cfg = SurfaceConfig().with_overrides(piston_order=order, **over)
+    return reduce(build_surface(cfg), 6)
+
+
+def _loads_per_alpha(model):
+    """(lift, pivot moment) per unit steady rigid pitch, plate held undeformed."""
+    _, _, _, D = model.state_space(MACH, Q_INF, A_INF, 0.0)
+    return D[-2, ALPHA], D[-1, ALPHA]
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("taper", [1.0, 0.6])
+def test_rigid_lift_coefficient(order, taper):
+    m = _model(order, taper=taper)
+    lift, _ = _loads_per_alpha(m)
+    cl = lift / (Q_INF * m.surface.area_m2)
+    expected = 4 / MACH * (1 + (GAMMA + 1) * MACH**2 * TAU**2 / 4 if order == 3 else 1)
+    assert cl == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("order, shift", [(1, 0.0), (2, (GAMMA + 1) * MACH * TAU / 8),
+                                          (3, (GAMMA + 1) * MACH * TAU / 8
+                                           / (1 + (GAMMA + 1) * MACH**2 * TAU**2 / 4))])
+def test_centre_of_pressure_ahead_of_midchord(order, shift):
+    # Untapered plate, pivot at mid-chord: M_p / L = distance of the centre of
+    # pressure ahead of mid-chord = (gamma + 1) M tau c / 8 with second order.
+    m = _model(order)
+    lift, moment = _loads_per_alpha(m)
+    assert moment / lift == pytest.approx(shift * 3.15, rel=1e-12)
+
+
+def test_aero_damping_symmetric_positive_definite():
+    for order in (1, 2, 3):
+        s = build_surface(SurfaceConfig().with_overrides(piston_order=order))
+        Gd, Gs, _ = s.ritz.aero.at(MACH, Q_INF, A_INF, order, GAMMA)
+        ca = Gd[:-2]
+        assert np.abs(ca - ca.T).max() < 1e-12 * np.abs(ca).max()
+        assert np.linalg.eigvalsh(ca).min() > 0
+        assert np.abs(Gs[:-2] - Gs[:-2].T).max() > 1e-3 * np.abs(Gs).max()  # KA not symmetric
+
+
+def _chord_integral(n: int, c: float, yp: float, k: np.ndarray) -> float:
+    """Closed form of integral_0^c f(eta) (y - y_p)^n dy, f = k0 + k1 M s + k2 M^2 s^2."""
+    total = 0.0
+    for y0, y1, s in ((0.0, c / 2, TAU), (c / 2, c, -TAU)):
+        f = k[0] + k[1] * MACH * s + k[2] * MACH**2 * s**2
+        total += f * ((y1 - yp) ** (n + 1) - (y0 - yp) ** (n + 1)) / (n + 1)
+    return total
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_rigid_plunge_and_pitch_generalized_forces(order):
+    # Shapes phi = [1, -(y - y_p)] (plunge up, pitch nose up) on an untapered plate
+    s = build_surface(SurfaceConfig().with_overrides(pivot=1.2))
+    rule, yp, span, c = s.rule, 1.2, 3.15, 3.15
+    arm = rule.y - yp
+    z, o = np.zeros_like(arm), np.ones_like(arm)
+    shapes = Field(v=np.vstack([o, -arm]), x=np.vstack([z, z]), y=np.vstack([z, -o]),
+                   xx=np.vstack([z, z]), xy=np.vstack([z, z]), yy=np.vstack([z, z]))
+    ops = PistonOperators.integrate(shapes, rule, TAU, yp)
+    Gd, Gs, Gf = ops.at(MACH, Q_INF, A_INF, order, GAMMA)
+    k = np.array(order_coefficients(order, GAMMA))
+    I = [span * _chord_integral(n, c, yp, k) for n in range(3)]  # noqa: E741
+    coef = 4 * Q_INF / (MACH * MACH * A_INF)
+    U = MACH * A_INF
+    ca = coef * np.array([[I[0], -I[1]], [-I[1], I[2]]])
+    ka = coef * U * np.array([[0.0, -I[0]], [0.0, I[1]]])
+    fa = coef * np.array([[I[0], I[1]], [-I[1], -I[2]]])
+    np.testing.assert_allclose(Gd[:2], ca, rtol=1e-12, atol=1e-9 * np.abs(ca).max())
+    np.testing.assert_allclose(Gs[:2], ka, rtol=1e-12, atol=1e-9 * np.abs(ka).max())
+    np.testing.assert_allclose(Gf[:2], fa, rtol=1e-12, atol=1e-9 * np.abs(fa).max())
+
+
+def test_inertial_forcing_closed_form():
+    # Basis function k = 0 is (x/a)^2: QI_0 = rho h integral (x/a)^2 [h_ddot + (y - y_p) alpha_ddot]
+    # = rho h a c / 3 h_ddot on the square plate (pivot at mid-chord: no pitch part).
+    s = build_surface(SurfaceConfig())
+    rho_h, a = 550.0 * 0.07, 3.15
+    assert s.ritz.inertial[0, 0] == pytest.approx(rho_h * a * a / 3, rel=1e-12)
+    assert abs(s.ritz.inertial[0, 1]) < 1e-12 * rho_h * a**3
+    assert s.ritz.tip[0] == pytest.approx(1.0, rel=1e-12)

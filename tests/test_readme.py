@@ -1,0 +1,41 @@
+"""README, CI and the CLI agree (what a newcomer types is what CI runs)."""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+from conftest import MODELS, ROOT
+
+
+def _code_lines() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    return [line.strip() for block in re.findall(r"```\n(.*?)```", text, re.S)
+            for line in block.splitlines()]
+
+
+def test_ci_runs_readme_test_command():
+    ci = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    test_cmd = next(line for line in _code_lines() if "pytest" in line)
+    tail = test_cmd.split("&&", 1)[1].strip()  # after creating the venv
+    assert tail in ci
+
+
+def test_cli_modes_json():
+    out = subprocess.run([sys.executable, "-m", "hsvcs.cli", "modes", str(MODELS / "square.toml"),
+                          "--json", "--delta-t", "50"], capture_output=True, text=True, check=True)
+    data = json.loads(out.stdout)
+    assert set(data) == {"frequencies_hz", "mass_kg", "area_m2", "buckling_delta_t_k"}
+    assert len(data["frequencies_hz"]) == 5
+    assert data["frequencies_hz"][0] < 14.28  # heating softens the cold 14.28 Hz mode
+    assert data["buckling_delta_t_k"] > 50
+
+
+def test_cli_reports_bad_input_cleanly(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[planform]\ntaper = 1.5\n")
+    out = subprocess.run([sys.executable, "-m", "hsvcs.cli", "modes", str(bad)],
+                         capture_output=True, text=True)
+    assert out.returncode == 2
+    assert "planform.taper" in out.stderr and "1.5" in out.stderr and "allowed" in out.stderr

@@ -1,0 +1,66 @@
+"""Mass, stiffness and natural modes against SPEC section 9 references."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hsvcs.config import SurfaceConfig
+from hsvcs.structure import bending_stiffness, frequencies_hz, natural_modes
+from hsvcs.surface import build_surface
+
+from conftest import surface
+
+TABLE3_SQUARE_MODEL = [14.28, 34.62, 87.10, 112.63, 127.01]
+TABLE3_TAPERED_NASTRAN = [16.57, 57.00, 91.45, 157.70, 238.20]
+LEISSA = [3.492, 8.525, 21.43, 27.33, 31.11]
+
+
+def test_square_plate_matches_thesis_model_column(square):
+    f = frequencies_hz(square.ritz.K, square.ritz.M, 5)
+    np.testing.assert_allclose(f, TABLE3_SQUARE_MODEL, rtol=1e-3)
+
+
+def test_mass_and_area(square):
+    assert square.mass_kg == pytest.approx(382.0, rel=1e-3)
+    assert square.area_m2 == pytest.approx(3.15**2, rel=1e-12)
+    tapered = surface("taper_075")
+    assert tapered.area_m2 == pytest.approx(3.15 * 3.15 * 1.75 / 2, rel=1e-12)
+
+
+def test_tapered_swept_plate_against_nastran():
+    f = frequencies_hz(*(lambda s: (s.ritz.K, s.ritz.M))(surface("validation_r050_sweep_10")), 5)
+    err = np.abs(f / TABLE3_TAPERED_NASTRAN - 1)
+    assert np.all(err[:4] < 0.03) and err[4] < 0.05
+
+
+def _leissa(terms: int) -> np.ndarray:
+    cfg = SurfaceConfig().with_overrides(poisson_ratio=0.3, terms=terms, stress_terms=1,
+                                         n_modes=0)
+    s = build_surface(cfg)
+    m, p = cfg.material, cfg.planform
+    d = bending_stiffness(m.youngs_modulus, p.plate_thickness, 0.3)
+    omega = natural_modes(s.ritz.K, s.ritz.M, 5)[0]
+    return omega * p.span**2 * np.sqrt(m.density * p.plate_thickness / d)
+
+
+def test_leissa_square_cantilever_and_monotone_convergence():
+    lam = np.array([_leissa(n) for n in range(3, 11)])
+    # Ritz upper bound: adding terms (nested spaces) never raises a frequency
+    assert np.all(np.diff(lam, axis=0) <= 1e-9 * lam[1:])
+    np.testing.assert_allclose(lam[-1], LEISSA, rtol=0.01)
+    # converged values sit slightly below Leissa's (his series is an upper bound too)
+    assert np.all(lam[-1] < LEISSA)
+
+
+def test_mass_normalized_modes(square):
+    omega, modes = natural_modes(square.ritz.K, square.ritz.M)
+    np.testing.assert_allclose(modes.T @ square.ritz.M @ modes, np.eye(modes.shape[1]), atol=1e-9)
+    assert np.all(np.diff(omega) > 0)
+
+
+def test_matrices_converge_with_quadrature():
+    cfg = SurfaceConfig()
+    a, b = build_surface(cfg), build_surface(cfg, points=(30, 16))
+    for name in ("M", "K", "KT1"):
+        x, y = getattr(a.ritz, name), getattr(b.ritz, name)
+        assert np.abs(x - y).max() < 1e-9 * np.abs(y).max(), name
