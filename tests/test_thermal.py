@@ -69,3 +69,16 @@ def test_buckling_temperature_is_where_stiffness_loses_definiteness(square):
     assert lam(0.999 * tb) > 0 > lam(1.001 * tb)
     # SPEC section 4: the default profile does not buckle the square plate at 300 degF
     assert tb > 300 / 1.8
+
+
+def test_heated_basis_convergence_spec_claim():
+    # SPEC section 3: at 300 degF the 25-term basis puts the square plate's second
+    # frequency about 10% high against a converged basis; refinement lowers it.
+    t = 300 / 1.8
+    f2 = []
+    for n in (5, 7, 9, 11):
+        s = surface("square", terms=n, stress_terms=n)
+        f2.append(frequencies_hz(s.ritz.K + t * s.ritz.KT1, s.ritz.M, 2)[1])
+    assert np.all(np.diff(f2) < 0)
+    assert 0.05 < f2[0] / f2[-1] - 1 < 0.2
+    assert abs(f2[-2] / f2[-1] - 1) < 0.01  # converged

@@ -86,17 +86,20 @@ class PistonOperators:
         return PistonOperators(rows(self.damping) @ modes, rows(self.stiffness) @ modes,
                                rows(self.forcing))
 
-    def at(self, mach: float, q_inf: float, a_inf: float, order: int,
-           gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(G_damp, G_stiff, G_force) at a flight condition, SI.
+    def at(self, mach: float | np.ndarray, q_inf: float | np.ndarray, a_inf: float | np.ndarray,
+           order: int, gamma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(G_damp, G_stiff, G_force) at flight conditions, SI.
 
         Generalized forces on the test functions:
         ``-G_damp q_t - G_stiff q + G_force @ [h_dot + U alpha, alpha_dot]``.
         The first n rows of G_damp and G_stiff are CA [N s/m] and KA [N/m].
+        Array arguments broadcast; the results then carry their shape in front.
         """
-        k = np.asarray(order_coefficients(order, gamma)) * mach ** np.arange(3)
-        u = mach * a_inf
-        coef = 4.0 * q_inf / (mach * u)
-        return (coef * np.tensordot(k, self.damping, 1),
-                coef * u * np.tensordot(k, self.stiffness, 1),
-                coef * np.tensordot(k, self.forcing, 1))
+        mach, q_inf, a_inf = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                   for v in (mach, q_inf, a_inf)))
+        k = np.asarray(order_coefficients(order, gamma)) * mach[..., None] ** np.arange(3)
+        coef = (4.0 * q_inf / (mach * mach * a_inf))[..., None]  # 4 q / (M U)
+        u = (mach * a_inf)[..., None, None]
+        damp = np.tensordot(coef * k, self.damping, 1)
+        return damp, u * np.tensordot(coef * k, self.stiffness, 1), \
+            np.tensordot(coef * k, self.forcing, 1)

@@ -9,6 +9,7 @@ m/s, m/s^2), outputs ``y = [tip_displacement, Q_1..Q_n, lift, pivot_moment]``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,25 @@ class ReducedModel:
         d = self.config.discretization
         return self.ops.aero.at(mach, q_inf, a_inf, order or d.piston_order, d.gamma)
 
+    def state_matrix(self, mach: float | np.ndarray, q_inf: float | np.ndarray,
+                     a_inf: float | np.ndarray, delta_t: float | np.ndarray,
+                     order: int | None = None) -> np.ndarray:
+        """First-order state matrix A [[0, I], [-M^-1 (K + T KT1 + KA), -M^-1 CA]].
+
+        Arguments broadcast; the result has shape (*broadcast, 2n, 2n), so a
+        whole Mach sweep is one call (used by the p-method).
+        """
+        n = self.n
+        Gd, Gs, _ = self.aero(mach, q_inf, a_inf, order)
+        dt = np.asarray(delta_t, dtype=float)[..., None, None]
+        Kt = self.ops.K + dt * self.ops.KT1 + Gs[..., :n, :]
+        shape = np.broadcast_shapes(Kt.shape[:-2], Gd.shape[:-2])
+        A = np.zeros((*shape, 2 * n, 2 * n))
+        A[..., :n, n:] = np.eye(n)
+        A[..., n:, :n] = -self._minv @ Kt
+        A[..., n:, n:] = -self._minv @ Gd[..., :n, :]
+        return A
+
     def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float,
                     order: int | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -68,17 +88,15 @@ class ReducedModel:
         n = self.n
         Gd, Gs, Gf = self.aero(mach, q_inf, a_inf, order)
         U = mach * a_inf
-        Minv = np.linalg.inv(self.ops.M)
-        Kt = self.structural_stiffness(delta_t) + Gs[:n]
-        # columns of the rigid-input map for the test functions (n modes + lift + moment)
+        # rigid-input map on the test functions (n modes, lift, moment), columns INPUT_NAMES
         Bt = np.zeros((n + 2, 5))
         Bt[:, 0] = U * Gf[:, 0]
         Bt[:, 1] = Gf[:, 1]
         Bt[:, 3] = Gf[:, 0]
         Bt[:n, 2] = self.ops.inertial[:, 1]
         Bt[:n, 4] = self.ops.inertial[:, 0]
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Kt, -Minv @ Gd[:n]]])
-        B = np.vstack([np.zeros((n, 5)), Minv @ Bt[:n]])
+        A = self.state_matrix(mach, q_inf, a_inf, delta_t, order)
+        B = np.vstack([np.zeros((n, 5)), self._minv @ Bt[:n]])
         C = np.zeros((n + 3, 2 * n))
         D = np.zeros((n + 3, 5))
         C[0, :n] = self.ops.tip
@@ -87,6 +105,11 @@ class ReducedModel:
         C[n + 1:, n:] = -Gd[n:]
         D[n + 1:] = Bt[n:]
         return A, B, C, D
+
+    @cached_property
+    def _minv(self) -> np.ndarray:
+        """M^-1 (identity up to rounding for mass-normalized modes), computed once."""
+        return np.linalg.inv(self.ops.M)
 
     def frequencies_hz(self, delta_t: float = 0.0) -> np.ndarray:
         """Natural frequencies [Hz] of the heated reduced plate without flow."""
