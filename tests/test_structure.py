@@ -64,3 +64,25 @@ def test_matrices_converge_with_quadrature():
     for name in ("M", "K", "KT1"):
         x, y = getattr(a.ritz, name), getattr(b.ritz, name)
         assert np.abs(x - y).max() < 1e-9 * np.abs(y).max(), name
+
+
+def test_square_plate_mode_symmetry(square):
+    # Unswept rectangle: modes are symmetric (bending) or antisymmetric (torsion)
+    # about mid-chord; mode 1 is first bending, mode 2 first torsion.
+    from hsvcs.plots import mode_grid
+
+    _, _, phi = mode_grid(square, 21)
+    _, vec = natural_modes(square.ritz.K, square.ritz.M, 3)
+    w = np.tensordot(vec.T, phi, 1)  # (mode, x, y); y reversed = mirror about mid-chord
+    mirror = w[:, :, ::-1]
+    scale = np.abs(w).max(axis=(1, 2))
+    assert np.abs(w[0] - mirror[0]).max() < 1e-8 * scale[0]
+    assert np.abs(w[1] + mirror[1]).max() < 1e-8 * scale[1]
+    assert np.abs(w[2] - mirror[2]).max() < 1e-8 * scale[2]
+
+
+def test_plot_modes_writes_png(tmp_path, square):
+    from hsvcs.plots import plot_modes
+
+    out = plot_modes(square, tmp_path / "m.png", (0.0, 100.0), 2)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -55,6 +55,17 @@ def cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot_modes(args: argparse.Namespace) -> int:
+    """Mode shapes of the cold and heated plate as a PNG."""
+    from .plots import plot_modes
+
+    cfg = load_cli_config(args)
+    temps = args.delta_t or [0.0]
+    out = plot_modes(build_surface(cfg), args.out, temps, args.count)
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hsvcs", description="Aerothermoelastic model of a hypersonic control surface")
@@ -66,6 +77,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=int, default=5, help="number of frequencies (default 5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_modes)
+    p = sub.add_parser("plot", help="figures: mode shapes")
+    psub = p.add_subparsers(dest="figure", required=True)
+    p = psub.add_parser("modes", help="mode shapes of the cold and heated plate (PNG)")
+    _add_model_args(p)
+    p.add_argument("--delta-t", type=float, action="append", metavar="KELVIN",
+                   help="T_ref [K]; repeat for one row per temperature (default 0)")
+    p.add_argument("--count", type=int, default=4, help="number of modes (default 4)")
+    p.add_argument("--out", default="modes.png", help="output PNG (default modes.png)")
+    p.set_defaults(func=cmd_plot_modes)
     for register in _EXTENSIONS:
         register(sub)
     return parser
