@@ -1,0 +1,553 @@
+"""Generic p-method stability analysis of a linear system family A(M).
+
+The system is the first-order form x' = A(M) x of a structure in Ritz or
+modal coordinates, x = [q; q_t] (SPEC section 7):
+
+    A(M) = [[0, I], [-Mass^-1 (K + K_T + K_A(M)), -Mass^-1 C_A(M)]]
+
+Eigenvalues lambda = g + i omega [1/s]; a root is unstable when g > 0. The
+frequency of a root is |omega| / (2 pi) [Hz]. Nothing here knows about plates
+or airfoils: any object implementing `StateSpaceFamily` plugs in.
+
+Protocol (what a model must provide)
+------------------------------------
+* ``n_dof: int`` -- number of displacement coordinates q; the state has
+  2 n_dof entries, displacements first.
+* ``state_matrices(machs: ndarray (nM,)) -> ndarray (nM, 2 n_dof, 2 n_dof)``,
+  real, vectorized over Mach, at whatever fixed altitude / temperature the
+  model holds.
+* optional ``no_flow_matrix() -> ndarray (2 n_dof, 2 n_dof)``: the system
+  without aerodynamics (used to detect static instability with no flow,
+  i.e. buckling). Without it, `state_matrices` at a tiny Mach is used.
+
+Tolerance convention: a matrix counts as unstable when
+``max Re(lambda) > tol * max|lambda|`` (largest magnitude over all roots of
+the same matrix, default tol = 1e-9), so that the undamped roots of a
+structure with no flow, which lie on the imaginary axis up to round-off,
+count as stable, and round-off cannot fake a crossing on the Mach grid. The
+crossing itself is refined on the plain growth rate g(M) = max Re(lambda),
+so at the reported point g = 0 to the root-finder tolerance, g < 0 just
+below and g > 0 just above.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from scipy.optimize import brentq, linear_sum_assignment
+
+__all__ = [
+    "StateSpaceFamily",
+    "CallableSystem",
+    "InstabilityResult",
+    "CriticalParameterResult",
+    "Loci",
+    "stability_exponents",
+    "growth_rate",
+    "find_instability",
+    "critical_parameter",
+    "loci",
+    "plot_loci",
+]
+
+_EPS = np.finfo(float).eps
+DEFAULT_TOL = 1e-9
+"""Relative tolerance on Re(lambda) (times max|lambda|) for 'unstable'."""
+
+
+@runtime_checkable
+class StateSpaceFamily(Protocol):
+    """A family of real first-order state matrices A(M), x = [q; q_t]."""
+
+    n_dof: int
+
+    def state_matrices(self, machs: np.ndarray) -> np.ndarray:
+        """A(M) for each Mach: (nM,) -> (nM, 2 n_dof, 2 n_dof)."""
+        ...
+
+
+@dataclass(frozen=True)
+class CallableSystem:
+    """Adapter: a plain callable ``machs -> (nM, N, N)`` as a StateSpaceFamily.
+
+    `n_dof` defaults to N // 2 (set it if the state is not [q; q_t]);
+    `no_flow` is an optional (N, N) matrix of the system without flow.
+    """
+
+    fn: Callable[[np.ndarray], np.ndarray]
+    n_dof: int | None = None
+    no_flow: np.ndarray | None = None
+
+    def state_matrices(self, machs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.fn(np.asarray(machs, dtype=float)))
+
+    def no_flow_matrix(self) -> np.ndarray | None:
+        return self.no_flow
+
+
+def _as_system(system) -> StateSpaceFamily:
+    if hasattr(system, "state_matrices"):
+        return system
+    if callable(system):
+        return CallableSystem(system)
+    raise TypeError(
+        "system must provide state_matrices(machs) -> (nM, N, N) or be a callable "
+        f"machs -> (nM, N, N); got {type(system).__name__}"
+    )
+
+
+def _stack(system: StateSpaceFamily, machs: np.ndarray) -> np.ndarray:
+    A = np.asarray(system.state_matrices(np.atleast_1d(np.asarray(machs, dtype=float))))
+    if A.ndim != 3 or A.shape[1] != A.shape[2] or A.shape[0] != np.size(machs):
+        raise ValueError(
+            f"state_matrices must return shape (nM, N, N) with nM = {np.size(machs)}, got {A.shape}"
+        )
+    if not np.all(np.isfinite(A)):
+        raise ValueError("state_matrices returned non-finite entries")
+    return A
+
+
+def _n_dof(system, N: int) -> int:
+    n = getattr(system, "n_dof", None)
+    return N // 2 if n is None else int(n)
+
+
+def stability_exponents(system, machs) -> np.ndarray:
+    """Eigenvalues of A(M) for every Mach, one stacked eig call.
+
+    Returns complex array (nM, N) [1/s], each row sorted by decreasing real
+    part (ties: larger imaginary part first).
+    """
+    machs = np.atleast_1d(np.asarray(machs, dtype=float))
+    lam = np.linalg.eigvals(_stack(_as_system(system), machs))
+    order = np.lexsort((-lam.imag, -lam.real), axis=-1)
+    return np.take_along_axis(lam, order, axis=-1)
+
+
+def _shifted_growth(lam: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """(max Re - tol * max|lam|, max Re) along the last axis."""
+    g = lam.real.max(axis=-1)
+    scale = np.abs(lam).max(axis=-1)
+    return g - tol * scale, g
+
+
+def growth_rate(system, machs, tol: float = 0.0) -> np.ndarray:
+    """Largest real part of the roots, max Re(lambda) - tol max|lambda| [1/s]."""
+    machs = np.atleast_1d(np.asarray(machs, dtype=float))
+    lam = np.linalg.eigvals(_stack(_as_system(system), machs))
+    return _shifted_growth(lam, tol)[0]
+
+
+def _critical_root(A: np.ndarray, n_dof: int, tol: float):
+    """Critical eigenvalue/vector of one matrix and the displacement participation."""
+    lam, V = np.linalg.eig(A)
+    scale = np.abs(lam).max()
+    gmax = lam.real.max()
+    # among roots tied (to tol) with the largest real part, take the one with
+    # the largest imaginary part (the Im >= 0 member of a conjugate pair)
+    cand = np.flatnonzero(lam.real >= gmax - max(tol, 1e3 * _EPS) * scale)
+    i = cand[np.argmax(lam.imag[cand])]
+    v = V[:, i]
+    q = v[:n_dof]
+    k = int(np.argmax(np.abs(q)))
+    if abs(q[k]) > 0:
+        v = v / q[k]
+        q = v[:n_dof]
+    w = np.abs(q) ** 2
+    participation = w / w.sum() if w.sum() > 0 else w
+    is_complex = abs(lam[i].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny)
+    return complex(lam[i]), v, participation, is_complex
+
+
+@dataclass(frozen=True)
+class _Crossing:
+    value: float | None
+    eigenvalue: complex | None
+    eigenvector: np.ndarray | None
+    participation: np.ndarray | None
+    is_complex: bool
+    bracket: tuple[float, float] | None
+    unstable_at_start: bool
+    n_eig: int
+    grid: np.ndarray
+    grid_growth: np.ndarray
+
+
+def _first_crossing(stack_fn, grid: np.ndarray, n_dof_fn, rtol: float, tol: float) -> _Crossing:
+    """First stable->unstable crossing of h(p) on `grid`, refined by brentq."""
+    A = stack_fn(grid)
+    n_dof = n_dof_fn(A.shape[-1])
+    lam = np.linalg.eigvals(A)
+    h, _ = _shifted_growth(lam, tol)
+    n_eig = len(grid)
+    unstable = h > 0.0
+    if unstable[0]:
+        lam0, v, part, cplx = _critical_root(A[0], n_dof, tol)
+        return _Crossing(float(grid[0]), lam0, v, part, cplx, None, True, n_eig, grid, h)
+    if not unstable.any():
+        return _Crossing(None, None, None, None, False, None, False, n_eig, grid, h)
+    k = int(np.argmax(unstable))
+    lo, hi = float(grid[k - 1]), float(grid[k])
+    g_lo = float(lam[k - 1].real.max())
+    # refine on the plain growth rate g = max Re(lambda) (root: g = 0 exactly);
+    # only if the last stable grid point is marginal (0 <= g <= tol*scale) use
+    # the shifted h, which changes sign on [lo, hi] by construction
+    shift = tol if g_lo >= 0.0 else 0.0
+    count = [0]
+
+    def hfun(p: float) -> float:
+        count[0] += 1
+        lam_p = np.linalg.eigvals(stack_fn(np.array([p]))[0])
+        return float(_shifted_growth(lam_p, shift)[0])
+
+    ref = max(abs(lo), abs(hi))
+    # brentq stops when the bracket is narrower than xtol + rtol*|x|: with
+    # both halves of rtol the final error is below rtol * |root|
+    root = brentq(hfun, lo, hi, xtol=max(0.5 * rtol * min(abs(lo), abs(hi)), 4 * _EPS * ref),
+                  rtol=max(0.5 * rtol, 4 * _EPS), maxiter=200)
+    lam_c, v, part, cplx = _critical_root(stack_fn(np.array([root]))[0], n_dof, tol)
+    return _Crossing(float(root), lam_c, v, part, cplx, (lo, hi), False, n_eig + count[0] + 1, grid, h)
+
+
+Kind = Literal["flutter", "divergence", "buckled", "stable"]
+
+
+@dataclass(frozen=True)
+class InstabilityResult:
+    """Outcome of `find_instability`.
+
+    kind : "flutter" (complex pair crosses Re = 0), "divergence" (real root
+        crosses), "buckled" (unstable with no flow), or "stable" (no
+        instability in [mach_min, mach_max] -- a result, not an error).
+    mach : critical Mach (None for "buckled" / "stable").
+    frequency_hz : |Im lambda| / (2 pi) of the critical root [Hz] (0 for a
+        real root; for "buckled" the no-flow unstable root).
+    eigenvalue : critical root [1/s] (Im >= 0 member of a pair).
+    eigenvector : its state eigenvector (2 n_dof,), scaled so that the largest
+        displacement component is 1.
+    participation : |q_i|^2 / sum |q_j|^2 over the displacement part q (sums
+        to 1). With modal coordinates, the modes that coalesce are the large
+        entries.
+    growth_rate : max Re(lambda) at `mach` [1/s] (about 0 at a crossing).
+    bracket : grid interval that contained the first crossing.
+    below_mach_min : True if the system was already unstable at mach_min and
+        the crossing was found between the no-flow limit and mach_min.
+    n_eig : number of eigenvalue problems solved (grid + root finder).
+    """
+
+    kind: Kind
+    mach: float | None
+    frequency_hz: float | None
+    eigenvalue: complex | None = None
+    eigenvector: np.ndarray | None = field(default=None, repr=False)
+    participation: np.ndarray | None = None
+    growth_rate: float | None = None
+    bracket: tuple[float, float] | None = None
+    below_mach_min: bool = False
+    rtol: float = 1e-4
+    n_eig: int = 0
+    grid_machs: np.ndarray | None = field(default=None, repr=False)
+    grid_growth: np.ndarray | None = field(default=None, repr=False)
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary: kind, mach, frequency_hz, eigenvalue (re, im),
+        participation (list), below_mach_min."""
+        lam = self.eigenvalue
+        return {
+            "kind": self.kind,
+            "mach": self.mach,
+            "frequency_hz": self.frequency_hz,
+            "eigenvalue": None if lam is None else [lam.real, lam.imag],
+            "participation": None if self.participation is None else [float(x) for x in self.participation],
+            "below_mach_min": self.below_mach_min,
+        }
+
+    def dominant_modes(self, threshold: float = 0.05) -> list[int]:
+        """Indices of displacement coordinates with participation >= threshold,
+        largest first."""
+        if self.participation is None:
+            return []
+        idx = np.flatnonzero(self.participation >= threshold)
+        return [int(i) for i in idx[np.argsort(-self.participation[idx])]]
+
+
+def _no_flow_check(system: StateSpaceFamily, mach_tiny: float, tol: float):
+    A0 = None
+    if hasattr(system, "no_flow_matrix"):
+        A0 = system.no_flow_matrix()
+    if A0 is None:
+        A0 = _stack(system, np.array([mach_tiny]))[0]
+    A0 = np.asarray(A0, dtype=float)
+    n_dof = _n_dof(system, A0.shape[-1])
+    lam = np.linalg.eigvals(A0)
+    h, _ = _shifted_growth(lam, tol)
+    return float(h), A0, n_dof
+
+
+def find_instability(
+    system,
+    mach_min: float,
+    mach_max: float,
+    n_grid: int = 48,
+    rtol: float = 1e-4,
+    tol: float = DEFAULT_TOL,
+) -> InstabilityResult:
+    """Lowest Mach of instability by the p-method.
+
+    1. No-flow check (``no_flow_matrix()`` if provided, else A at Mach
+       1e-6 mach_min): unstable there -> "buckled".
+    2. h(M) = max Re(lambda) - tol max|lambda| on ``linspace(mach_min,
+       mach_max, n_grid)`` from one stacked eig call; if already h > 0 at
+       mach_min, the search is repeated on a geometric grid from the no-flow
+       limit to mach_min (``below_mach_min=True``).
+    3. The first sign change is refined with brentq to |dM| <= rtol * M.
+       h is continuous even when the root with the largest real part changes
+       branch, so the bracket is safe. The first crossing can be missed only if
+       the system goes unstable and back within one grid step: raise n_grid.
+    4. Classification by the critical root: complex -> "flutter", real ->
+       "divergence".
+
+    `system` implements StateSpaceFamily (or is a callable machs -> stack).
+    """
+    system = _as_system(system)
+    for name, v in (("mach_min", mach_min), ("mach_max", mach_max)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a finite Mach number > 0, got {v!r}")
+    if not mach_max > mach_min:
+        raise ValueError(f"mach_max must exceed mach_min, got mach_min={mach_min!r}, mach_max={mach_max!r}")
+    if int(n_grid) < 2:
+        raise ValueError(f"n_grid must be >= 2, got {n_grid!r}")
+    if not (4 * _EPS <= rtol < 1):
+        raise ValueError(f"rtol must lie in [{4 * _EPS:.1e}, 1), got {rtol!r}")
+    if tol < 0:
+        raise ValueError(f"tol must be >= 0, got {tol!r}")
+
+    mach_tiny = 1e-6 * mach_min
+    h0, A0, n_dof = _no_flow_check(system, mach_tiny, tol)
+    if h0 > 0.0:
+        lam, v, part, _ = _critical_root(A0, n_dof, tol)
+        return InstabilityResult("buckled", None, abs(lam.imag) / (2 * math.pi), lam, v, part,
+                                 growth_rate=lam.real, rtol=rtol, n_eig=1)
+
+    stack_fn = lambda m: _stack(system, m)  # noqa: E731
+    nd = lambda N: _n_dof(system, N)  # noqa: E731
+    grid = np.linspace(mach_min, mach_max, int(n_grid))
+    cr = _first_crossing(stack_fn, grid, nd, rtol, tol)
+    below = False
+    n_eig = 1 + cr.n_eig
+    if cr.unstable_at_start:
+        below = True
+        grid2 = np.geomspace(mach_tiny, mach_min, int(n_grid))
+        cr2 = _first_crossing(stack_fn, grid2, nd, rtol, tol)
+        n_eig += cr2.n_eig
+        if cr2.unstable_at_start:  # unstable at the tiny Mach: no-flow limit
+            return InstabilityResult("buckled", None, abs(cr2.eigenvalue.imag) / (2 * math.pi),
+                                     cr2.eigenvalue, cr2.eigenvector, cr2.participation,
+                                     growth_rate=cr2.eigenvalue.real, rtol=rtol, n_eig=n_eig)
+        cr = _Crossing(cr2.value, cr2.eigenvalue, cr2.eigenvector, cr2.participation, cr2.is_complex,
+                       cr2.bracket, False, cr2.n_eig, np.concatenate([grid2[:-1], grid]),
+                       np.concatenate([cr2.grid_growth[:-1], cr.grid_growth]))
+    if cr.value is None:
+        return InstabilityResult("stable", None, None, rtol=rtol, n_eig=n_eig,
+                                 grid_machs=cr.grid, grid_growth=cr.grid_growth)
+    lam = cr.eigenvalue
+    kind: Kind = "flutter" if cr.is_complex else "divergence"
+    return InstabilityResult(
+        kind, cr.value, abs(lam.imag) / (2 * math.pi), lam, cr.eigenvector, cr.participation,
+        growth_rate=lam.real, bracket=cr.bracket, below_mach_min=below, rtol=rtol, n_eig=n_eig,
+        grid_machs=cr.grid, grid_growth=cr.grid_growth,
+    )
+
+
+@dataclass(frozen=True)
+class CriticalParameterResult:
+    """Outcome of `critical_parameter`.
+
+    kind : "flutter" | "divergence" (first crossing found), "stable" (stable
+        over the whole range), "unstable_at_min" (already unstable at p_min).
+    value : critical parameter (None for "stable"; p_min for "unstable_at_min").
+    Other fields as in InstabilityResult.
+    """
+
+    kind: Literal["flutter", "divergence", "stable", "unstable_at_min"]
+    value: float | None
+    frequency_hz: float | None
+    eigenvalue: complex | None = None
+    eigenvector: np.ndarray | None = field(default=None, repr=False)
+    participation: np.ndarray | None = None
+    growth_rate: float | None = None
+    bracket: tuple[float, float] | None = None
+    rtol: float = 1e-4
+    n_eig: int = 0
+
+
+def critical_parameter(
+    matrices: Callable[[np.ndarray], np.ndarray],
+    p_min: float,
+    p_max: float,
+    n_grid: int = 33,
+    rtol: float = 1e-4,
+    tol: float = DEFAULT_TOL,
+    n_dof: int | None = None,
+    vectorized: bool = True,
+) -> CriticalParameterResult:
+    """Lowest parameter p in [p_min, p_max] at which A(p) goes unstable.
+
+    The reverse question, e.g. the critical temperature T_ref at fixed Mach
+    and altitude. `matrices` maps a 1-D array of parameters to a stack
+    (nP, N, N) (or, with ``vectorized=False``, a scalar to one (N, N) matrix).
+    Bracketing on ``linspace(p_min, p_max, n_grid)``, refinement by brentq
+    to |dp| <= rtol * min(|lo|, |hi|) of the bracket (at least 4 eps of its
+    magnitude, so a bracket touching p = 0 still converges). `n_dof` defaults
+    to N // 2 (for the participation of the displacement part).
+    """
+    for name, v in (("p_min", p_min), ("p_max", p_max)):
+        if not math.isfinite(v):
+            raise ValueError(f"{name} must be finite, got {v!r}")
+    if not p_max > p_min:
+        raise ValueError(f"p_max must exceed p_min, got p_min={p_min!r}, p_max={p_max!r}")
+    if int(n_grid) < 2:
+        raise ValueError(f"n_grid must be >= 2, got {n_grid!r}")
+
+    def stack_fn(p: np.ndarray) -> np.ndarray:
+        p = np.atleast_1d(np.asarray(p, dtype=float))
+        if vectorized:
+            A = np.asarray(matrices(p), dtype=float)
+        else:
+            A = np.stack([np.asarray(matrices(float(x)), dtype=float) for x in p])
+        if A.ndim != 3 or A.shape[0] != p.size or A.shape[1] != A.shape[2]:
+            raise ValueError(
+                f"matrices must return shape ({p.size}, N, N) for {p.size} parameters, got {A.shape}"
+                + (" (for a scalar -> (N, N) callable pass vectorized=False)" if vectorized else "")
+            )
+        return A
+
+    grid = np.linspace(p_min, p_max, int(n_grid))
+
+    def nd(N: int) -> int:
+        return N // 2 if n_dof is None else int(n_dof)
+
+    cr = _first_crossing(stack_fn, grid, nd, rtol, tol)
+    if cr.value is None:
+        return CriticalParameterResult("stable", None, None, rtol=rtol, n_eig=cr.n_eig)
+    lam = cr.eigenvalue
+    if cr.unstable_at_start:
+        return CriticalParameterResult("unstable_at_min", float(p_min), abs(lam.imag) / (2 * math.pi), lam,
+                                       cr.eigenvector, cr.participation, lam.real, None, rtol, cr.n_eig)
+    kind = "flutter" if cr.is_complex else "divergence"
+    return CriticalParameterResult(kind, cr.value, abs(lam.imag) / (2 * math.pi), lam, cr.eigenvector,
+                                   cr.participation, lam.real, cr.bracket, rtol, cr.n_eig)
+
+
+@dataclass(frozen=True)
+class Loci:
+    """Root loci against Mach, branches tracked across Mach.
+
+    machs (nM,); eigenvalues (nM, N) complex [1/s], column j = branch j;
+    real = Re (nM, N) [1/s]; frequency_hz = |Im| / (2 pi) (nM, N) [Hz].
+    """
+
+    machs: np.ndarray
+    eigenvalues: np.ndarray
+
+    @property
+    def real(self) -> np.ndarray:
+        return self.eigenvalues.real
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.abs(self.eigenvalues.imag) / (2 * math.pi)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """-Re / |lambda| (positive = damped) [-]."""
+        mag = np.abs(self.eigenvalues)
+        return np.divide(-self.eigenvalues.real, mag, out=np.zeros_like(mag), where=mag > 0)
+
+    def upper_branches(self) -> np.ndarray:
+        """Indices of branches with Im >= 0 somewhere along the locus that are not
+        the conjugate of an earlier kept branch (one line per physical mode)."""
+        keep: list[int] = []
+        lam = self.eigenvalues
+        for j in range(lam.shape[1]):
+            if lam[:, j].imag.max() < 0:
+                continue
+            if any(np.allclose(lam[:, j], np.conj(lam[:, k]), rtol=1e-9, atol=0) for k in keep):
+                continue
+            keep.append(j)
+        return np.array(keep, dtype=int)
+
+
+def _track(lam: np.ndarray) -> np.ndarray:
+    """Reorder columns so each follows one continuous root branch."""
+    nM, N = lam.shape
+    out = np.empty_like(lam)
+    first = lam[0]
+    order = np.lexsort((-first.real, np.abs(first.imag), first.imag < 0))
+    out[0] = first[order]
+    for k in range(1, nM):
+        pred = out[k - 1] if k == 1 else 2 * out[k - 1] - out[k - 2]
+        cost = np.abs(pred[:, None] - lam[k][None, :])
+        # second-order prediction can overshoot at sharp turns: blend with the
+        # plain nearest-neighbour distance
+        if k > 1:
+            cost = np.minimum(cost, np.abs(out[k - 1][:, None] - lam[k][None, :]))
+        rows, cols = linear_sum_assignment(cost)
+        out[k, rows] = lam[k, cols]
+    return out
+
+
+def loci(system, machs) -> Loci:
+    """All roots vs Mach (one stacked eig call), tracked by nearest-neighbour
+    matching (Hungarian assignment on a linearly predicted root position)."""
+    machs = np.atleast_1d(np.asarray(machs, dtype=float))
+    if machs.ndim != 1 or machs.size < 1:
+        raise ValueError(f"machs must be a non-empty 1-D array, got shape {machs.shape}")
+    lam = np.linalg.eigvals(_stack(_as_system(system), machs))
+    return Loci(machs, _track(lam))
+
+
+def plot_loci(
+    result: Loci,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    instability: InstabilityResult | None = None,
+    xlabel: str = "Mach number",
+    dpi: int = 120,
+) -> Path:
+    """Write a two-panel V-g style PNG: Re(lambda) [1/s] and frequency [Hz]
+    of each (upper) branch against Mach; marks the critical point if given.
+    Uses the Agg canvas directly (no global backend change)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    path = Path(path)
+    fig = Figure(figsize=(7, 7))
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for j in result.upper_branches():
+        (line,) = ax1.plot(result.machs, result.real[:, j], lw=1.2)
+        ax2.plot(result.machs, result.frequency_hz[:, j], lw=1.2, color=line.get_color())
+    ax1.axhline(0.0, color="k", lw=0.6)
+    ax1.set_ylabel("Re(lambda) [1/s]")
+    ax2.set_ylabel("frequency [Hz]")
+    ax2.set_xlabel(xlabel)
+    if instability is not None and instability.mach is not None:
+        for ax in (ax1, ax2):
+            ax.axvline(instability.mach, color="r", ls="--", lw=0.8)
+        ax2.plot([instability.mach], [instability.frequency_hz], "r*", ms=10,
+                 label=f"{instability.kind} M = {instability.mach:.4g}, {instability.frequency_hz:.4g} Hz")
+        ax2.legend(loc="best", fontsize=8)
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+    if title:
+        ax1.set_title(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
