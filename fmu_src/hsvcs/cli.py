@@ -66,6 +66,214 @@ def cmd_plot_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_flight_args(p: argparse.ArgumentParser, mach_max: bool = True) -> None:
+    p.add_argument("--n-modes", type=int, default=None,
+                   help="retained cold modes (default from the config: 15; 0 = full Ritz basis)")
+    p.add_argument("--altitude", type=float, default=None, metavar="METRES",
+                   help="geometric altitude [m] of the standard atmosphere (default 25908 m = 85,000 ft)")
+    if mach_max:
+        p.add_argument("--mach-max", type=float, default=None, metavar="M",
+                       help="upper end of the Mach search (default 100)")
+
+
+def _cli_model(args: argparse.Namespace):
+    from .system import load_model
+
+    return load_model(load_cli_config(args), n_modes=getattr(args, "n_modes", None))
+
+
+def _altitude(args: argparse.Namespace) -> float:
+    from .atmosphere import THESIS_ALTITUDE_M
+
+    return THESIS_ALTITUDE_M if args.altitude is None else args.altitude
+
+
+def _fmt(v: float | None, spec: str = ".4f") -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def cmd_flutter(args: argparse.Namespace) -> int:
+    """Flutter / divergence / buckling Mach at constant altitude for each T_ref."""
+    from .boundary import MACH_MAX, flutter_boundary
+
+    model = _cli_model(args)
+    alt = _altitude(args)
+    mach_max = args.mach_max or MACH_MAX
+    fb = flutter_boundary(model, args.delta_t or [0.0], alt, mach_max=mach_max)
+    if args.json:
+        print(json.dumps({"results": [p.as_dict() for p in fb.points]}))
+        return 0
+    print(f"{model.config.name}: altitude {alt:.0f} m, n_modes {model.n}, Mach 2-{mach_max:g}, "
+          f"{model.config.heating.profile} profile (amplitude {model.config.heating.amplitude:g}), "
+          f"piston order {model.config.discretization.piston_order}")
+    print(f"{'T_ref [K]':>10s} {'[degF]':>8s}  {'kind':10s} {'Mach':>9s} {'freq [Hz]':>10s}  modes")
+    for p in fb.points:
+        modes = ",".join(str(k + 1) for k in p.dominant_modes) + ("" if p.well_resolved
+                                                                  else "  (poorly resolved!)")
+        print(f"{p.delta_t_k:10.3f} {1.8 * p.delta_t_k:8.2f}  {p.kind:10s} {_fmt(p.mach):>9s} "
+              f"{_fmt(p.frequency_hz, '.3f'):>10s}  {modes}")
+    return 0
+
+
+def cmd_critical(args: argparse.Namespace) -> int:
+    """Critical T_ref at which the plate goes unstable at a given Mach and altitude."""
+    from .boundary import critical_delta_t
+
+    model = _cli_model(args)
+    res = [critical_delta_t(model, m, _altitude(args), t_max=args.t_max) for m in args.mach]
+    if args.json:
+        print(json.dumps({"results": [r.as_dict() for r in res]}))
+        return 0
+    print(f"{model.config.name}: altitude {_altitude(args):.0f} m, n_modes {model.n}")
+    for r in res:
+        t = "-" if r.delta_t_k is None else f"{r.delta_t_k:.3f} K ({1.8 * r.delta_t_k:.2f} degF)"
+        print(f"  Mach {r.mach:8.3f}: {r.kind:13s} T_ref {t}, {_fmt(r.frequency_hz, '.3f')} Hz")
+    return 0
+
+
+def cmd_margin(args: argparse.Namespace) -> int:
+    """Flutter margin M_flutter(T_ref)/M - 1 along a trajectory CSV."""
+    from .boundary import MACH_MAX, margin_csv
+
+    res = margin_csv(_cli_model(args), args.trajectory, args.out,
+                     mach_max=args.mach_max or MACH_MAX)
+    i = int(np.argmin(res.margin))
+    print(f"wrote {args.out}: {res.time_s.size} points, smallest margin {res.margin[i]:.4g} at "
+          f"t = {res.time_s[i]:g} s ({res.kind[i]})")
+    bad = np.flatnonzero(res.margin < 0)
+    print("unstable from t = %g s" % res.time_s[bad[0]] if bad.size else "stable along the trajectory")
+    return 0
+
+
+def cmd_loci(args: argparse.Namespace) -> int:
+    """Eigenvalue loci (Re and frequency of every root vs Mach) as CSV and PNG."""
+    from pathlib import Path
+
+    from .boundary import MACH_MAX, flutter_point, plate_loci
+    from .flutter import plot_loci
+
+    model = _cli_model(args)
+    alt = _altitude(args)
+    mach_max = args.mach_max or MACH_MAX
+    machs = np.linspace(args.mach_min, mach_max, args.n_mach)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for dt in args.delta_t or [0.0]:
+        lc = plate_loci(model, dt, machs, alt, n_branches=args.branches)
+        up = lc.upper_branches()
+        stem = out / f"loci_{model.config.name}_{dt:g}K"
+        header = ["mach"] + [f"re_{j + 1}_per_s" for j in range(up.size)] + \
+            [f"frequency_{j + 1}_hz" for j in range(up.size)]
+        data = np.column_stack([machs, lc.real[:, up], lc.frequency_hz[:, up]])
+        np.savetxt(stem.with_suffix(".csv"), data, delimiter=",", header=",".join(header),
+                   comments="", fmt="%.8g")
+        pt = flutter_point(model, dt, alt, mach_min=args.mach_min, mach_max=mach_max)
+        plot_loci(lc, stem.with_suffix(".png"), instability=pt.result,
+                  title=f"{model.config.name}: T_ref = {dt:g} K ({1.8 * dt:g} degF), {alt:.0f} m, "
+                        f"lowest {up.size} branches of {model.n}")
+        print(f"wrote {stem}.csv, {stem}.png ({pt.kind}"
+              + ("" if pt.mach is None else f" at Mach {pt.mach:.4f}, {pt.frequency_hz:.3f} Hz") + ")")
+    return 0
+
+
+def cmd_statespace(args: argparse.Namespace) -> int:
+    """Linearized state-space model at an operating point, saved as .npz."""
+    from .atmosphere import FlightCondition
+    from .statespace import linearize
+
+    if args.altitude is not None and (args.q_inf is not None or args.a_inf is not None):
+        raise ValueError("give either --altitude or --q-inf and --a-inf, not both")
+    if args.altitude is None and (args.q_inf is None) != (args.a_inf is None):
+        raise ValueError("--q-inf and --a-inf go together")
+    if args.q_inf is not None:
+        q, a = args.q_inf, args.a_inf
+    else:
+        fc = FlightCondition.at_altitude(args.mach, _altitude(args))
+        q, a = fc.q_inf, fc.a_inf
+    ss = linearize(_cli_model(args), args.mach, q, a, args.delta_t)
+    path = ss.save_npz(args.out)
+    g = float(ss.poles.real.max())
+    print(f"wrote {path}: {ss.A.shape[0]} states, inputs {', '.join(ss.input_names)}; "
+          f"outputs tip_displacement, Q[1..{(len(ss.output_names) - 3)}], lift, pivot_moment; "
+          f"Mach {args.mach:g}, q_inf {q:.6g} Pa, a_inf {a:.6g} m/s, T_ref {args.delta_t:g} K; "
+          f"max Re(pole) {g:.4g} 1/s ({'unstable' if g > 0 else 'stable'})")
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    """The thesis study: Table 3, Figs. 10-13 (CSV + PNG) and report.md."""
+    from .atmosphere import THESIS_ALTITUDE_M
+    from .studies import run_thesis_study
+
+    ctx = run_thesis_study(args.out, n_temps=args.n_temps,
+                           altitude_m=THESIS_ALTITUDE_M if args.altitude is None else args.altitude,
+                           n_modes=args.n_modes, progress=not args.no_progress)
+    n = sum(len(a.files) for a in ctx.artifacts)
+    print(f"wrote {n} files and {ctx.out / 'report.md'}")
+    return 0
+
+
+def _register_analysis(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("flutter", help="flutter Mach at constant altitude (p-method)")
+    _add_model_args(p)
+    p.add_argument("--delta-t", type=float, nargs="+", action="extend", metavar="KELVIN",
+                   help="T_ref [K], one or more (default 0)")
+    _add_flight_args(p)
+    p.add_argument("--json", action="store_true", help='print {"results": [...]}')
+    p.set_defaults(func=cmd_flutter)
+
+    p = sub.add_parser("critical", help="critical T_ref at a Mach and altitude")
+    _add_model_args(p)
+    p.add_argument("--mach", type=float, nargs="+", action="extend", required=True)
+    _add_flight_args(p, mach_max=False)
+    p.add_argument("--t-max", type=float, default=None, metavar="KELVIN",
+                   help="upper end of the T_ref search (default 1.5 x buckling T_ref)")
+    p.add_argument("--json", action="store_true", help='print {"results": [...]}')
+    p.set_defaults(func=cmd_critical)
+
+    p = sub.add_parser("margin", help="flutter margin along a trajectory CSV "
+                                      "(columns time_s, mach, altitude_m, delta_t_k)")
+    _add_model_args(p)
+    p.add_argument("trajectory", help="input CSV with a header row")
+    p.add_argument("--out", required=True, help="output CSV")
+    p.add_argument("--n-modes", type=int, default=None, help="retained cold modes (default 15)")
+    p.add_argument("--mach-max", type=float, default=None, metavar="M",
+                   help="upper end of the Mach search (default 100, at least 1.5 x the largest Mach)")
+    p.set_defaults(func=cmd_margin)
+
+    p = sub.add_parser("loci", help="eigenvalue loci against Mach (CSV + PNG)")
+    _add_model_args(p)
+    p.add_argument("--delta-t", type=float, nargs="+", action="extend", metavar="KELVIN",
+                   help="T_ref [K], one or more (default 0)")
+    _add_flight_args(p)
+    p.add_argument("--mach-min", type=float, default=2.0, help="lowest Mach (default 2)")
+    p.add_argument("--n-mach", type=int, default=200, help="Mach points (default 200)")
+    p.add_argument("--branches", type=int, default=6,
+                   help="keep the lowest-frequency root branches (default 6; 0 = all)")
+    p.add_argument("--out", default=".", help="output folder (default .)")
+    p.set_defaults(func=cmd_loci)
+
+    p = sub.add_parser("statespace", help="linear state-space model at an operating point (.npz)")
+    _add_model_args(p)
+    p.add_argument("--mach", type=float, required=True)
+    p.add_argument("--q-inf", type=float, default=None, metavar="PA", help="dynamic pressure [Pa]")
+    p.add_argument("--a-inf", type=float, default=None, metavar="MS", help="speed of sound [m/s]")
+    p.add_argument("--delta-t", type=float, default=0.0, metavar="KELVIN", help="T_ref [K] (default 0)")
+    _add_flight_args(p, mach_max=False)
+    p.add_argument("--out", required=True, help="output file (.npz)")
+    p.set_defaults(func=cmd_statespace)
+
+    p = sub.add_parser("study", help="reproduce the thesis studies")
+    p.add_argument("name", choices=["thesis"], help="study (thesis: Table 3, Figs. 10-13)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--n-temps", type=int, default=31, help="temperatures over 0-300 degF (default 31)")
+    p.add_argument("--altitude", type=float, default=None, metavar="METRES",
+                   help="altitude [m] (default 85,000 ft)")
+    p.add_argument("--n-modes", type=int, default=None, help="retained cold modes (default 15)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_study)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hsvcs", description="Aerothermoelastic model of a hypersonic control surface")
@@ -92,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Other modules add sub-commands here: each entry is register(subparsers).
-_EXTENSIONS: list[Callable[[argparse._SubParsersAction], None]] = []
+_EXTENSIONS: list[Callable[[argparse._SubParsersAction], None]] = [_register_analysis]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -74,13 +74,37 @@ def plot_frequencies(temps_k: np.ndarray, freqs_hz: np.ndarray, labels: Sequence
         for k in range(freqs_hz.shape[2]):
             ax.plot(temps_k * K_TO_DEGF, freqs_hz[i, :, k], color=f"C{i}",
                     ls=["-", "--", ":", "-."][k % 4], label=f"{label}, mode {k + 1}")
-    ax.set_xlabel("Change in temperature T_ref [degF]")
-    ax.set_ylabel("Frequency [Hz]")
+    return _save_temperature_plot(fig, ax, path, title, "Change in temperature T_ref [degF]",
+                                  "Frequency [Hz]", legend_size=7)
+
+
+def _save_temperature_plot(fig, ax, path: str | Path, title: str, xlabel: str, ylabel: str,
+                           legend_size: int = 8) -> Path:
+    """Labels, grid, legend and title of a degF-axis plot; save it as PNG and close it."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=legend_size)
     ax.set_title(title, fontsize=9)
     path = Path(path)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_flutter_mach(temps_k: np.ndarray, curves: Sequence[tuple[str, np.ndarray]],
+                      path: str | Path, title: str = "",
+                      reference: Sequence[tuple[str, np.ndarray]] = ()) -> Path:
+    """Flutter Mach against T_ref [K], axis in degF like the thesis (Figs. 12-13).
+
+    ``curves``: (label, Mach per temperature; NaN where buckled/stable) drawn
+    solid; ``reference`` curves are drawn thin and dashed."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for i, (label, mach) in enumerate(curves):
+        ax.plot(temps_k * K_TO_DEGF, mach, color=f"C{i}", marker="o", ms=3, lw=1.4, label=label)
+    for label, mach in reference:
+        ax.plot(temps_k * K_TO_DEGF, mach, color="0.5", ls="--", lw=1.0, label=label)
+    ax.set_xlim(temps_k[0] * K_TO_DEGF, temps_k[-1] * K_TO_DEGF)
+    return _save_temperature_plot(fig, ax, path, title, "Temperature increase T_ref [degF]",
+                                  "Flutter Mach number")

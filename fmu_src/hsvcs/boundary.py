@@ -1,0 +1,443 @@
+"""Flutter boundary of a plate model at constant altitude (SPEC sections 6-7).
+
+Glue between :class:`hsvcs.system.ReducedModel` and the generic p-method of
+:mod:`hsvcs.flutter`:
+
+* :class:`PlateFlutterSystem` -- the plate at a fixed altitude and T_ref as a
+  ``StateSpaceFamily`` A(M) (``q = gamma p_inf M^2 / 2``, ``U = M a_inf``).
+* :func:`flutter_point` / :func:`flutter_boundary` -- lowest instability Mach
+  for one or many T_ref [K] (the Mach x temperature grid is one stacked eig
+  call), with its frequency [Hz], the participating modes and a resolution
+  check (SPEC section 6).
+* :func:`critical_delta_t` -- the reverse question: the lowest T_ref [K] at
+  which the plate goes unstable at a given Mach and altitude.
+* :func:`trajectory_margin` / :func:`margin_csv` -- the flutter margin
+  ``M_flutter(T_ref, altitude) / M - 1`` along a trajectory (CSV in, CSV out).
+* :func:`plate_loci` -- eigenvalue loci against Mach.
+
+Eigenvalues lambda = g + i omega [1/s]; unstable when g > 0. Modes are numbered
+from 1 in messages and from 0 in arrays (participation index = cold mode index).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from .flutter import (DEFAULT_TOL, CriticalParameterResult, InstabilityResult, Loci,
+                      critical_parameter, find_instability, loci)
+from .system import ReducedModel
+
+__all__ = [
+    "MACH_MIN", "MACH_MAX", "PoorlyResolvedInstabilityWarning", "PlateFlutterSystem",
+    "FlutterPoint", "FlutterBoundary", "flutter_point", "flutter_boundary", "CriticalTemperature",
+    "critical_delta_t", "TRAJECTORY_COLUMNS", "TrajectoryMargin", "trajectory_margin",
+    "read_trajectory", "margin_csv", "plate_loci", "resolved_modes",
+]
+
+MACH_MIN = 2.0
+"""Default lower end of the Mach search (piston theory is valid from about M = 2-3)."""
+MACH_MAX = 100.0
+"""Default upper end of the Mach search; no instability below it is reported as "stable"."""
+N_GRID = 64
+"""Default number of Mach grid points (bracketing grid of the p-method)."""
+
+
+class PoorlyResolvedInstabilityWarning(UserWarning):
+    """The critical eigenvector is dominated by poorly resolved (top) modes of the Ritz basis."""
+
+
+def _chunks(n: int, size: int) -> Iterable[slice]:
+    for i in range(0, n, size):
+        yield slice(i, min(n, i + size))
+
+
+@dataclass(frozen=True)
+class PlateFlutterSystem:
+    """A reduced plate at fixed altitude [m] and T_ref [K] as a StateSpaceFamily A(M).
+
+    ``p_inf`` [Pa] and ``a_inf`` [m/s] come from the standard atmosphere unless
+    given; ``q_inf = gamma p_inf M^2 / 2`` [Pa] at every Mach.
+    """
+
+    model: ReducedModel
+    delta_t: float
+    altitude_m: float = THESIS_ALTITUDE_M
+    p_inf: float | None = None
+    a_inf: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.p_inf is None or self.a_inf is None:
+            p, _, a, _ = standard_atmosphere(float(self.altitude_m))
+            object.__setattr__(self, "p_inf", p if self.p_inf is None else float(self.p_inf))
+            object.__setattr__(self, "a_inf", a if self.a_inf is None else float(self.a_inf))
+
+    @property
+    def n_dof(self) -> int:
+        return self.model.n
+
+    @property
+    def gamma(self) -> float:
+        return self.model.config.discretization.gamma
+
+    def q_inf(self, machs: np.ndarray | float) -> np.ndarray:
+        """Dynamic pressure gamma p_inf M^2 / 2 [Pa]."""
+        return 0.5 * self.gamma * self.p_inf * np.asarray(machs, dtype=float) ** 2
+
+    def state_matrices(self, machs: np.ndarray) -> np.ndarray:
+        """A(M) for each Mach, (nM, 2n, 2n)."""
+        machs = np.atleast_1d(np.asarray(machs, dtype=float))
+        return self.model.state_matrix(machs, self.q_inf(machs), self.a_inf, self.delta_t)
+
+    def no_flow_matrix(self) -> np.ndarray:
+        """The heated plate without aerodynamics (q_inf = 0), (2n, 2n)."""
+        return self.model.state_matrix(1.0, 0.0, self.a_inf, self.delta_t)
+
+
+def resolved_modes(model: ReducedModel) -> int:
+    """Number of leading cold modes counted as well resolved: the lower half of
+    the Ritz spectrum (``n_ritz // 2``; 12 of 25 for N = 5)."""
+    return model.surface.ritz.n // 2
+
+
+def _resolution(model: ReducedModel, participation: np.ndarray | None) -> float:
+    """Share of the critical eigenvector's participation in the poorly resolved modes."""
+    if participation is None:
+        return 0.0
+    return float(np.sum(participation[resolved_modes(model):]))
+
+
+@dataclass(frozen=True)
+class FlutterPoint:
+    """Stability of the plate at one T_ref [K] and altitude [m] over Mach.
+
+    kind : "flutter" | "divergence" | "buckled" (unstable without flow) | "stable"
+        (no instability in [mach_min, mach_max]).
+    mach : critical Mach (None for buckled / stable).
+    frequency_hz : |Im lambda| / 2 pi of the critical root [Hz].
+    dominant_modes : cold modes (0-based) with participation >= 5 %, largest first.
+    unresolved_share : participation of the modes above ``resolved_modes(model)``;
+        ``well_resolved`` is False when it exceeds 1/2 (a likely spurious root).
+    """
+
+    delta_t_k: float
+    altitude_m: float
+    result: InstabilityResult
+    unresolved_share: float = 0.0
+
+    @property
+    def kind(self) -> str:
+        return self.result.kind
+
+    @property
+    def mach(self) -> float | None:
+        return self.result.mach
+
+    @property
+    def frequency_hz(self) -> float | None:
+        return self.result.frequency_hz
+
+    @property
+    def participation(self) -> np.ndarray | None:
+        return self.result.participation
+
+    @property
+    def dominant_modes(self) -> list[int]:
+        return self.result.dominant_modes()
+
+    @property
+    def well_resolved(self) -> bool:
+        return self.unresolved_share <= 0.5
+
+    def as_dict(self) -> dict:
+        """JSON-ready: delta_t_k, kind, mach, frequency_hz, altitude_m,
+        dominant_modes (1-based), well_resolved."""
+        return {"delta_t_k": self.delta_t_k, "kind": self.kind, "mach": self.mach,
+                "frequency_hz": self.frequency_hz, "altitude_m": self.altitude_m,
+                "dominant_modes": [k + 1 for k in self.dominant_modes],
+                "well_resolved": self.well_resolved}
+
+
+@dataclass(frozen=True)
+class FlutterBoundary:
+    """Flutter points over many (T_ref, altitude) pairs, with array views."""
+
+    points: tuple[FlutterPoint, ...]
+    model_name: str = ""
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __getitem__(self, i: int) -> FlutterPoint:
+        return self.points[i]
+
+    @property
+    def delta_t_k(self) -> np.ndarray:
+        return np.array([p.delta_t_k for p in self.points])
+
+    @property
+    def mach(self) -> np.ndarray:
+        """Critical Mach, NaN where buckled or stable."""
+        return np.array([np.nan if p.mach is None else p.mach for p in self.points])
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.array([np.nan if p.frequency_hz is None else p.frequency_hz for p in self.points])
+
+    @property
+    def kind(self) -> list[str]:
+        return [p.kind for p in self.points]
+
+
+def _check_resolution(model: ReducedModel, point: FlutterPoint) -> None:
+    if point.kind in ("flutter", "divergence") and not point.well_resolved:
+        top = ", ".join(str(k + 1) for k in point.dominant_modes)
+        warnings.warn(
+            f"{model.config.name}: {point.kind} at M = {point.mach:.4g}, "
+            f"{point.frequency_hz:.4g} Hz, T_ref = {point.delta_t_k:g} K is dominated by "
+            f"poorly resolved modes ({top} of {model.n}; {100 * point.unresolved_share:.0f} % "
+            f"of the participation above mode {resolved_modes(model)}): likely spurious "
+            "(SPEC section 6). Keep fewer modes (n_modes) or raise the Ritz terms.",
+            PoorlyResolvedInstabilityWarning, stacklevel=3)
+
+
+def flutter_boundary(model: ReducedModel, delta_t: float | Sequence[float] | np.ndarray,
+                     altitude_m: float | Sequence[float] | np.ndarray = THESIS_ALTITUDE_M,
+                     mach_min: float = MACH_MIN, mach_max: float = MACH_MAX,
+                     n_grid: int = N_GRID, rtol: float = 1e-4, tol: float = DEFAULT_TOL,
+                     block: int = 8, chunk: int = 32,
+                     workers: int | None = None) -> FlutterBoundary:
+    """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
+
+    The p-method grid ``linspace(mach_min, mach_max, n_grid)`` is evaluated
+    for all conditions at once, ``block`` Mach points at a time (stacked eig
+    calls over conditions x Mach, in chunks of ``chunk`` conditions shared by
+    ``workers`` threads, default all CPUs); a condition leaves the march at
+    its first unstable grid point, so the result equals the generic search on
+    the same grid. Each first crossing is then refined by :func:`hsvcs.flutter.find_instability`
+    on its bracket (brentq to ``rtol`` relative). Conditions already unstable
+    at ``mach_min`` go through the full generic search (no-flow limit,
+    geometric grid below ``mach_min``). Emits
+    :class:`PoorlyResolvedInstabilityWarning` for instabilities dominated by
+    the top modes of the basis.
+    """
+    T, alt = np.broadcast_arrays(np.atleast_1d(np.asarray(delta_t, dtype=float)),
+                                 np.atleast_1d(np.asarray(altitude_m, dtype=float)))
+    T, alt = T.ravel(), alt.ravel()
+    if not (math.isfinite(mach_min) and math.isfinite(mach_max) and 0 < mach_min < mach_max):
+        raise ValueError(f"need 0 < mach_min < mach_max (finite), got {mach_min!r}, {mach_max!r}")
+    machs = np.linspace(mach_min, mach_max, int(n_grid))
+    gamma = model.config.discretization.gamma
+    p, _, a, _ = standard_atmosphere(alt)
+    workers = max(1, min(workers or os.cpu_count() or 1, T.size))
+
+    def growth(A: np.ndarray) -> np.ndarray:  # max Re - tol max|lambda| (flutter.py convention)
+        lam = np.linalg.eigvals(A)
+        return lam.real.max(-1) - tol * np.abs(lam).max(-1)
+
+    h0 = growth(model.state_matrix(1.0, 0.0, a, T))  # no flow
+    h = np.full((T.size, machs.size), np.nan)  # NaN: beyond the first crossing, not evaluated
+    active = np.flatnonzero(h0 <= 0.0)
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+    try:  # march up the Mach grid in blocks; a condition drops out at its first crossing
+        for b in _chunks(machs.size, block):
+            if active.size == 0:
+                break
+            mb = machs[b]
+
+            def fill(idx: np.ndarray) -> None:
+                q = 0.5 * gamma * p[idx, None] * mb**2
+                h[idx, b] = growth(model.state_matrix(mb, q, a[idx, None], T[idx, None]))
+
+            size = max(1, min(chunk, -(-active.size // workers)))
+            parts = [active[c] for c in _chunks(active.size, size)]
+            # LAPACK releases the GIL: the stacked eig calls of the parts run in parallel
+            list(pool.map(fill, parts)) if pool else [fill(x) for x in parts]
+            active = active[~np.any(h[active, b] > 0.0, axis=1)]
+    finally:
+        if pool:
+            pool.shutdown()
+    points = []
+    for i in range(T.size):
+        system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
+        done = ~np.isnan(h[i])
+        unstable = h[i] > 0.0
+        if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
+            res = find_instability(system, mach_min, mach_max, n_grid, rtol, tol)
+        elif not unstable.any():
+            res = InstabilityResult("stable", None, None, rtol=rtol, n_eig=machs.size + 1,
+                                    grid_machs=machs, grid_growth=h[i])
+        else:
+            k = int(np.argmax(unstable))
+            res = find_instability(system, machs[k - 1], machs[k], 2, rtol, tol)
+            res = replace(res, grid_machs=machs[done], grid_growth=h[i, done],
+                          n_eig=res.n_eig + int(done.sum()) - 1)
+        pt = FlutterPoint(float(T[i]), float(alt[i]), res, _resolution(model, res.participation))
+        _check_resolution(model, pt)
+        points.append(pt)
+    return FlutterBoundary(tuple(points), model.config.name)
+
+
+def flutter_point(model: ReducedModel, delta_t: float, altitude_m: float = THESIS_ALTITUDE_M,
+                  **kwargs) -> FlutterPoint:
+    """:func:`flutter_boundary` at a single T_ref [K] and altitude [m]."""
+    return flutter_boundary(model, delta_t, altitude_m, **kwargs)[0]
+
+
+@dataclass(frozen=True)
+class CriticalTemperature:
+    """Lowest T_ref [K] at which the plate goes unstable at a fixed Mach and altitude.
+
+    kind : "flutter" | "divergence" (crossing at ``delta_t_k``), "unstable_cold"
+        (already unstable at T_ref = t_min), "stable" (stable up to ``t_max``).
+    """
+
+    mach: float
+    altitude_m: float
+    kind: str
+    delta_t_k: float | None
+    frequency_hz: float | None
+    t_max: float
+    result: CriticalParameterResult = field(repr=False)
+
+    def as_dict(self) -> dict:
+        return {"mach": self.mach, "altitude_m": self.altitude_m, "kind": self.kind,
+                "delta_t_k": self.delta_t_k, "frequency_hz": self.frequency_hz, "t_max_k": self.t_max}
+
+
+def critical_delta_t(model: ReducedModel, mach: float, altitude_m: float = THESIS_ALTITUDE_M,
+                     t_min: float = 0.0, t_max: float | None = None, n_grid: int = 41,
+                     rtol: float = 1e-4, tol: float = DEFAULT_TOL) -> CriticalTemperature:
+    """Critical T_ref [K] at Mach ``mach`` and altitude [m] (SPEC section 7 reversed).
+
+    Brackets on ``linspace(t_min, t_max, n_grid)`` and refines with brentq
+    (:func:`hsvcs.flutter.critical_parameter`). ``t_max`` defaults to 1.5 x
+    the model's buckling T_ref (500 K when the profile cannot buckle it).
+    """
+    if t_max is None:
+        tb = model.buckling_delta_t
+        t_max = 500.0 if tb is None else 1.5 * tb
+    system = PlateFlutterSystem(model, 0.0, altitude_m)
+    q, a = float(system.q_inf(mach)), system.a_inf
+    res = critical_parameter(lambda T: model.state_matrix(mach, q, a, T),
+                             t_min, t_max, n_grid, rtol, tol, n_dof=model.n)
+    kind = {"unstable_at_min": "unstable_cold"}.get(res.kind, res.kind)
+    return CriticalTemperature(float(mach), float(altitude_m), kind, res.value, res.frequency_hz,
+                               float(t_max), res)
+
+
+TRAJECTORY_COLUMNS = ("time_s", "mach", "altitude_m", "delta_t_k")
+"""Required columns of a trajectory CSV (extra columns are ignored)."""
+
+
+@dataclass(frozen=True)
+class TrajectoryMargin:
+    """Flutter margin along a trajectory; arrays of the trajectory's length.
+
+    mach_flutter : M_flutter(T_ref, altitude) [-]; 0 where buckled (unstable at
+        any Mach), NaN where stable up to the search's mach_max.
+    margin : M_flutter / M - 1 [-]; negative = unstable at the flight point;
+        -1 where buckled, +inf where stable up to mach_max.
+    """
+
+    time_s: np.ndarray
+    mach: np.ndarray
+    altitude_m: np.ndarray
+    delta_t_k: np.ndarray
+    kind: list[str]
+    mach_flutter: np.ndarray
+    frequency_hz: np.ndarray
+    margin: np.ndarray
+    mach_max: float
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Columns time_s, mach, altitude_m, delta_t_k, delta_t_degf, kind,
+        mach_flutter, frequency_hz, margin (``nan`` / ``inf`` as text)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow([*TRAJECTORY_COLUMNS, "delta_t_degf", "kind", "mach_flutter",
+                        "frequency_hz", "margin"])
+            for i in range(self.time_s.size):
+                w.writerow([f"{self.time_s[i]:.10g}", f"{self.mach[i]:.10g}",
+                            f"{self.altitude_m[i]:.10g}", f"{self.delta_t_k[i]:.10g}",
+                            f"{1.8 * self.delta_t_k[i]:.10g}", self.kind[i],
+                            f"{self.mach_flutter[i]:.8g}", f"{self.frequency_hz[i]:.8g}",
+                            f"{self.margin[i]:.8g}"])
+        return path
+
+
+def trajectory_margin(model: ReducedModel, time_s: np.ndarray, mach: np.ndarray,
+                      altitude_m: np.ndarray, delta_t_k: np.ndarray, mach_max: float = MACH_MAX,
+                      **kwargs) -> TrajectoryMargin:
+    """Flutter margin ``M_flutter(T_ref, altitude) / M - 1`` at every trajectory point.
+
+    Repeated (T_ref, altitude) pairs are solved once. The Mach search runs to
+    at least 1.5 x the largest flight Mach, so a point flown above ``mach_max``
+    cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`.
+    """
+    t, M, h, T = (np.asarray(v, dtype=float).ravel() for v in (time_s, mach, altitude_m, delta_t_k))
+    if not (t.size == M.size == h.size == T.size):
+        raise ValueError("time_s, mach, altitude_m and delta_t_k must have the same length")
+    if t.size == 0:
+        raise ValueError("the trajectory is empty")
+    if not np.all(np.isfinite(M) & (M > 0)):
+        raise ValueError("trajectory Mach numbers must be finite and > 0")
+    mach_max = max(float(mach_max), 1.5 * float(M.max()))
+    pairs, inverse = np.unique(np.column_stack([T, h]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    fb = flutter_boundary(model, pairs[:, 0], pairs[:, 1], mach_max=mach_max, **kwargs)
+    kinds = [fb[j].kind for j in inverse]
+    mf = fb.mach[inverse]
+    mf[np.array([k == "buckled" for k in kinds])] = 0.0
+    margin = np.where(np.isnan(mf), np.inf, mf / M - 1.0)
+    return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max)
+
+
+def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
+    """Read the columns TRAJECTORY_COLUMNS of a CSV with a header row (SI units)."""
+    path = Path(path)
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ValueError(f"{path}: no data rows")
+    missing = [c for c in TRAJECTORY_COLUMNS if c not in rows[0]]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; "
+                         f"required: {', '.join(TRAJECTORY_COLUMNS)}")
+    try:
+        return {c: np.array([float(r[c]) for r in rows]) for c in TRAJECTORY_COLUMNS}
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: non-numeric value in a required column ({exc})") from None
+
+
+def margin_csv(model: ReducedModel, trajectory_path: str | Path, out_path: str | Path,
+               **kwargs) -> TrajectoryMargin:
+    """Trajectory CSV in (TRAJECTORY_COLUMNS), margin CSV out; returns the margin."""
+    tr = read_trajectory(trajectory_path)
+    res = trajectory_margin(model, *(tr[c] for c in TRAJECTORY_COLUMNS), **kwargs)
+    res.write_csv(out_path)
+    return res
+
+
+def plate_loci(model: ReducedModel, delta_t: float, machs: np.ndarray,
+               altitude_m: float = THESIS_ALTITUDE_M, n_branches: int | None = None) -> Loci:
+    """Eigenvalue loci (all roots, tracked) against Mach at T_ref [K] and altitude [m].
+
+    ``n_branches``: keep only the root branches with the lowest mean frequency
+    (both members of each conjugate pair, so 2 n_branches columns).
+    """
+    lc = loci(PlateFlutterSystem(model, delta_t, altitude_m), machs)
+    if n_branches is None or 2 * n_branches >= lc.eigenvalues.shape[1]:
+        return lc
+    order = np.argsort(np.abs(lc.eigenvalues.imag).mean(axis=0), kind="stable")
+    return Loci(lc.machs, lc.eigenvalues[:, np.sort(order[:2 * n_branches])])

@@ -1,0 +1,338 @@
+"""The thesis study with one command: Table 3 and Figs. 10-13 as CSV + PNG, and a report.
+
+``run_thesis_study(out)`` (CLI ``hsvcs study thesis --out DIR``) runs every
+function of :func:`study_figures` in order; each writes its files into
+``ctx.out`` and returns an :class:`Artifact` that ``report.md`` lists.
+
+Fig. 15 hook: the time response joins the study when a module
+``hsvcs.fig15`` exists with ``def figure(ctx: StudyContext) -> Artifact``
+(it is appended after Fig. 13; an import error inside it is not hidden).
+
+Temperatures are T_ref [K] inside; the CSVs carry a degF column and the plots
+a degF axis (0-300 degF = 0-166.67 K, like the thesis).
+"""
+from __future__ import annotations
+
+import csv
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .atmosphere import FT_TO_M, THESIS_ALTITUDE_M
+from .boundary import FlutterBoundary, flutter_boundary, flutter_point
+from .config import SurfaceConfig
+from .plots import K_TO_DEGF, plot_flutter_mach, plot_frequencies
+from .system import ReducedModel, load_model
+
+__all__ = ["THESIS_GEOMETRIES", "THESIS_TABLE3", "THESIS_T_MAX_K", "thesis_config", "Artifact",
+           "StudyContext", "FigureFn", "FIGURES", "study_figures", "run_thesis_study"]
+
+THESIS_T_MAX_K = 300.0 / K_TO_DEGF
+"""Top of the thesis' temperature axes, 300 degF of T_ref = 166.67 K."""
+
+THESIS_GEOMETRIES: dict[str, tuple[str, dict[str, float]]] = {
+    "square": ("r = 1, theta = 0", {}),
+    "taper_085": ("r = 0.85, theta = 0", {"taper": 0.85}),
+    "taper_075": ("r = 0.75, theta = 0", {"taper": 0.75}),
+    # SPEC section 1: thesis theta enters as a quarter-chord sweep Lambda = -theta
+    "taper_075_sweep_5": ("r = 0.75, theta = 5 deg", {"taper": 0.75, "sweep": -math.radians(5.0)}),
+    "validation_r050_sweep_10": ("r = 0.5, theta = 10 deg",
+                                 {"taper": 0.5, "sweep": -math.radians(10.0)}),
+}
+"""name -> (thesis label, overrides of the default Table 1 surface); the same
+plates as ``models/<name>.toml`` (tested)."""
+
+THESIS_TABLE3: dict[str, tuple[float, ...]] = {
+    "square_model": (14.28, 34.62, 87.10, 112.63, 127.01),
+    "square_nastran": (14.23, 34.21, 86.48, 110.60, 124.60),
+    "r050_model": (16.80, 56.46, 92.11, 161.39, 227.15),
+    "r050_nastran": (16.57, 57.00, 91.45, 157.70, 238.20),
+}
+"""Thesis Table 3 (SPEC section 9), natural frequencies [Hz] of modes 1-5."""
+
+THESIS_FLUTTER_RANGE = (5.0, 45.0)
+"""Flutter Mach range of the thesis' Figs. 12-13 over 0-300 degF (cold plates near 40)."""
+
+
+def thesis_config(name: str, **overrides) -> SurfaceConfig:
+    """Configuration of a thesis geometry (:data:`THESIS_GEOMETRIES`) with overrides."""
+    if name not in THESIS_GEOMETRIES:
+        raise ValueError(f"unknown thesis geometry '{name}'; allowed: {', '.join(THESIS_GEOMETRIES)}")
+    geo = THESIS_GEOMETRIES[name][1]
+    return replace(SurfaceConfig(), name=name).with_overrides(**{**geo, **overrides})
+
+
+@dataclass(frozen=True)
+class Artifact:
+    """What one study step wrote: a title, its files and markdown lines for the report."""
+
+    title: str
+    files: tuple[Path, ...]
+    description: tuple[str, ...] = ()
+
+
+@dataclass
+class StudyContext:
+    """Shared state of a study run: output folder, temperatures [K], altitude [m],
+    retained modes (None = config default) and caches of models and boundaries."""
+
+    out: Path
+    temps_k: np.ndarray
+    altitude_m: float = THESIS_ALTITUDE_M
+    n_modes: int | None = None
+    artifacts: list[Artifact] = field(default_factory=list)
+    _models: dict[tuple[str, int | None], ReducedModel] = field(default_factory=dict, repr=False)
+    _boundaries: dict[str, FlutterBoundary] = field(default_factory=dict, repr=False)
+
+    def model(self, name: str, n_modes: int | None = None) -> ReducedModel:
+        """Reduced model of a thesis geometry (``n_modes``: None = the study's, 0 = full Ritz)."""
+        n = self.n_modes if n_modes is None else n_modes
+        key = (name, n)
+        if key not in self._models:
+            self._models[key] = load_model(thesis_config(name), n_modes=n)
+        return self._models[key]
+
+    def boundary(self, name: str) -> FlutterBoundary:
+        """Flutter boundary of a geometry over ``temps_k`` at the study altitude (cached)."""
+        if name not in self._boundaries:
+            self._boundaries[name] = flutter_boundary(self.model(name), self.temps_k, self.altitude_m)
+        return self._boundaries[name]
+
+    def path(self, filename: str) -> Path:
+        return self.out / filename
+
+
+FigureFn = Callable[[StudyContext], Artifact]
+
+
+def _write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> Path:
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([f"{v:.8g}" if isinstance(v, (float, np.floating)) else v for v in r])
+    return path
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence]) -> list[str]:
+    fmt = lambda v: f"{v:.4g}" if isinstance(v, (float, np.floating)) else str(v)  # noqa: E731
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+            *("| " + " | ".join(fmt(v) for v in r) + " |" for r in rows)]
+
+
+def table3(ctx: StudyContext) -> Artifact:
+    """Thesis Table 3: cold natural frequencies, full 25-term Ritz basis, vs the thesis."""
+    f_sq = ctx.model("square", 0).frequencies_hz(0.0)[:5]
+    f_r5 = ctx.model("validation_r050_sweep_10", 0).frequencies_hz(0.0)[:5]
+    n_conv = 8  # a converged reference basis (N = N_F = 8, 64 terms)
+    f_sq8, f_r58 = (load_model(thesis_config(n, terms=n_conv, stress_terms=n_conv), n_modes=0)
+                    .frequencies_hz(0.0)[:5] for n in ("square", "validation_r050_sweep_10"))
+    t = THESIS_TABLE3
+    rows = []
+    for k in range(5):
+        rows.append([k + 1, f_sq[k], f_sq8[k], t["square_model"][k], t["square_nastran"][k],
+                     100 * (f_sq[k] / t["square_nastran"][k] - 1), f_r5[k], f_r58[k],
+                     t["r050_model"][k], t["r050_nastran"][k],
+                     100 * (f_r5[k] / t["r050_nastran"][k] - 1)])
+    header = ["mode", "square_hsvcs_hz", f"square_hsvcs_n{n_conv}_hz", "square_thesis_model_hz",
+              "square_nastran_hz", "square_vs_nastran_pct", "r050_sweep10_hsvcs_hz",
+              f"r050_sweep10_hsvcs_n{n_conv}_hz", "r050_sweep10_thesis_model_hz",
+              "r050_sweep10_nastran_hz", "r050_sweep10_vs_nastran_pct"]
+    path = _write_csv(ctx.path("table3_frequencies.csv"), header, rows)
+    sq = ctx.model("square", 0).surface
+    worst = max(abs(r[5]) for r in rows), max(abs(r[10]) for r in rows)
+    desc = ("Cold natural frequencies [Hz], full 25-term Ritz basis (n_modes = 0; "
+            f"columns 'N = {n_conv}': a converged {n_conv * n_conv}-term basis), beside thesis "
+            "Table 3 (SPEC section 9). Largest difference of the 25-term model to NASTRAN: "
+            f"square {worst[0]:.2f} %, r = 0.5 / theta = 10 deg {worst[1]:.2f} %. "
+            f"Square plate mass {sq.mass_kg:.1f} kg (thesis 382 kg), area {sq.area_m2:.3f} m^2 "
+            "(thesis 9.92 m^2).",
+            "", *_md_table(["mode", "square", f"N = {n_conv}", "thesis model", "NASTRAN", "diff %",
+                            "r=0.5 10deg", f"N = {n_conv}", "thesis model", "NASTRAN", "diff %"],
+                           rows))
+    return Artifact("Table 3 - natural frequencies", (path,), desc)
+
+
+def _frequency_figure(ctx: StudyContext, name: str, fig: str, title: str) -> Artifact:
+    m = ctx.model(name, 0)
+    f = np.array([m.frequencies_hz(t)[:5] for t in ctx.temps_k])
+    rows = [[t, t * K_TO_DEGF, *fr] for t, fr in zip(ctx.temps_k, f)]
+    csv_path = _write_csv(ctx.path(f"{fig}_frequencies_{name}.csv"),
+                          ["delta_t_k", "delta_t_degf", *(f"f{k}_hz" for k in range(1, 6))], rows)
+    label = THESIS_GEOMETRIES[name][0]
+    png = plot_frequencies(ctx.temps_k, f[None], [label], ctx.path(f"{fig}_frequencies_{name}.png"),
+                           f"{title}\n{label}: full Ritz basis, edge profile tau = 1.35 (2 eta - 1)^2")
+    gap0, gap1 = f[0, 1] - f[0, 0], f[-1, 1] - f[-1, 0]
+    desc = (f"Natural frequencies of modes 1-5 [Hz] of the heated plate in vacuum ({label}), "
+            f"full Ritz basis. Mode 1-2 gap {gap0:.2f} Hz cold, {gap1:.2f} Hz at "
+            f"{ctx.temps_k[-1] * K_TO_DEGF:.0f} degF; buckling T_ref "
+            f"{m.buckling_delta_t:.1f} K ({m.buckling_delta_t * K_TO_DEGF:.0f} degF).",)
+    return Artifact(f"{title} ({label})", (csv_path, png), desc)
+
+
+def fig10(ctx: StudyContext) -> Artifact:
+    """Fig. 10: frequencies of the square plate against T_ref."""
+    return _frequency_figure(ctx, "square", "fig10", "Fig. 10 - natural frequencies, square plate")
+
+
+def fig11(ctx: StudyContext) -> Artifact:
+    """Fig. 11: frequencies of the tapered swept plate against T_ref."""
+    return _frequency_figure(ctx, "taper_075_sweep_5", "fig11",
+                             "Fig. 11 - natural frequencies, tapered swept plate")
+
+
+def _flutter_figure(ctx: StudyContext, names: Sequence[str], fig: str, title: str,
+                    reference: Sequence[str] = ()) -> Artifact:
+    header, cols = ["delta_t_k", "delta_t_degf"], [ctx.temps_k, ctx.temps_k * K_TO_DEGF]
+    for name in (*names, *reference):
+        b = ctx.boundary(name)
+        header += [f"mach_{name}", f"frequency_hz_{name}", f"kind_{name}"]
+        cols += [b.mach, b.frequency_hz, b.kind]
+    csv_path = _write_csv(ctx.path(f"{fig}_flutter_mach.csv"), header, list(zip(*cols)))
+    lab = lambda n: THESIS_GEOMETRIES[n][0]  # noqa: E731
+    png = plot_flutter_mach(
+        ctx.temps_k, [(lab(n), ctx.boundary(n).mach) for n in names], ctx.path(f"{fig}_flutter_mach.png"),
+        f"{title}\n{ctx.altitude_m / FT_TO_M:,.0f} ft, piston order 2, n_modes = "
+        f"{ctx.model(names[0]).n}, tau = 1.35 (2 eta - 1)^2",
+        [(lab(n) + " (reference)", ctx.boundary(n).mach) for n in reference])
+    rows = [[lab(n), ctx.boundary(n).mach[0], ctx.boundary(n).mach[-1],
+             ", ".join(sorted(set(ctx.boundary(n).kind)))] for n in (*names, *reference)]
+    desc = ("Flutter Mach against T_ref at constant altitude (p-method, rtol 1e-4).", "",
+            *_md_table(["plate", "M_f cold", f"M_f at {ctx.temps_k[-1] * K_TO_DEGF:.0f} degF", "kinds"],
+                       rows))
+    return Artifact(title, (csv_path, png), desc)
+
+
+def fig12(ctx: StudyContext) -> Artifact:
+    """Fig. 12: flutter Mach against T_ref for r = 1, 0.85, 0.75."""
+    return _flutter_figure(ctx, ("square", "taper_085", "taper_075"), "fig12",
+                           "Fig. 12 - flutter Mach vs temperature, taper ratios")
+
+
+def fig13(ctx: StudyContext) -> Artifact:
+    """Fig. 13: the effect of sweep (the thesis' three curves; r = 0.75 unswept as reference)."""
+    return _flutter_figure(ctx, ("square", "taper_085", "taper_075_sweep_5"), "fig13",
+                           "Fig. 13 - effect of sweep on flutter Mach", reference=("taper_075",))
+
+
+def comparison(ctx: StudyContext) -> Artifact:
+    """Square plate's flutter Mach at 0 and 300 degF against the thesis, the altitude that
+    brings the cold plate to Mach 40 (reported, not tuned to), the sweep crossover
+    and the modal convergence."""
+    sq = ctx.model("square")
+    t_hot = THESIS_T_MAX_K
+    m0, m1 = (flutter_point(sq, t, ctx.altitude_m).mach for t in (0.0, t_hot))
+    h40 = brentq(lambda h: flutter_point(sq, 0.0, h).mach - 40.0, 15e3, ctx.altitude_m + 5e3,
+                 xtol=1.0)
+    m1_40 = flutter_point(sq, t_hot, h40).mach
+    # swept vs unswept r = 0.75: where the swept plate's flutter Mach overtakes
+    d = ctx.boundary("taper_075_sweep_5").mach - ctx.boundary("taper_075").mach
+    k = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0))
+    t_x = (float(np.interp(0.0, d[k[0]:k[0] + 2], ctx.temps_k[k[0]:k[0] + 2])) if k.size else math.nan)
+    conv = []
+    for t in (0.0, 150.0):
+        full = flutter_point(ctx.model("square", 0), t, ctx.altitude_m).mach
+        red = flutter_point(sq, t, ctx.altitude_m).mach
+        m10 = flutter_point(ctx.model("square", 10), t, ctx.altitude_m).mach
+        conv.append([t, m10, red, full, 100 * (red / full - 1)])
+    rows = [["square M_f at 0 degF", m0, "about 40 (Fig. 12 starts near 40)"],
+            [f"square M_f at 300 degF ({t_hot:.2f} K)", m1, "about 5-10 (axis bottom 5)"],
+            ["altitude [m] where cold square M_f = 40", h40, "not stated"],
+            [f"square M_f at 300 degF, at that altitude", m1_40, "about 5-10"],
+            ["sweep crossover T_ref [degF] (r = 0.75)", t_x * K_TO_DEGF, "about 100"]]
+    path = _write_csv(ctx.path("thesis_comparison.csv"), ["quantity", "hsvcs", "thesis"], rows)
+    conv_path = _write_csv(ctx.path("convergence_square.csv"),
+                           ["delta_t_k", "mach_n10", f"mach_n{sq.n}", "mach_full_ritz", "diff_pct"], conv)
+    desc = (f"Thesis figure range: flutter Mach about {THESIS_FLUTTER_RANGE[0]:g}-"
+            f"{THESIS_FLUTTER_RANGE[1]:g} over 0-300 degF, cold plates near 40. This model at "
+            f"{ctx.altitude_m:.0f} m ({ctx.altitude_m / FT_TO_M:,.0f} ft): square plate "
+            f"{m0:.2f} cold, {m1:.2f} at 300 degF. Known open difference (SPEC section 9): the "
+            "cold plates flutter well above the thesis' values; a lower altitude (denser air) "
+            f"lowers them: at {h40:.0f} m ({h40 / FT_TO_M:,.0f} ft) the cold "
+            f"square plate flutters at Mach 40 and at {m1_40:.2f} at 300 degF. The thesis does not "
+            "state the altitude of its flutter analysis; nothing here is tuned to it. The swept "
+            f"r = 0.75 plate overtakes the unswept one at {t_x * K_TO_DEGF:.0f} degF (thesis: "
+            "near 100 degF).", "", *_md_table(["quantity", "hsvcs", "thesis"], rows), "",
+            "Modal convergence, square plate (flutter Mach):", "",
+            *_md_table(["T_ref [K]", "n = 10", f"n = {sq.n}", "full Ritz (25)", "diff %"], conv))
+    return Artifact("Comparison with the thesis' flutter Mach range", (path, conv_path), desc)
+
+
+FIGURES: list[FigureFn] = [table3, fig10, fig11, fig12, fig13, comparison]
+"""Study steps in order; append a FigureFn to extend the study."""
+
+
+def study_figures() -> list[FigureFn]:
+    """:data:`FIGURES` plus ``hsvcs.fig15.figure`` when that module exists (Fig. 15 hook)."""
+    figs = list(FIGURES)
+    if importlib.util.find_spec("hsvcs.fig15") is not None:
+        figs.append(importlib.import_module("hsvcs.fig15").figure)
+    return figs
+
+
+def _report(ctx: StudyContext, figures: Sequence[FigureFn]) -> Path:
+    lines = ["# Thesis study (hsvcs)", "",
+             "Reproduces Table 3 and Figs. 10-13 of Szpak's thesis (SPEC.md section 9). "
+             "Command: `hsvcs study thesis --out DIR`.", "",
+             "## Assumptions", "",
+             f"- Altitude {ctx.altitude_m:.0f} m ({ctx.altitude_m / FT_TO_M:,.0f} ft), standard "
+             "atmosphere (ambiance); q = gamma p M^2 / 2, U = M a.",
+             "- Second-order piston theory, double wedge tau_w = 0.0336, gamma = 1.4.",
+             "- Ritz basis N = 5 (25 deflection terms), stress function N_F = 5.",
+             f"- Flutter: modal reduction on the first n_modes = {ctx.model('square').n} cold modes "
+             "(convergence below); frequency figures and Table 3 use the full Ritz basis.",
+             "- Temperature profile (SPEC section 4): dT = T_ref tau(eta), "
+             "tau = 1.35 (2 eta - 1)^2 (edge heated, zero at mid-chord, uniform through the "
+             "thickness); quasi-static heating. The thesis does not give its curve; every "
+             "result depends on this choice.",
+             f"- T_ref = {ctx.temps_k[0]:g}-{ctx.temps_k[-1]:.2f} K "
+             f"({ctx.temps_k[0] * K_TO_DEGF:g}-{ctx.temps_k[-1] * K_TO_DEGF:.0f} degF), "
+             f"{ctx.temps_k.size} temperatures.",
+             "- p-method: Mach 2-100, 64-point bracketing grid, brentq to 1e-4 relative; "
+             "instabilities dominated by the top half of the Ritz spectrum are flagged.",
+             "", "## Configurations", "",
+             *_md_table(["name", "thesis", "taper r", "Lambda (quarter chord) [deg]", "n_modes",
+                         "mass [kg]", "buckling T_ref [K]"],
+                        [[n, THESIS_GEOMETRIES[n][0], ctx.model(n).config.planform.taper,
+                          math.degrees(ctx.model(n).config.planform.sweep), ctx.model(n).n,
+                          ctx.model(n).surface.mass_kg, ctx.model(n).surface.buckling_delta_t]
+                         for n in THESIS_GEOMETRIES]),
+             "", "Other properties: thesis Table 1 (SPEC section 1). Thesis theta = -Lambda.",
+             "", "## Results", ""]
+    for a in ctx.artifacts:
+        lines += [f"### {a.title}", "", *(f"- `{p.name}`" for p in a.files), "", *a.description, ""]
+    if not any(getattr(f, "__module__", "") == "hsvcs.fig15" for f in figures):
+        lines += ["### Fig. 15 - tip displacement (time response)", "",
+                  "Not in this run: added by the module `hsvcs.fig15` (FMU time response) when "
+                  "it exists.", ""]
+    path = ctx.path("report.md")
+    path.write_text("\n".join(lines))
+    return path
+
+
+def run_thesis_study(out: str | Path, n_temps: int = 31, altitude_m: float = THESIS_ALTITUDE_M,
+                     n_modes: int | None = None, progress: bool = True) -> StudyContext:
+    """Run every study step into ``out`` with a tqdm progress bar; write ``report.md``.
+
+    ``n_temps`` temperatures from 0 to 300 degF (166.67 K); ``n_modes`` None = config default.
+    """
+    from tqdm import tqdm
+
+    if n_temps < 2:
+        raise ValueError(f"n_temps must be >= 2, got {n_temps}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = StudyContext(out, np.linspace(0.0, THESIS_T_MAX_K, n_temps), float(altitude_m), n_modes)
+    figures = study_figures()
+    bar = tqdm(figures, desc="thesis study", unit="step", disable=not progress)
+    for fn in bar:
+        bar.set_postfix_str(fn.__name__)
+        ctx.artifacts.append(fn(ctx))
+    _report(ctx, figures)
+    return ctx

@@ -1,0 +1,127 @@
+"""The thesis study: files, report, Table 3 against the thesis, Fig. 10-11 trends, Fig. 15 hook."""
+from __future__ import annotations
+
+import csv
+import importlib.machinery
+import sys
+import types
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import MODELS
+from hsvcs.cli import main
+from hsvcs.config import load_config
+from hsvcs.studies import (FIGURES, THESIS_GEOMETRIES, THESIS_TABLE3, Artifact, run_thesis_study,
+                           study_figures, thesis_config)
+
+EXPECTED = ["table3_frequencies.csv", "fig10_frequencies_square.csv", "fig10_frequencies_square.png",
+            "fig11_frequencies_taper_075_sweep_5.csv", "fig11_frequencies_taper_075_sweep_5.png",
+            "fig12_flutter_mach.csv", "fig12_flutter_mach.png", "fig13_flutter_mach.csv",
+            "fig13_flutter_mach.png", "thesis_comparison.csv", "convergence_square.csv", "report.md"]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    return run_thesis_study(out, n_temps=7, progress=False)
+
+
+def _rows(path):
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("name", list(THESIS_GEOMETRIES))
+def test_study_geometries_are_the_model_files(name):
+    assert thesis_config(name) == replace(load_config(MODELS / f"{name}.toml"), name=name)
+
+
+def test_study_writes_every_file_and_report_lists_them(study):
+    for f in EXPECTED:
+        assert (study.out / f).stat().st_size > 0, f
+    report = (study.out / "report.md").read_text()
+    for f in EXPECTED[:-1]:
+        assert f"`{f}`" in report
+    for text in ("1.35 (2 eta - 1)^2", "85,000 ft", "piston theory", "N = 5", "n_modes = 15",
+                 "Fig. 15", "taper_075_sweep_5"):
+        assert text in report
+
+
+def test_csvs_carry_kelvin_and_degf_over_0_to_300_degf(study):
+    for f in ("fig10_frequencies_square.csv", "fig12_flutter_mach.csv", "fig13_flutter_mach.csv"):
+        rows = _rows(study.out / f)
+        k = np.array([float(r["delta_t_k"]) for r in rows])
+        F = np.array([float(r["delta_t_degf"]) for r in rows])
+        np.testing.assert_allclose(F, 1.8 * k, rtol=1e-6)
+        assert F[0] == 0.0 and F[-1] == pytest.approx(300.0)
+    fig13 = _rows(study.out / "fig13_flutter_mach.csv")[0]
+    assert {"mach_square", "mach_taper_085", "mach_taper_075_sweep_5", "kind_square"} <= set(fig13)
+
+
+def test_table3_against_thesis(study):
+    """Square plate: the thesis' own 25-term model (same basis span); r = 0.5, theta = 10:
+    NASTRAN within 1% with a converged basis (SPEC section 1), 25 terms within 2.5%."""
+    rows = _rows(study.out / "table3_frequencies.csv")
+    for k, r in enumerate(rows):
+        assert float(r["square_hsvcs_hz"]) == pytest.approx(THESIS_TABLE3["square_model"][k], rel=1e-3)
+        nastran = THESIS_TABLE3["r050_nastran"][k]
+        assert float(r["r050_sweep10_hsvcs_n8_hz"]) == pytest.approx(nastran, rel=0.01)
+        assert float(r["r050_sweep10_hsvcs_hz"]) == pytest.approx(nastran, rel=0.025)
+
+
+def test_frequency_trends_figs_10_11(study):
+    """Thesis: frequencies fall with T_ref and the first two approach each other,
+    less so for the tapered swept plate."""
+    gaps = []
+    for f in ("fig10_frequencies_square.csv", "fig11_frequencies_taper_075_sweep_5.csv"):
+        f12 = np.array([[float(r["f1_hz"]), float(r["f2_hz"])] for r in _rows(study.out / f)])
+        assert np.all(np.diff(f12, axis=0) < 0)
+        gap = f12[:, 1] - f12[:, 0]
+        assert np.all(np.diff(gap) < 0)
+        gaps.append(gap[-1] / gap[0])
+    assert gaps[1] > gaps[0]
+
+
+def test_comparison_reports_altitude_for_mach_40(study):
+    rows = {r["quantity"]: r for r in _rows(study.out / "thesis_comparison.csv")}
+    h = float(rows["altitude [m] where cold square M_f = 40"]["hsvcs"])
+    assert 15e3 < h < 25908.0  # lower (denser) than 85,000 ft
+    conv = _rows(study.out / "convergence_square.csv")
+    assert all(abs(float(r["diff_pct"])) < 1.0 for r in conv)
+
+
+def test_fig15_hook(tmp_path, monkeypatch):
+    """An ``hsvcs.fig15`` module with figure(ctx) joins the study after Fig. 13."""
+    mod = types.ModuleType("hsvcs.fig15")
+    mod.__spec__ = importlib.machinery.ModuleSpec("hsvcs.fig15", None)
+
+    def figure(ctx):
+        p = ctx.path("fig15_tip_displacement.csv")
+        p.write_text("time_s,tip_m\n0,0\n")
+        return Artifact("Fig. 15 - tip displacement", (p,), ("from the FMU",))
+
+    figure.__module__ = "hsvcs.fig15"
+    mod.figure = figure
+    monkeypatch.setitem(sys.modules, "hsvcs.fig15", mod)
+    assert study_figures() == [*FIGURES, figure]
+    monkeypatch.setattr("hsvcs.studies.FIGURES", [])  # only the hook, to keep it quick
+    run_thesis_study(tmp_path, n_temps=2, progress=False)
+    report = (tmp_path / "report.md").read_text()
+    assert "`fig15_tip_displacement.csv`" in report and "Not in this run" not in report
+
+
+def test_cli_study(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr("hsvcs.studies.FIGURES", FIGURES[:2])
+    assert main(["study", "thesis", "--out", str(tmp_path), "--n-temps", "3", "--no-progress"]) == 0
+    assert (tmp_path / "report.md").exists() and (tmp_path / "fig10_frequencies_square.png").exists()
+    assert "report.md" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_full_thesis_study(tmp_path):
+    ctx = run_thesis_study(tmp_path, progress=False)
+    assert ctx.temps_k.size == 31
+    for f in EXPECTED:
+        assert (tmp_path / f).exists()
