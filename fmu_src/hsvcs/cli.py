@@ -213,6 +213,29 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Parameter sweep (flutter Mach, critical T_ref, frequencies) on Dask or serially."""
+    import time
+
+    from .sweep import load_sweep, plot_summary, run_dask, run_serial, write_results
+
+    spec = load_sweep(args.sweep)
+    t0 = time.perf_counter()
+    if args.serial:
+        rows = run_serial(spec, progress=not args.no_progress)
+    else:
+        rows = run_dask(spec, scheduler=args.scheduler, n_workers=args.workers,
+                        progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    path = write_results(rows, args.out)
+    h = spec.base.heating
+    plot_summary(rows, path.with_name("sweep_summary.png"),
+                 f"({h.profile} heating profile, amplitude {h.amplitude:g})")
+    print(f"{spec.n_points} points ({len(spec.geometries())} geometries) in {wall:.2f} s "
+          f"({'serial' if args.serial else 'dask'}); wrote {path} and sweep_summary.png")
+    return 0
+
+
 def _register_analysis(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("flutter", help="flutter Mach at constant altitude (p-method)")
     _add_model_args(p)
@@ -262,6 +285,17 @@ def _register_analysis(sub: argparse._SubParsersAction) -> None:
     _add_flight_args(p, mach_max=False)
     p.add_argument("--out", required=True, help="output file (.npz)")
     p.set_defaults(func=cmd_statespace)
+
+    p = sub.add_parser("sweep", help="parameter sweep over taper, sweep, thickness, T_ref, Mach")
+    p.add_argument("sweep", help="sweep file (TOML), see hsvcs.sweep")
+    p.add_argument("--out", required=True, help="output folder (sweep.csv, sweep_summary.png)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local cluster worker processes (default: one per core)")
+    p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("study", help="reproduce the thesis studies")
     p.add_argument("name", choices=["thesis"], help="study (thesis: Table 3, Figs. 10-13)")

@@ -1,0 +1,226 @@
+"""Parameter sweeps over geometry, temperature and Mach, serial or on Dask.
+
+A sweep file (TOML, SI) names a base configuration and a grid::
+
+    config = "square.toml"          # relative to the sweep file (or absolute)
+    altitude_m = 25908.0            # constant-altitude flutter analysis [m]
+    mach_max = 100.0                # upper end of the flutter search
+    n_frequencies = 3               # natural frequencies reported per point
+    [grid]                          # each entry a list or {start, stop, num}
+    taper = [1.0, 0.85, 0.75]
+    sweep = [0.0, -0.0873]          # rad, at the configuration's reference chord
+    plate_thickness = [0.07]        # m
+    delta_t = {start = 0.0, stop = 160.0, num = 9}   # T_ref [K]
+    mach = [8.0, 12.0]              # flight Mach for critical T_ref and margin
+
+Every point of the full grid gets the flutter result at its T_ref, the
+critical T_ref at its Mach, the margin ``M_flutter / M - 1`` and the
+frequencies.  The unit of parallel work is one geometry (its matrices are
+built once and all its temperatures and Mach numbers evaluated together), so
+a Dask run and the serial run execute the same function on the same inputs
+and give identical results.
+"""
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from .config import ConfigError, SurfaceConfig, load_config
+
+GRID_KEYS = ("taper", "sweep", "plate_thickness", "delta_t", "mach")
+GEOMETRY_KEYS = GRID_KEYS[:3]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep: base configuration, grid axes and analysis settings."""
+
+    base: SurfaceConfig
+    axes: dict[str, tuple[float, ...]]
+    altitude_m: float
+    mach_max: float
+    n_frequencies: int
+
+    @property
+    def n_points(self) -> int:
+        return math.prod(len(v) for v in self.axes.values())
+
+    def geometries(self) -> list[tuple[float, float, float]]:
+        """(taper, sweep [rad], plate_thickness [m]) of every geometry, grid order."""
+        return list(itertools.product(*(self.axes[k] for k in GEOMETRY_KEYS)))
+
+
+def _axis(key: str, value: Any) -> tuple[float, ...]:
+    if isinstance(value, dict):
+        unknown = set(value) - {"start", "stop", "num"}
+        if unknown or not {"start", "stop", "num"} <= set(value):
+            raise ConfigError(f"grid.{key} = {value!r}: give a list or {{start, stop, num}}")
+        vals = np.linspace(float(value["start"]), float(value["stop"]), int(value["num"]))
+    elif isinstance(value, (list, tuple)):
+        vals = np.asarray(value, dtype=float)
+    else:
+        vals = np.asarray([value], dtype=float)
+    if vals.size == 0 or not np.all(np.isfinite(vals)):
+        raise ConfigError(f"grid.{key} = {value!r}: needs at least one finite value")
+    return tuple(float(v) for v in vals)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file (module docstring for the layout)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"sweep file '{path}' does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"sweep file '{path}' is not valid TOML: {exc}") from None
+    allowed = {"config", "altitude_m", "mach_max", "n_frequencies", "grid"}
+    if set(data) - allowed:
+        raise ConfigError(f"{path}: unknown key(s) {sorted(set(data) - allowed)}; "
+                          f"allowed: {', '.join(sorted(allowed))}")
+    base_path = data.get("config")
+    base = load_config(None if base_path is None else (path.parent / base_path))
+    grid = data.get("grid", {})
+    if set(grid) - set(GRID_KEYS):
+        raise ConfigError(f"{path}: unknown grid key(s) {sorted(set(grid) - set(GRID_KEYS))}; "
+                          f"allowed: {', '.join(GRID_KEYS)}")
+    defaults = {"taper": base.planform.taper, "sweep": base.planform.sweep,
+                "plate_thickness": base.planform.plate_thickness, "delta_t": 0.0, "mach": 10.0}
+    axes = {k: _axis(k, grid.get(k, defaults[k])) for k in GRID_KEYS}
+    for m in axes["mach"]:
+        if m < 1.0:
+            raise ConfigError(f"grid.mach = {m!r} is out of range: allowed >= 1")
+    for g in itertools.product(*(axes[k] for k in GEOMETRY_KEYS)):
+        base.with_overrides(**dict(zip(GEOMETRY_KEYS, g)))  # validate every geometry now
+    spec = SweepSpec(base, axes, float(data.get("altitude_m", 85000 * 0.3048)),
+                     float(data.get("mach_max", 100.0)), int(data.get("n_frequencies", 3)))
+    if not 1.0 < spec.mach_max <= 1e3:
+        raise ConfigError(f"mach_max = {spec.mach_max!r} is out of range: allowed (1, 1000]")
+    return spec
+
+
+def evaluate_geometry(base: SurfaceConfig, geometry: tuple[float, float, float],
+                      delta_ts: Sequence[float], machs: Sequence[float], altitude_m: float,
+                      mach_max: float, n_frequencies: int) -> list[dict[str, Any]]:
+    """All grid points of one geometry, in grid order (delta_t outer, mach inner)."""
+    from .boundary import critical_delta_t, flutter_boundary
+    from .system import load_model
+
+    taper, sweep, thickness = geometry
+    model = load_model(base.with_overrides(taper=taper, sweep=sweep, plate_thickness=thickness))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fb = flutter_boundary(model, np.asarray(delta_ts), altitude_m, mach_max=mach_max,
+                              workers=1)
+        crit = [critical_delta_t(model, m, altitude_m) for m in machs]
+    rows = []
+    for i, dt in enumerate(delta_ts):
+        freqs = model.frequencies_hz(dt)[:n_frequencies]
+        point = fb[i]
+        for m, ct in zip(machs, crit):
+            row = {"taper": taper, "sweep_rad": sweep, "plate_thickness_m": thickness,
+                   "delta_t_k": dt, "mach": m, "flutter_kind": point.kind,
+                   "flutter_mach": point.mach, "flutter_frequency_hz": point.frequency_hz,
+                   "margin": None if point.mach is None else point.mach / m - 1.0,
+                   "critical_kind": ct.kind, "critical_delta_t_k": ct.delta_t_k}
+            row.update({f"f{k + 1}_hz": float(f) for k, f in enumerate(freqs)})
+            rows.append(row)
+    return rows
+
+
+def _tasks(spec: SweepSpec) -> list[tuple]:
+    return [(spec.base, g, spec.axes["delta_t"], spec.axes["mach"], spec.altitude_m,
+             spec.mach_max, spec.n_frequencies) for g in spec.geometries()]
+
+
+def run_serial(spec: SweepSpec, progress: bool = True) -> list[dict[str, Any]]:
+    """Evaluate the sweep in this process."""
+    from tqdm import tqdm
+
+    rows: list[dict[str, Any]] = []
+    for task in tqdm(_tasks(spec), desc="geometries", disable=not progress):
+        rows.extend(evaluate_geometry(*task))
+    return rows
+
+
+def run_dask(spec: SweepSpec, scheduler: str | None = None, n_workers: int | None = None,
+             progress: bool = True) -> list[dict[str, Any]]:
+    """Evaluate the sweep on Dask: a local cluster (one single-threaded worker
+    process per core) unless ``scheduler`` is the address of a running one."""
+    import os
+
+    from dask.distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+    client = Client(scheduler or cluster)
+    try:
+        tasks = _tasks(spec)
+        futures = [client.submit(evaluate_geometry, *t, pure=False) for t in tasks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[list[dict[str, Any]] | None] = [None] * len(futures)
+        for fut in tqdm(as_completed(futures), total=len(futures), desc="geometries",
+                        disable=not progress):
+            out[index[fut.key]] = fut.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [row for rows in out for row in rows]  # type: ignore[union-attr]
+
+
+def write_results(rows: list[dict[str, Any]], out_dir: str | Path) -> Path:
+    """Write rows to DIR/sweep.csv (Parquet too where pyarrow is installed)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "sweep.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.Table.from_pylist(rows), out / "sweep.parquet")
+    except ImportError:
+        pass
+    return path
+
+
+def plot_summary(rows: list[dict[str, Any]], path: str | Path, profile: str = "") -> Path:
+    """Flutter Mach against T_ref (degF axis like the thesis), one curve per geometry."""
+    from .plots import K_TO_DEGF, plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    seen: dict[tuple, list[tuple[float, float]]] = {}
+    for r in rows:
+        key = (r["taper"], r["sweep_rad"], r["plate_thickness_m"])
+        if r["mach"] == rows[0]["mach"]:
+            seen.setdefault(key, []).append((r["delta_t_k"], r["flutter_mach"] or np.nan))
+    for (taper, sweep, th), pts in seen.items():
+        t, m = np.array(pts).T
+        ax.plot(t * K_TO_DEGF, m, marker=".",
+                label=f"r={taper:g}, sweep={math.degrees(sweep):.1f} deg, h={th * 1e3:g} mm")
+    ax.set_xlabel("T_ref [degF]")
+    ax.set_ylabel("Flutter Mach number")
+    ax.grid(alpha=0.3)
+    if len(seen) <= 12:
+        ax.legend(fontsize=7)
+    ax.set_title(f"Sweep summary: flutter boundary at the first Mach of the grid {profile}",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
