@@ -1,0 +1,148 @@
+"""Steps per second of the HSVControlSurface FMU through fmpy, against a trivial pythonfmu FMU.
+
+    python benchmarks/fmu_step.py [--steps 20000] [--model auto|real|standin]
+
+Builds both FMUs in a temporary directory (same run, same pythonfmu), then for
+each runs an FMU2Slave loop: setReal of the inputs, doStep(h = 1e-3 s),
+getReal of one output. Input rows are precomputed so the loop measures the FMU
+calls only; the FMUs run interleaved in chunks and the fastest chunk counts,
+which makes the ratio robust against other load on the machine. Scenarios for HSVControlSurface: the manoeuvre of
+examples/thesis_fig15 (rigid pitch/plunge at Mach 12, 85,000 ft) with the
+0-300 degF heating ramp, and the same manoeuvre at constant delta_T.
+Prints the step times and their ratio to the trivial FMU's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+
+# Small matrices: BLAS threads only add contention (a loaded 2-core machine made
+# scipy's expm of a 35x35 matrix 100x slower). Must be set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TRIVIAL = textwrap.dedent('''
+    from pythonfmu import Fmi2Slave, Fmi2Causality, Real
+
+    class Trivial(Fmi2Slave):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.u = 0.0
+            self.y = 0.0
+            self.register_variable(Real("u", causality=Fmi2Causality.input))
+            self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+        def do_step(self, current_time, step_size):
+            self.y = 2.0 * self.u
+            return True
+    ''')
+
+
+def manoeuvre(t: float, heating: bool = True) -> dict[str, float]:
+    """Rigid pitch/plunge with consistent derivatives, heating 0-300 degF over 20 s (SI)."""
+    w1, w2 = 2 * math.pi * 1.5, 2 * math.pi * 0.8
+    a0, h0 = math.radians(1.0), 0.05
+    return {"alpha": a0 * math.sin(w1 * t), "alpha_dot": a0 * w1 * math.cos(w1 * t),
+            "alpha_ddot": -a0 * w1**2 * math.sin(w1 * t),
+            "h_dot": h0 * w2 * math.cos(w2 * t), "h_ddot": -h0 * w2**2 * math.sin(w2 * t),
+            "delta_T": (300.0 / 1.8) * t / 20.0 if heating else 100.0}
+
+
+def open_fmu(path: Path, name: str) -> tuple[FMU2Slave, dict]:
+    md = read_model_description(str(path))
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    return f, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def loop(f: FMU2Slave, in_vrs: list[int], rows: list[list[float]], out_vrs: list[int],
+         h: float, t: float = 0.0) -> float:
+    """Seconds per step of setReal / doStep / getReal."""
+    t0 = time.perf_counter()
+    for row in rows:
+        f.setReal(in_vrs, row)
+        f.doStep(t, h)
+        f.getReal(out_vrs)
+        t += h
+    return (time.perf_counter() - t0) / len(rows)
+
+
+def interleaved(cases: list[tuple[FMU2Slave, list[int], list[list[float]], list[int]]], h: float,
+                chunk: int) -> list[tuple[float, float]]:
+    """Run the cases chunk by chunk, interleaved (machine-load noise hits all alike).
+
+    Returns (fastest, median) seconds per step of each case over its chunks.
+    """
+    times: list[list[float]] = [[] for _ in cases]
+    nsteps = min(len(rows) for _, _, rows, _ in cases)
+    for c0 in range(0, nsteps, chunk):
+        for i, (f, in_vrs, rows, out_vrs) in enumerate(cases):
+            times[i].append(loop(f, in_vrs, rows[c0:c0 + chunk], out_vrs, h, c0 * h))
+    return [(min(ts), sorted(ts)[len(ts) // 2]) for ts in times]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--model", default="auto", choices=("auto", "real", "standin"))
+    ap.add_argument("--chunk", type=int, default=1000, help="steps per timed, interleaved chunk")
+    args = ap.parse_args(argv)
+    h = 1e-3
+    with tempfile.TemporaryDirectory(prefix="fmu_bench_") as tmp:
+        tmp = Path(tmp)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(tmp),
+                        "--model", args.model], check=True, capture_output=True)
+        (tmp / "Trivial.py").write_text(TRIVIAL)
+        subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder;"
+                        f"FmuBuilder.build_FMU({str(tmp / 'Trivial.py')!r}, dest={str(tmp)!r})"],
+                       check=True, capture_output=True, cwd=tmp)
+        print(f"built both FMUs in {time.perf_counter() - t0:.1f} s")
+
+        names = ["alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "delta_T"]
+        triv, tv = open_fmu(tmp / "Trivial.fmu", "trivial")
+        cases = [(triv, [tv["u"]], [[math.sin(k * h)] for k in range(args.steps)], [tv["y"]])]
+        labels = ["manoeuvre + heating ramp", "manoeuvre, constant delta_T"]
+        insts = []
+        for label, heating in zip(labels, (True, False)):
+            f, v = open_fmu(tmp / "HSVControlSurface.fmu", label.split()[0])
+            insts.append(f)
+            rows = [[manoeuvre(k * h, heating)[n] for n in names] for k in range(args.steps)]
+            cases.append((f, [v[n] for n in names], rows, [v["tip_displacement"]]))
+        (t_triv, m_triv), *res = interleaved(cases, h, args.chunk)
+        results = list(zip(labels, res))
+        for f in [triv] + insts:
+            f.terminate()
+            f.freeInstance()
+
+    print(f"trivial pythonfmu FMU (1 input, 1 output)     : {1 / t_triv:8.0f} steps/s "
+          f"({t_triv * 1e6:5.1f} us/step, median {m_triv * 1e6:5.1f})")
+    for label, (t_hsv, m_hsv) in results:
+        print(f"HSVControlSurface, {label:27s}: {1 / t_hsv:8.0f} steps/s ({t_hsv * 1e6:5.1f} us/step, "
+              f"median {m_hsv * 1e6:5.1f})  ratio of step times {t_hsv / t_triv:.2f} "
+              f"(medians {m_hsv / m_triv:.2f})")
+    print(f"({args.steps} steps of h = {h} s in interleaved chunks of {args.chunk}, {len(names)} "
+          f"inputs set per step; fastest chunk reported; model={args.model}, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,987 @@
+"""FMI 2.0 co-simulation helpers for the HSVControlSurface FMU.
+
+This is the only module of ``hsvcs`` that may import pythonfmu. It holds
+
+- the variable table (:func:`variable_specs`, single source of truth for
+  names, units, ranges, start values and output dependencies; ``n`` of
+  Q[k]/q_modal[k] comes from resources/hsvcs_fmu.json written by build_fmu.py),
+- :func:`enrich_model_description`, which turns pythonfmu's bare
+  modelDescription into one at the level of the Modelica Association
+  Reference FMUs (UnitDefinitions, TypeDefinitions, min/max, ModelStructure
+  with dependencies and InitialUnknowns),
+- :class:`SlaveCore`, the whole slave behaviour (parameters, input checks,
+  stepping, lazy outputs, FMU state) independent of pythonfmu's class so the
+  slave in ``fmu_src/HSVControlSurface.py`` stays a thin adapter,
+- FMU-state (de)serialization, and
+- a STAND-IN linear model (bottom of the file) used until ``hsvcs.system``
+  provides the real ``load_model`` / ``ReducedModel``.
+
+Status mapping of pythonfmu 0.7.0 (read from its C++ wrapper and checked by
+tests): ``do_step`` returning False gives ``fmi2Discard``; True gives
+``fmi2OK``; *any* Python exception escaping a callback gives ``fmi2Fatal`` and
+leaves the instance corrupted (pythonfmu releases its Python objects but keeps
+using them; the host segfaults later). ``fmi2Warning``/``fmi2Error`` cannot be
+returned from Python, so nothing here lets an exception escape: invalid inputs
+are logged with status ``fmi2Error`` and the step returns ``fmi2Discard`` with
+the state unchanged; warnings are logged and the step returns ``fmi2OK``.
+pythonfmu forwards log messages only when the FMU was instantiated with
+``loggingOn = fmi2True``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+
+from pythonfmu.enums import Fmi2Status
+
+from .response import AffineStepIntegrator
+
+# ---------------------------------------------------------------------------
+# Constants
+# ---------------------------------------------------------------------------
+
+#: modes exposed as Q[k], q_modal[k] when no build info is present (build_fmu.py
+#: writes n = number of modes of the default configuration: 15 for hsvcs.system)
+N_EXPOSED: int = 8
+
+#: rigid-body inputs, in the order of the model's u vector
+INPUT_NAMES: tuple[str, ...] = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
+#: flight-condition inputs: the system matrices are rebuilt when one of them changes
+FLIGHT_NAMES: tuple[str, ...] = ("mach", "q_inf", "a_inf", "delta_T")
+PARAMETER_NAMES: tuple[str, ...] = ("config", "taper", "sweep", "plate_thickness", "pivot",
+                                    "n_modes", "piston_order", "temperature_profile")
+
+# ISO 2533 standard atmosphere at 85,000 ft = 25908 m, from ambiance 1.3.1
+# (ambiance.Atmosphere(25908.0)); hard-coded because the FMU runs with numpy
+# and scipy only. tests/test_fmu_infra.py checks them against ambiance.
+ALTITUDE_85KFT = 25908.0                   # m
+P_85KFT = 2219.246438652357                # Pa
+A_85KFT = 298.9950086736704                # m/s
+GAMMA = 1.4
+MACH_START = 12.0
+Q_START = 0.5 * GAMMA * P_85KFT * MACH_START**2   # Pa, = 223700.04 Pa
+
+STATE_FORMAT = "hsvcs.fmu.state"
+STATE_VERSION = 1
+
+# ---------------------------------------------------------------------------
+# Units and types (FMI 2.0 §2.2.2/2.2.3)
+# ---------------------------------------------------------------------------
+
+#: unit name -> SI base-unit exponents
+UNITS: dict[str, dict[str, int]] = {
+    "1": {},
+    "m": {"m": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "K": {"K": 1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "1/s": {"s": -1},
+}
+
+#: unit name -> display units (name, factor, offset): display = factor * value + offset
+DISPLAY_UNITS: dict[str, list[tuple[str, float, float]]] = {
+    "rad": [("deg", 180.0 / math.pi, 0.0)],
+    "rad/s": [("deg/s", 180.0 / math.pi, 0.0)],
+    "rad/s2": [("deg/s2", 180.0 / math.pi, 0.0)],
+    # absolute conversions; delta_T is relativeQuantity="true", so tools drop
+    # the offset and 1 K of delta_T displays as 1.8 degF
+    "K": [("degF", 1.8, -459.67), ("degC", 1.0, -273.15)],
+    "m": [("mm", 1000.0, 0.0)],
+    "Pa": [("kPa", 1e-3, 0.0)],
+}
+
+
+@dataclass(frozen=True)
+class SimpleType:
+    """FMI 2.0 SimpleType of type Real."""
+    quantity: str
+    unit: str
+    display_unit: str | None = None
+    relative_quantity: bool = False
+
+
+TYPES: dict[str, SimpleType] = {
+    "Angle": SimpleType("Angle", "rad", "deg"),
+    "AngularVelocity": SimpleType("AngularVelocity", "rad/s", "deg/s"),
+    "AngularAcceleration": SimpleType("AngularAcceleration", "rad/s2", "deg/s2"),
+    "Velocity": SimpleType("Velocity", "m/s"),
+    "Acceleration": SimpleType("Acceleration", "m/s2"),
+    "MachNumber": SimpleType("MachNumber", "1"),
+    "Pressure": SimpleType("Pressure", "Pa"),
+    "TemperatureDifference": SimpleType("ThermodynamicTemperature", "K", "degF", True),
+    "Length": SimpleType("Length", "m"),
+    "Force": SimpleType("Force", "N"),
+    "Torque": SimpleType("Torque", "N.m"),
+    # Units of the modal quantities assume mode shapes scaled so that q_modal is
+    # in metres (generalized mass normalization); see the docs of hsvcs.system.
+    "ModalCoordinate": SimpleType("ModalCoordinate", "m"),
+    "GeneralizedForce": SimpleType("Force", "N"),
+    "GrowthRate": SimpleType("GrowthRate", "1/s"),
+    "Ratio": SimpleType("Ratio", "1"),
+}
+
+# ---------------------------------------------------------------------------
+# Variable table
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class VarSpec:
+    """One FMU variable. ``depends_on``: inputs an output depends on directly
+    (``()`` = none, written as ``dependencies=""``); ``initial_depends_on``:
+    the same for ModelStructure/InitialUnknowns (inputs and parameters)."""
+    name: str
+    kind: str                      # "Real" | "Integer" | "Boolean" | "String"
+    causality: str                 # "input" | "output" | "parameter"
+    description: str
+    start: Any = None
+    type: str | None = None        # key of TYPES (Real only)
+    min: float | None = None
+    max: float | None = None
+    min_exclusive: bool = False    # the bound value itself is rejected (a_inf > 0)
+    depends_on: tuple[str, ...] = ()
+    initial_depends_on: tuple[str, ...] = ()
+
+    @property
+    def variability(self) -> str:
+        if self.causality == "parameter":
+            return "fixed"
+        return "continuous" if self.kind == "Real" else "discrete"
+
+    @property
+    def unit(self) -> str | None:
+        return TYPES[self.type].unit if self.type else None
+
+    def range_text(self) -> str:
+        lo = "-inf" if self.min is None else f"{self.min:g}"
+        hi = "inf" if self.max is None else f"{self.max:g}"
+        unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
+        return f"{'(' if self.min is None or self.min_exclusive else '['}{lo}, {hi}{')' if self.max is None else ']'}{unit}"
+
+
+_HALF_PI = 0.5 * math.pi
+# structural dependencies (SPEC §5, §8): the pressure field depends on alpha,
+# alpha_dot, h_dot (not on the accelerations) through 4q/(MU) and U = M a_inf;
+# the generalized forces QI + QA also on the accelerations; delta_T enters only
+# the stiffness, i.e. the state equation.
+_LOAD_DEPS = ("alpha", "alpha_dot", "h_dot", "mach", "q_inf", "a_inf")
+_Q_DEPS = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "mach", "q_inf", "a_inf")
+_MARGIN_DEPS = ("mach", "q_inf", "a_inf", "delta_T")
+
+
+def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
+    """The FMU variables in value-reference order (vr = position, from 0)."""
+    P = PARAMETER_NAMES
+    v: list[VarSpec] = [
+        VarSpec("alpha", "Real", "input", "Rigid pitch angle of the surface, nose up positive",
+                0.0, "Angle", -_HALF_PI, _HALF_PI),
+        VarSpec("alpha_dot", "Real", "input", "Rigid pitch rate d(alpha)/dt", 0.0, "AngularVelocity"),
+        VarSpec("alpha_ddot", "Real", "input", "Rigid pitch acceleration d2(alpha)/dt2", 0.0,
+                "AngularAcceleration"),
+        VarSpec("h_dot", "Real", "input", "Rigid plunge velocity, down positive", 0.0, "Velocity"),
+        VarSpec("h_ddot", "Real", "input", "Rigid plunge acceleration, down positive", 0.0, "Acceleration"),
+        VarSpec("mach", "Real", "input",
+                "Free-stream Mach number (error below 1; warning below 2, where piston theory is not valid)",
+                MACH_START, "MachNumber", 1.0, None),
+        VarSpec("q_inf", "Real", "input",
+                "Free-stream dynamic pressure rho U^2/2 (start: Mach 12 at 85,000 ft)",
+                Q_START, "Pressure", 0.0, None),
+        VarSpec("delta_T", "Real", "input",
+                "Reference temperature rise T_ref of the heating profile (quasi-static); "
+                "at or above the buckling temperature the output buckled is true",
+                0.0, "TemperatureDifference"),
+        VarSpec("a_inf", "Real", "input",
+                "Free-stream speed of sound (start: standard atmosphere at 85,000 ft), must be > 0",
+                A_85KFT, "Velocity", 0.0, None, min_exclusive=True),
+        VarSpec("tip_displacement", "Real", "output",
+                "Elastic deflection w at the tip mid-chord point, up positive", type="Length",
+                depends_on=(), initial_depends_on=()),
+    ]
+    v += [VarSpec(f"Q[{k}]", "Real", "output",
+                  f"Generalized force QI+QA on retained mode {k} (model mode order, ascending cold "
+                  f"frequency); 0 if n_modes < {k}", type="GeneralizedForce",
+                  depends_on=_Q_DEPS, initial_depends_on=_Q_DEPS + P) for k in range(1, n + 1)]
+    v += [
+        VarSpec("lift", "Real", "output",
+                "Lift: integral of the net upward piston-theory pressure (rigid and elastic motion)",
+                type="Force", depends_on=_LOAD_DEPS, initial_depends_on=_LOAD_DEPS + P),
+        VarSpec("pivot_moment", "Real", "output",
+                "Moment of the pressure field about the pivot line y = y_p, nose up positive",
+                type="Torque", depends_on=_LOAD_DEPS, initial_depends_on=_LOAD_DEPS + P),
+    ]
+    v += [VarSpec(f"q_modal[{k}]", "Real", "output",
+                  f"Modal coordinate of retained mode {k}; 0 if n_modes < {k}", type="ModalCoordinate",
+                  depends_on=(), initial_depends_on=()) for k in range(1, n + 1)]
+    v += [
+        VarSpec("stability_margin", "Real", "output",
+                "Minus the largest real part of the eigenvalues of the frozen system at the current "
+                "inputs; negative: fluttering or diverging", type="GrowthRate",
+                depends_on=_MARGIN_DEPS, initial_depends_on=_MARGIN_DEPS + P),
+        VarSpec("buckled", "Boolean", "output",
+                "True when delta_T is at or above the thermal buckling temperature (the linear "
+                "model is not meaningful there)", depends_on=("delta_T",),
+                initial_depends_on=("delta_T",) + P),
+        VarSpec("config", "String", "parameter",
+                "Model configuration TOML: empty = square plate shipped in the FMU; the name of a "
+                "shipped config (resources/hsvcs/data/<name>.toml) or a file path", ""),
+        VarSpec("taper", "Real", "parameter",
+                "Override (used only if set): taper ratio c_tip/c_r; start = shipped default",
+                1.0, "Ratio", 0.0, None, min_exclusive=True),
+        VarSpec("sweep", "Real", "parameter",
+                "Override (used only if set): sweep angle of the reference chord line, tip aft positive",
+                0.0, "Angle", -_HALF_PI, _HALF_PI),
+        VarSpec("plate_thickness", "Real", "parameter",
+                "Override (used only if set): plate thickness h_p", 0.07, "Length", 0.0, None,
+                min_exclusive=True),
+        VarSpec("pivot", "Real", "parameter",
+                "Override (used only if set): chordwise position y_p of the pivot line from the "
+                "root leading edge", 1.575, "Length"),
+        VarSpec("n_modes", "Integer", "parameter",
+                f"Override (used only if set): number of retained modes (0 = full Ritz basis); "
+                f"Q[k], q_modal[k] exposed for k <= {n}, all modes enter the other outputs", n, min=0),
+        VarSpec("piston_order", "Integer", "parameter",
+                "Override (used only if set): piston-theory order 1, 2 or 3", 2, min=1, max=3),
+        VarSpec("temperature_profile", "String", "parameter",
+                "Override (used only if set): chordwise temperature profile, 'edge' or 'uniform'", "edge"),
+    ]
+    return v
+
+
+VARIABLES: list[VarSpec] = variable_specs()
+SPEC_BY_NAME: dict[str, VarSpec] = {s.name: s for s in VARIABLES}
+
+
+# ---------------------------------------------------------------------------
+# modelDescription.xml
+# ---------------------------------------------------------------------------
+
+def _fmt(x: float) -> str:
+    """Shortest round-trip representation of a float for XML."""
+    return repr(float(x))
+
+
+def enrich_model_description(root: Element, specs: Sequence[VarSpec] = VARIABLES) -> Element:
+    """Complete pythonfmu's modelDescription ``root`` in place and return it.
+
+    Adds UnitDefinitions, TypeDefinitions, units/min/max/declaredType on the
+    variables, the capability flags and a complete ModelStructure.
+    """
+    spec = {s.name: s for s in specs}
+    cs = root.find("CoSimulation")
+    for k, val in (("canHandleVariableCommunicationStepSize", "true"),
+                   ("canInterpolateInputs", "false"),
+                   ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                   ("canGetAndSetFMUstate", "true"),
+                   ("canSerializeFMUstate", "true")):
+        cs.set(k, val)
+
+    # element order of fmiModelDescription (FMI 2.0 XSD): CoSimulation,
+    # UnitDefinitions, TypeDefinitions, LogCategories, DefaultExperiment, ...
+    for old in root.findall("UnitDefinitions") + root.findall("TypeDefinitions"):
+        root.remove(old)
+    pos = list(root).index(cs) + 1
+    used_units = {TYPES[s.type].unit for s in specs if s.type}
+    units = Element("UnitDefinitions")
+    for name, exps in UNITS.items():
+        if name not in used_units:
+            continue
+        u = SubElement(units, "Unit", name=name)
+        SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
+        for dname, factor, offset in DISPLAY_UNITS.get(name, []):
+            attrs = {"name": dname, "factor": _fmt(factor)}
+            if offset:
+                attrs["offset"] = _fmt(offset)
+            SubElement(u, "DisplayUnit", attrs)
+    types = Element("TypeDefinitions")
+    for tname in sorted({s.type for s in specs if s.type}):
+        t = TYPES[tname]
+        st = SubElement(types, "SimpleType", name=tname)
+        attrs = {"quantity": t.quantity, "unit": t.unit}
+        if t.display_unit:
+            attrs["displayUnit"] = t.display_unit
+        if t.relative_quantity:
+            attrs["relativeQuantity"] = "true"
+        SubElement(st, "Real", attrs)
+    root.insert(pos, units)
+    root.insert(pos + 1, types)
+
+    de = root.find("DefaultExperiment")
+    if de is None:
+        de = Element("DefaultExperiment")
+        root.insert(list(root).index(root.find("ModelVariables")), de)
+    de.attrib.update(startTime="0.0", stopTime="20.0", stepSize="0.001")
+
+    mv = root.find("ModelVariables")
+    index: dict[str, int] = {}
+    for i, sv in enumerate(mv.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index[name] = i
+        s = spec.get(name)
+        if s is None:
+            continue
+        sv.set("description", s.description)
+        sv.set("causality", s.causality)
+        sv.set("variability", s.variability)
+        if s.causality == "parameter":
+            sv.set("initial", "exact")
+        elem = sv.find(s.kind)
+        if s.kind == "Real":
+            if s.type:
+                t = TYPES[s.type]
+                elem.set("declaredType", s.type)
+                elem.set("unit", t.unit)
+                if t.display_unit:
+                    elem.set("displayUnit", t.display_unit)
+                if t.relative_quantity:
+                    elem.set("relativeQuantity", "true")
+            if s.min is not None:
+                elem.set("min", _fmt(s.min))
+            if s.max is not None:
+                elem.set("max", _fmt(s.max))
+            if elem.get("start") is not None and s.start is not None:
+                elem.set("start", _fmt(s.start))     # pythonfmu writes only 16 digits
+        elif s.kind == "Integer":
+            if s.min is not None:
+                elem.set("min", str(int(s.min)))
+            if s.max is not None:
+                elem.set("max", str(int(s.max)))
+
+    for old in root.findall("ModelStructure"):
+        root.remove(old)
+    ms = SubElement(root, "ModelStructure")
+    outs = [s for s in specs if s.causality == "output"]
+
+    def deps(names: Sequence[str]) -> str:
+        return " ".join(str(j) for j in sorted(index[n] for n in names))
+
+    o = SubElement(ms, "Outputs")
+    for s in outs:
+        SubElement(o, "Unknown", index=str(index[s.name]), dependencies=deps(s.depends_on))
+    iu = SubElement(ms, "InitialUnknowns")
+    for s in sorted(outs, key=lambda s: index[s.name]):
+        SubElement(iu, "Unknown", index=str(index[s.name]), dependencies=deps(s.initial_depends_on))
+    return root
+
+
+# ---------------------------------------------------------------------------
+# FMU state serialization
+# ---------------------------------------------------------------------------
+
+def state_to_bytes(state: Mapping[str, Any]) -> bytes:
+    """Serialize an FMU state dict (JSON; floats round-trip exactly)."""
+    return json.dumps(state, allow_nan=True, separators=(",", ":")).encode("utf-8")
+
+
+def state_from_bytes(data: bytes) -> dict[str, Any]:
+    """Inverse of :func:`state_to_bytes`; raises ValueError on foreign data."""
+    state = json.loads(bytes(data).decode("utf-8"))
+    if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+        raise ValueError("not a serialized HSVControlSurface FMU state")
+    if state.get("version") != STATE_VERSION:
+        raise ValueError(f"unsupported FMU state version {state.get('version')!r}")
+    return state
+
+
+# ---------------------------------------------------------------------------
+# Model backend
+# ---------------------------------------------------------------------------
+
+LoadModel = Callable[..., Any]
+
+#: FMU parameter name -> keyword of load_model (hsvcs.system calls the profile "profile")
+OVERRIDE_KEYS: dict[str, str] = {"temperature_profile": "profile"}
+
+
+def resolve_load_model(choice: str = "auto") -> tuple[LoadModel, str]:
+    """Return ``(load_model, backend_name)``.
+
+    ``choice``: "real" (hsvcs.system, must import), "standin", or "auto"
+    (hsvcs.system if the module exists, else the stand-in). Errors inside an
+    existing hsvcs.system always propagate.
+    """
+    choice = (choice or "auto").strip().lower()
+    if choice == "standin":
+        return standin_load_model, "standin"
+    try:
+        from hsvcs.system import load_model  # type: ignore[import-not-found]
+    except ModuleNotFoundError as e:
+        if choice == "real" or e.name != "hsvcs.system":
+            raise
+        return standin_load_model, "standin"
+    return load_model, "real"
+
+
+def read_build_info(resources: str | None) -> dict[str, Any]:
+    """Build-time settings written by build_fmu.py to resources/hsvcs_fmu.json."""
+    info: dict[str, Any] = {"model": "auto", "n_exposed": N_EXPOSED}
+    if resources:
+        try:
+            info.update(json.loads((Path(resources) / "hsvcs_fmu.json").read_text()))
+        except (OSError, ValueError):
+            pass
+    return info
+
+
+class ConfigError(ValueError):
+    """An invalid parameter or configuration (message names variable and value)."""
+
+
+def resolve_config(value: str, resources: str | None) -> Path | None:
+    """Path of the configuration named by the ``config`` parameter, None for the default."""
+    v = (value or "").strip()
+    if not v:
+        return None
+    p = Path(v).expanduser()
+    cands = [p]
+    if not p.is_absolute():
+        for base in _data_dirs(resources):
+            cands += [base / v, base / f"{v}.toml"]
+    for c in cands:
+        if c.is_file():
+            return c
+    raise ConfigError(f"parameter 'config' = {value!r}: no such file "
+                      f"(looked for {', '.join(str(c) for c in cands)})")
+
+
+def _data_dirs(resources: str | None) -> list[Path]:
+    dirs = []
+    if resources:
+        dirs.append(Path(resources) / "hsvcs" / "data")
+    here = Path(__file__).resolve().parent / "data"
+    if here not in dirs:
+        dirs.append(here)
+    return dirs
+
+
+def check_parameters(params: Mapping[str, Any], overridden: set[str],
+                     specs: Mapping[str, VarSpec] = SPEC_BY_NAME) -> dict[str, Any]:
+    """Validate the overridden parameters; return the load_model keyword overrides (SI)."""
+    out: dict[str, Any] = {}
+    for name in PARAMETER_NAMES:
+        if name == "config" or name not in overridden:
+            continue
+        s = specs[name]
+        val = params[name]
+        if s.kind == "Real":
+            val = float(val)
+            bad = not math.isfinite(val) or _outside(s, val)
+        elif s.kind == "Integer":
+            val = int(val)
+            bad = _outside(s, val)
+        else:
+            val = str(val).strip()
+            bad = not val
+        if bad:
+            raise ConfigError(f"parameter '{name}' = {params[name]!r} is outside the allowed range "
+                              f"{s.range_text() if s.kind != 'String' else '(non-empty string)'}")
+        out[OVERRIDE_KEYS.get(name, name)] = val
+    return out
+
+
+def _outside(s: VarSpec, val: float) -> bool:
+    if s.min is not None and (val < s.min or (s.min_exclusive and val <= s.min)):
+        return True
+    return s.max is not None and val > s.max
+
+
+def output_names(n: int = N_EXPOSED) -> list[str]:
+    """Layout of the exposed Real outputs (without stability_margin)."""
+    return (["tip_displacement"] + [f"Q[{k}]" for k in range(1, n + 1)] + ["lift", "pivot_moment"]
+            + [f"q_modal[{k}]" for k in range(1, n + 1)])
+
+
+# ---------------------------------------------------------------------------
+# The slave behaviour
+# ---------------------------------------------------------------------------
+
+LogFn = Callable[[str, Fmi2Status], None]
+_BIG = 1.7976931348623157e308
+T_PROBE = 100.0      # K, second point for splitting A(T) = A0 + T A1
+
+
+class SlaveCore:
+    """State and behaviour of one FMU instance (pythonfmu-independent).
+
+    Inputs are latched by :meth:`set_input`; :meth:`step` checks them, rebuilds
+    the system matrices only when (mach, q_inf, a_inf, delta_T) changed, and
+    advances x = [q; q_dot] exactly with the rigid inputs held over the step
+    (zero-order hold: an input set at a communication point holds until the
+    next). When the model is affine in delta_T with T-independent B, C, D
+    (checked numerically at load; true for SPEC §4) a change of delta_T alone
+    costs no model call, and a heating ramp uses the interpolated exact
+    discretization of :class:`hsvcs.response.AffineStepIntegrator`. Outputs
+    are evaluated lazily from the current state and the current inputs
+    (direct feedthrough). :meth:`step` and the getters never raise.
+    """
+
+    def __init__(self, load_model: LoadModel, resources: str | None, log: LogFn,
+                 backend: str = "", n_exposed: int = N_EXPOSED) -> None:
+        self._load_model = load_model
+        self.backend = backend
+        self.resources = resources
+        self._log = log
+        self.n_exposed = N = int(n_exposed)
+        self.specs = variable_specs(N)
+        self.spec_by_name = {s.name: s for s in self.specs}
+        self.input_names = [s.name for s in self.specs if s.causality == "input"]
+        self.input_index = {n: i for i, n in enumerate(self.input_names)}
+        assert tuple(self.input_names[:5]) == INPUT_NAMES
+        self._i_mach, self._i_q, self._i_T, self._i_a = (self.input_index[k] for k in
+                                                         ("mach", "q_inf", "delta_T", "a_inf"))
+        self.inp: list[float] = [float(self.spec_by_name[n].start) for n in self.input_names]
+        lo, hi = [], []
+        for n in self.input_names:
+            s = self.spec_by_name[n]
+            a = -_BIG if s.min is None else (math.nextafter(s.min, math.inf) if s.min_exclusive else s.min)
+            lo.append(a)
+            hi.append(_BIG if s.max is None else s.max)
+        self._lo, self._hi = lo, hi
+        self._bounded = [(k, lo[k], hi[k]) for k in range(len(lo)) if lo[k] > -_BIG or hi[k] < _BIG]
+        self._checked = False        # inputs unchanged since they were checked and prepared
+        self.params: dict[str, Any] = {s.name: s.start for s in self.specs if s.causality == "parameter"}
+        self.overridden: set[str] = set()
+        self.out_names = output_names(N)
+        self.output_index = {n: i for i, n in enumerate(self.out_names)}
+        self.model: Any = None
+        self.n = 0
+        self._tb: float | None = None
+        self.time = 0.0
+        self.init_error: str | None = None
+        self._params_dirty = True
+        self._affine = False
+        self._z = np.zeros(len(INPUT_NAMES))       # [x; u]
+        self._T_prev = float("nan")                 # delta_T of the last step
+        self._base_key: tuple[float, ...] | None = None
+        self._fam: AffineStepIntegrator | None = None
+        self._CDe: np.ndarray | None = None
+        self._margin_key: Any = None
+        self._margin = float("nan")
+        self._y: list[float] = [0.0] * len(self.out_names)
+        self._ybuf = np.zeros(len(self.out_names))
+        self._y_valid = False
+        self._warned: dict[str, bool] = {"mach_low": False, "buckled": False}
+        self._output_error_logged = False
+
+    # -- logging ----------------------------------------------------------
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok) -> None:
+        # the FMI logger's message is a printf format string (FMI 2.0 §2.1.5)
+        self._log(msg.replace("%", "%%"), status)
+
+    # -- variable access ----------------------------------------------------
+    @property
+    def inputs(self) -> dict[str, float]:
+        return dict(zip(self.input_names, self.inp))
+
+    @property
+    def x(self) -> np.ndarray:
+        """Modal state [q; q_dot] (copy)."""
+        return self._z[:2 * self.n].copy()
+
+    def set_input(self, name: str, value: float) -> None:
+        self.inp[self.input_index[name]] = float(value)
+        self._y_valid = self._checked = False
+
+    def inputs_changed(self) -> None:
+        """Call after writing ``inp`` directly (fast path of the slave's set_real)."""
+        self._y_valid = self._checked = False
+
+    def outputs(self) -> list[float]:
+        """All exposed outputs (see output_names), evaluated lazily."""
+        if not self._y_valid:
+            self._evaluate_outputs()
+        return self._y
+
+    def set_param(self, name: str, value: Any) -> None:
+        self.params[name] = value
+        self.overridden.add(name)
+        self._params_dirty = True
+        self._y_valid = self._checked = False
+
+    def output(self, i: int) -> float:
+        """Exposed output i (see output_names), evaluated lazily."""
+        if not self._y_valid:
+            self._evaluate_outputs()
+        return self._y[i]
+
+    def stability_margin(self) -> float:
+        """-max Re(eig(A)) [1/s] at the current inputs (lazy, cached)."""
+        if self._prepare_quiet():
+            key = (self._base_key, self.inp[self._i_T])
+            if key != self._margin_key:
+                try:
+                    A = self._fam.A(self._p())
+                    self._margin = float(-np.linalg.eigvals(A).real.max())
+                except Exception as e:  # pragma: no cover - eig failure
+                    self._report_output_error(e)
+                self._margin_key = key
+        return self._margin
+
+    def buckled(self) -> bool:
+        tb = self._tb
+        return tb is not None and self.inp[self._i_T] >= tb
+
+    # -- initialization -----------------------------------------------------
+    def _ensure_model(self) -> bool:
+        """(Re)load the model if the parameters changed; True if a model is ready."""
+        if not self._params_dirty:
+            return self.model is not None
+        self._params_dirty = False
+        self.model, self.n, self.init_error, self._tb = None, 0, None, None
+        self._checked = False
+        self._base_key = self._fam = self._CDe = self._margin_key = None
+        try:
+            overrides = check_parameters(self.params, self.overridden, self.spec_by_name)
+            path = resolve_config(str(self.params["config"]), self.resources)
+            try:
+                model = self._load_model(path, **overrides)
+                n = int(model.n)
+            except ConfigError:
+                raise
+            except Exception as e:
+                where = f"parameter 'config' = {self.params['config']!r}"
+                if overrides:
+                    where += " with overrides " + ", ".join(f"{k}={v!r}" for k, v in overrides.items())
+                raise ConfigError(f"cannot load the model from {where}: {type(e).__name__}: {e}") from e
+        except Exception as e:
+            self.init_error = str(e)
+            self.log(f"{e}. The instance cannot step (every doStep returns fmi2Discard); "
+                     f"fix the parameters and call fmi2Reset.", Fmi2Status.error)
+            return False
+        self.model, self.n = model, n
+        tb = getattr(model, "buckling_delta_t", None)     # may be computed on each access: cache
+        self._tb = None if tb is None else float(tb)
+        self._z = np.zeros(2 * n + len(INPUT_NAMES))
+        self._xbuf = np.zeros(2 * n)
+        self._affine = self._check_affine()
+        if self.backend == "standin":
+            self.log("HSVControlSurface is running the STAND-IN linear model "
+                     "(hsvcs.system not embedded).", Fmi2Status.warning)
+        if n > self.n_exposed:
+            self.log(f"the model has {n} modes > {self.n_exposed}: Q[k] and q_modal[k] are exposed "
+                     f"for k <= {self.n_exposed} only; all {n} modes enter the other outputs.",
+                     Fmi2Status.warning)
+        return True
+
+    def _check_affine(self) -> bool:
+        """True if A(T) is affine in delta_T and B, C, D do not depend on it."""
+        i = self.inp
+        cond = (i[self._i_mach], i[self._i_q], i[self._i_a])
+        if not (cond[0] >= 1.0 and cond[1] >= 0.0 and cond[2] > 0.0 and all(map(math.isfinite, cond))):
+            cond = (MACH_START, Q_START, A_85KFT)
+        try:
+            m0 = self.model.state_space(*cond, 0.0)
+            m1 = self.model.state_space(*cond, T_PROBE)
+            m2 = self.model.state_space(*cond, 0.37 * T_PROBE)
+        except Exception:
+            return False
+        A0, A1 = np.asarray(m0[0], float), (np.asarray(m1[0], float) - np.asarray(m0[0], float)) / T_PROBE
+        scale = np.abs(A0) + T_PROBE * np.abs(A1) + 1e-300
+        if np.max(np.abs(np.asarray(m2[0], float) - (A0 + 0.37 * T_PROBE * A1)) / scale) > 1e-12:
+            return False
+        return all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in
+                   ((m0[1], m1[1]), (m0[2], m1[2]), (m0[3], m1[3]), (m0[1], m2[1])))
+
+    def initialize(self, start_time: float | None = None) -> None:
+        """Apply the parameters (fixed) at the end of initialization mode."""
+        if start_time is not None:
+            self.time = float(start_time)
+        self._ensure_model()
+        self._T_prev = self.inp[self._i_T]
+        self._y_valid = False
+
+    # -- input checks -------------------------------------------------------
+    def _inputs_ok(self) -> bool:
+        inp = self.inp
+        # NaN or +-inf make the sum non-finite (a finite sum can overflow: then check each)
+        if not math.isfinite(sum(inp)) and not all(map(math.isfinite, inp)):
+            return False
+        for k, lo, hi in self._bounded:
+            if not lo <= inp[k] <= hi:
+                return False
+        return True
+
+    def check_inputs(self) -> list[str]:
+        """Error messages for the current inputs (empty if all valid)."""
+        errs = []
+        for name, val in zip(self.input_names, self.inp):
+            s = self.spec_by_name[name]
+            if not math.isfinite(val):
+                errs.append(f"input '{name}' = {val!r} is not a finite number")
+            elif _outside(s, val):
+                why = " (piston theory needs supersonic flow)" if name == "mach" else ""
+                errs.append(f"input '{name}' = {val!r} is outside the allowed range {s.range_text()}{why}")
+        return errs
+
+    def _warnings(self) -> None:
+        mach = self.inp[self._i_mach]
+        low = mach < 2.0
+        if low and not self._warned["mach_low"]:
+            self.log(f"input 'mach' = {mach!r} is below 2: piston theory is not valid there "
+                     f"(valid for mach >= 2..3); results are unreliable.", Fmi2Status.warning)
+        self._warned["mach_low"] = low
+        b = self.buckled()
+        if b and not self._warned["buckled"]:
+            self.log(f"input 'delta_T' = {self.inp[self._i_T]!r} K is at or beyond the thermal "
+                     f"buckling temperature {self._tb:.6g} K: buckled = true. The "
+                     f"linear model is not meaningful past buckling (the outputs are the response of "
+                     f"the unstable linearization).", Fmi2Status.warning)
+        self._warned["buckled"] = b
+
+    # -- system -------------------------------------------------------------
+    def _p(self) -> float:
+        """Parameter of the stepping family: delta_T (affine model) or 0 (T in the base key)."""
+        return self.inp[self._i_T] if self._affine else 0.0
+
+    def _prepare(self) -> None:
+        """Build the system for the current flight inputs if they changed (raises on failure)."""
+        i = self.inp
+        if self._affine:
+            key = (i[self._i_mach], i[self._i_q], i[self._i_a])
+        else:
+            key = (i[self._i_mach], i[self._i_q], i[self._i_a], i[self._i_T])
+        if key == self._base_key:
+            return
+        T0 = 0.0 if self._affine else key[3]
+        m0 = self.model.state_space(key[0], key[1], key[2], T0)
+        A0, B, C, D = (np.asarray(M, dtype=float) for M in m0)
+        A1 = np.zeros_like(A0)
+        if self._affine:
+            A1 = (np.asarray(self.model.state_space(key[0], key[1], key[2], T_PROBE)[0], float) - A0) / T_PROBE
+        n, N, ni = self.n, self.n_exposed, len(INPUT_NAMES)
+        if A0.shape != (2 * n, 2 * n) or B.shape != (2 * n, ni) \
+                or C.shape != (n + 3, 2 * n) or D.shape != (n + 3, ni):
+            raise ValueError(f"state_space returned shapes A{A0.shape} B{B.shape} C{C.shape} "
+                             f"D{D.shape} for n = {n}")
+        if not all(np.isfinite(M).all() for M in (A0, A1, B, C, D)):
+            raise ValueError("state_space returned non-finite matrices")
+        k = min(n, N)
+        CD = np.hstack([C, D])
+        CDe = np.zeros((len(self.out_names), 2 * n + ni))
+        CDe[0] = CD[0]                                  # tip
+        CDe[1:1 + k] = CD[1:1 + k]                      # Q[1..k]
+        CDe[1 + N:3 + N] = CD[n + 1:n + 3]              # lift, pivot moment
+        CDe[3 + N + np.arange(k), np.arange(k)] = 1.0   # q_modal[1..k]
+        tb = self._tb
+        checks = (0.0,) if not tb or not self._affine else (0.0, 0.9 * tb)
+        self._fam = AffineStepIntegrator(A0, A1, B, p_checks=checks, interpolate=self._affine)
+        self._CDe = np.ascontiguousarray(CDe)
+        self._base_key = key
+
+    def _prepare_quiet(self) -> bool:
+        """_prepare for the getters: False (outputs held) on invalid inputs or failure."""
+        try:
+            if not self._ensure_model() or not self._inputs_ok():
+                return False
+            self._prepare()
+            return True
+        except Exception as e:
+            self._report_output_error(e)
+            return False
+
+    def _evaluate_outputs(self) -> None:
+        self._y_valid = True
+        if not self._checked:
+            if not self._prepare_quiet():
+                return                                   # keep the last valid outputs
+            self._z[2 * self.n:] = self.inp[:5]
+            self._checked = True
+        # z = [x; u] is finite (inputs checked, x finite), CDe finite: so is y
+        self._y = np.dot(self._CDe, self._z, out=self._ybuf).tolist()
+
+    def _report_output_error(self, e: BaseException) -> None:
+        if not self._output_error_logged:
+            self._output_error_logged = True
+            self.log(f"cannot evaluate the outputs: {type(e).__name__}: {e}; the last valid "
+                     f"outputs are held", Fmi2Status.error)
+
+    # -- stepping -----------------------------------------------------------
+    def step(self, t: float, h: float) -> bool:
+        """One communication step [t, t+h] [s]; False = discard (state unchanged)."""
+        try:
+            return self._step(t, h)
+        except Exception as e:
+            self.log(f"doStep(t={t!r}, h={h!r}) failed: {type(e).__name__}: {e}; step discarded, "
+                     f"state kept at t={self.time!r}.\n{traceback.format_exc(limit=4)}", Fmi2Status.error)
+            return False
+
+    def _discard(self, t: float, h: float, why: str) -> bool:
+        self.log(f"{why}; doStep(t={t!r}, h={h!r}) returns fmi2Discard, state kept at "
+                 f"t={self.time!r}.", Fmi2Status.error)
+        return False
+
+    def _step(self, t: float, h: float) -> bool:
+        if not 0.0 < h < math.inf:
+            return self._discard(t, h, f"communication step size h = {h!r} s is not allowed "
+                                       f"(must be finite and > 0)")
+        if (self._params_dirty or self.model is None) and not self._ensure_model():
+            return self._discard(t, h, f"the model is not initialized ({self.init_error})")
+        inp = self.inp
+        n2 = 2 * self.n
+        z = self._z
+        if not self._checked:
+            if not self._inputs_ok():
+                return self._discard(t, h, "; ".join(self.check_inputs()))
+            tb = self._tb
+            if inp[self._i_mach] < 2.0 or (tb is not None and inp[self._i_T] >= tb) \
+                    or self._warned["mach_low"] or self._warned["buckled"]:
+                self._warnings()
+            self._prepare()
+            z[n2:] = inp[:5]
+            self._checked = True
+        T = inp[self._i_T]
+        x_new = self._xbuf
+        if self._affine:
+            self._fam.step(z, h, T, self._T_prev, out=x_new)
+        else:
+            self._fam.step(z, h, 0.0, 0.0, out=x_new)
+        # overflow guard (x.x overflows long before x does; NaN fails the test too)
+        if not x_new.dot(x_new) < math.inf:
+            return self._discard(t, h, "the modal state is overflowing (|x| > 1e154: the response "
+                                       "of an unstable system has grown without bound)")
+        z[:n2] = x_new
+        self._T_prev = T
+        self.time = t + h
+        self._y_valid = False
+        return True
+
+    # -- FMU state ----------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """Full FMU state: modal state, inputs, parameters, time, warnings (JSON-able copy)."""
+        return {
+            "format": STATE_FORMAT, "version": STATE_VERSION,
+            "time": self.time,
+            "x": self._z[:2 * self.n].tolist(),
+            "T_prev": self._T_prev,
+            "inputs": self.inputs,
+            "params": dict(self.params),
+            "overridden": sorted(self.overridden),
+            "initialized": self.model is not None,
+            "system_key": list(self._base_key) if self._base_key is not None else None,
+            "warned": dict(self._warned),
+        }
+
+    def set_state(self, s: Mapping[str, Any]) -> None:
+        """Restore a state from :meth:`get_state` (possibly of another instance)."""
+        if s.get("format") != STATE_FORMAT:
+            raise ValueError("not an HSVControlSurface FMU state" +
+                             (f" ({s['error']})" if "error" in s else ""))
+        params, over = dict(s["params"]), set(s["overridden"])
+        if params != self.params or over != self.overridden or self.model is None:
+            self.params, self.overridden, self._params_dirty = params, over, True
+        for k, v in s["inputs"].items():
+            self.inp[self.input_index[k]] = float(v)
+        if s["initialized"]:
+            if not self._ensure_model():
+                raise ValueError(f"cannot restore the FMU state: {self.init_error}")
+            x = np.array(s["x"], dtype=float)
+            if x.shape != (2 * self.n,):
+                raise ValueError(f"FMU state has {x.size} modal states, model has {2 * self.n}")
+            self._z[:2 * self.n] = x
+        self._T_prev = float(s["T_prev"])
+        self.time = float(s["time"])
+        self._warned = dict(s["warned"])
+        self._y_valid = self._checked = False
+
+
+# ---------------------------------------------------------------------------
+# STAND-IN MODEL -- delete when hsvcs.system (load_model, ReducedModel) lands.
+# Implements exactly the ReducedModel interface the slave uses; numbers are
+# plausible for the square plate but carry no physics beyond the structure.
+# ---------------------------------------------------------------------------
+
+class StandInReducedModel:
+    """STAND-IN for ``hsvcs.system.ReducedModel``: n decoupled modes, M = I,
+    K = diag(omega^2), thermal softening, piston-theory-like aero coupling."""
+
+    def __init__(self, n_modes: int = N_EXPOSED, taper: float = 1.0, sweep: float = 0.0,
+                 plate_thickness: float = 0.07, pivot: float = 1.575, piston_order: int = 2,
+                 temperature_profile: str = "edge") -> None:
+        if temperature_profile not in ("edge", "uniform"):
+            raise ValueError(f"temperature_profile = {temperature_profile!r}: expected 'edge' or 'uniform'")
+        n = int(n_modes)
+        self.n = n
+        f_hz = np.array([14.28, 34.62, 87.10, 112.63, 127.01] + [127.01 * (1 + 0.35 * k)
+                                                                 for k in range(1, max(1, n - 4))])[:n]
+        scale = (plate_thickness / 0.07) * (1.0 + 0.3 * (1.0 - taper)) * (1.0 + 0.1 * math.sin(sweep))
+        self.omega = 2 * math.pi * f_hz * scale
+        tb1 = 170.0 if temperature_profile == "edge" else 120.0
+        tb1 *= (plate_thickness / 0.07) ** 2
+        tb = tb1 * np.array([1.0, 1.7, 3.0, 3.6, 4.4] + [4.4 + k for k in range(1, max(1, n - 4))])[:n]
+        self.buckling_delta_t: float | None = float(tb.min())
+        self.K = np.diag(self.omega ** 2)
+        self.KT1 = -np.diag(self.omega ** 2 / tb)
+        rng = np.random.default_rng(20240601)
+        area, mass, c_r = 9.92 * (1 + taper) / 2, 382.0 * (1 + taper) / 2, 3.15
+        w = math.sqrt(area / mass)                    # modal integral scale
+        fac = 1.0 + 0.05 * (int(piston_order) - 1)
+        c = rng.standard_normal(n) / np.arange(1, n + 1)
+        e = rng.standard_normal(n) / np.arange(1, n + 1)
+        self.g = w * area * c * fac                   # int f phi_k dA
+        self.gm = w * area * (e - (pivot - 1.575) * c) * fac    # int f phi_k (y - y_p) dA
+        self.gy = w * area * rng.standard_normal(n) / c_r * fac  # int f phi_k,y dA
+        self.gym = w * area * rng.standard_normal(n) * fac       # int f (y - y_p) phi_k,y dA
+        self.m = math.sqrt(mass) * c                   # int rho h phi_k dA
+        self.mm = math.sqrt(mass) * (e - (pivot - 1.575) * c)
+        self.S0 = area * fac                           # int f dA
+        self.S1 = area * (c_r / 2 - pivot) * fac       # int f (y - y_p) dA
+        self.S2 = area * (c_r ** 2 / 12 + (c_r / 2 - pivot) ** 2) * fac
+        self.Wc = w * w * area * (0.5 * np.eye(n) + 0.05 * np.ones((n, n))) * fac
+        Wk = np.zeros((n, n))
+        if n >= 2:
+            Wk[0, 1], Wk[1, 0] = 1.0, -1.0
+        self.Wk = w * w * area / c_r * (Wk + 0.1 * np.eye(n)) * fac
+        self.phi_tip = 1.0 / math.sqrt(mass) * (1 + 0.5 * rng.standard_normal(n))
+
+    def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float):
+        """(A, B, C, D) of the stand-in at the flight condition (SI)."""
+        n = self.n
+        U = mach * a_inf
+        ra = 4.0 * q_inf / (mach * U)                  # 4 q / (M U) = 2 rho a
+        Ks = self.K + delta_t * self.KT1 + (4.0 * q_inf / mach) * self.Wk
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Ks
+        A[n:, n:] = -ra * self.Wc
+        # u = (alpha, alpha_dot, alpha_ddot, h_dot, h_ddot)
+        G = np.column_stack([ra * U * self.g, ra * self.gm, self.mm, ra * self.g, self.m])
+        B = np.vstack([np.zeros((n, 5)), G])
+        C = np.zeros((n + 3, 2 * n))
+        D = np.zeros((n + 3, 5))
+        C[0, :n] = self.phi_tip
+        D[1:n + 1] = G
+        C[n + 1] = -ra * np.concatenate([U * self.gy, self.g])
+        D[n + 1] = ra * np.array([U * self.S0, self.S1, 0.0, self.S0, 0.0])
+        C[n + 2] = ra * np.concatenate([U * self.gym, self.gm])
+        D[n + 2] = -ra * np.array([U * self.S1, self.S2, 0.0, self.S1, 0.0])
+        return A, B, C, D
+
+
+def standin_load_model(config: str | Path | None = None, **overrides: Any) -> StandInReducedModel:
+    """STAND-IN for ``hsvcs.system.load_model``: a TOML config is parsed (its
+    top-level keys named like the overrides are used), overrides win."""
+    kw: dict[str, Any] = {}
+    if config is not None:
+        import tomllib
+        with open(config, "rb") as fh:
+            data = tomllib.load(fh)
+        kw.update({k: v for k, v in data.items() if k in PARAMETER_NAMES and k != "config"})
+    kw.update(overrides)
+    if "profile" in kw:
+        kw["temperature_profile"] = kw.pop("profile")
+    if kw.get("n_modes") == 0:
+        kw["n_modes"] = 25
+    return StandInReducedModel(**kw)

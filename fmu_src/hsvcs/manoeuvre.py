@@ -1,0 +1,85 @@
+"""Prescribed rigid-body manoeuvres and flight trajectories (inputs of the model).
+
+A :class:`Manoeuvre` gives, at any time t [s], the FMU's inputs with mutually
+consistent derivatives: pitch ``alpha = alpha_0 + A sin(2 pi f t)`` [rad] and
+plunge ``h = H sin(2 pi f_h t)`` [m, down positive] with their exact first and
+second derivatives, Mach and altitude ramping linearly (q_inf, a_inf from the
+standard atmosphere), and the heating T_ref ramping linearly [K].
+
+``thesis_fig15()`` is the scenario of the thesis' Figs. 14-15: Mach 12 at
+85,000 ft for 20 s with heating from 0 to 300 degF (166.7 K).  The thesis'
+own input histories are not mutually consistent (their amplitudes do not
+match one harmonic), so the amplitudes here are our choice and stated.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+
+SIGNALS = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "mach", "q_inf", "a_inf",
+           "delta_T")
+UNITS = ("rad", "rad/s", "rad/s2", "m/s", "m/s2", "1", "Pa", "m/s", "K")
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """Pitch/plunge harmonics on a linear Mach, altitude and heating ramp (SI)."""
+
+    duration: float = 20.0  # s, length of the ramps (held constant afterwards)
+    alpha_mean: float = 0.0  # rad
+    alpha_amplitude: float = math.radians(2.0)  # rad
+    alpha_frequency: float = 0.5  # Hz
+    plunge_amplitude: float = 0.5  # m
+    plunge_frequency: float = 0.25  # Hz
+    mach_start: float = 12.0
+    mach_end: float = 12.0
+    altitude_start: float = THESIS_ALTITUDE_M  # m
+    altitude_end: float = THESIS_ALTITUDE_M  # m
+    delta_t_start: float = 0.0  # K
+    delta_t_end: float = 300.0 / 1.8  # K (300 degF)
+    gamma: float = 1.4
+
+    def _ramp(self, t: np.ndarray, a: float, b: float) -> np.ndarray:
+        s = np.clip(t / self.duration, 0.0, 1.0)
+        return a + (b - a) * s
+
+    def inputs(self, t: float | np.ndarray) -> dict[str, np.ndarray]:
+        """All nine input signals at time(s) t [s], keyed as in SIGNALS."""
+        t = np.asarray(t, dtype=float)
+        wa = 2 * math.pi * self.alpha_frequency
+        wh = 2 * math.pi * self.plunge_frequency
+        A, H = self.alpha_amplitude, self.plunge_amplitude
+        mach = self._ramp(t, self.mach_start, self.mach_end)
+        alt = self._ramp(t, self.altitude_start, self.altitude_end)
+        p, _, a, _ = standard_atmosphere(alt)
+        return {
+            "alpha": self.alpha_mean + A * np.sin(wa * t),
+            "alpha_dot": A * wa * np.cos(wa * t),
+            "alpha_ddot": -A * wa * wa * np.sin(wa * t),
+            "h_dot": H * wh * np.cos(wh * t),
+            "h_ddot": -H * wh * wh * np.sin(wh * t),
+            "mach": mach,
+            "q_inf": 0.5 * self.gamma * np.asarray(p) * mach**2,
+            "a_inf": np.asarray(a) * np.ones_like(t),
+            "delta_T": self._ramp(t, self.delta_t_start, self.delta_t_end),
+        }
+
+    def rigid_inputs(self, t: float | np.ndarray) -> np.ndarray:
+        """u = [alpha, alpha_dot, alpha_ddot, h_dot, h_ddot] at t, shape (..., 5)."""
+        s = self.inputs(t)
+        return np.stack([s[k] for k in SIGNALS[:5]], axis=-1)
+
+
+def thesis_fig15() -> Manoeuvre:
+    """Thesis Figs. 14-15: Mach 12, 85,000 ft, 20 s, heating 0 -> 300 degF."""
+    return Manoeuvre()
+
+
+def ascent() -> Manoeuvre:
+    """A vehicle-level example: climb from 22 km at Mach 8 to 85,000 ft at Mach 12 in
+    20 s while the surface heats to 150 K, with the same pitch/plunge harmonics."""
+    return Manoeuvre(mach_start=8.0, altitude_start=22000.0, delta_t_end=150.0)

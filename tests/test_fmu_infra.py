@@ -1,0 +1,571 @@
+"""FMI infrastructure of the HSVControlSurface FMU, exercised through fmpy.
+
+The FMU is built (by ``build_fmu.py`` in a subprocess) once per model backend:
+``standin`` (the stand-in linear model of hsvcs.fmu) and ``real``
+(hsvcs.system, skipped if it is not importable). Low-level calls use
+fmpy.fmi2.FMU2Slave.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,  # noqa: E402
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import calloc, free  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+RIGID = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
+OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+
+
+def _has_real_model() -> bool:
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    try:
+        return importlib.util.find_spec("hsvcs.system") is not None
+    finally:
+        sys.path.pop(0)
+
+
+BACKENDS = ["standin", pytest.param("real", marks=pytest.mark.skipif(
+    not _has_real_model(), reason="hsvcs.system not available yet"))]
+
+
+@pytest.fixture(scope="session", params=BACKENDS)
+def built(request, tmp_path_factory) -> dict[str, Any]:
+    """Build the FMU with build_fmu.py in a fresh process; extract it once."""
+    backend = request.param
+    d = tmp_path_factory.mktemp(f"fmu_{backend}")
+    fmu = d / "HSVControlSurface.fmu"
+    r = subprocess.run([PY, str(ROOT / "build_fmu.py"), "--dest", str(fmu), "--model", backend],
+                       cwd=d, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    md = read_model_description(str(fmu))
+    return {"backend": backend, "fmu": fmu, "md": md, "dir": extract(str(fmu), str(d / "x")),
+            "vr": {v.name: v for v in md.modelVariables}}
+
+
+_LIVE: list["Inst"] = []
+
+
+@pytest.fixture(autouse=True)
+def _free_instances():
+    """Free every instance a test created (the FMU holds pointers to its callbacks)."""
+    yield
+    while _LIVE:
+        _LIVE.pop().free()
+
+
+class Inst:
+    """One FMU instance with captured log messages (loggingOn = true)."""
+
+    def __init__(self, built: dict[str, Any], name: str = "i1", params: dict | None = None,
+                 inputs: dict | None = None, init: bool = True) -> None:
+        self.b = built
+        self.vr = built["vr"]
+        self.messages: list[tuple[int, str]] = []
+        md = built["md"]
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=built["dir"],
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        # no fmpy.logging.addLoggerProxy: it keeps ONE global Python logger for all
+        # instances (messages go to the last instance, a freed one crashes the process);
+        # the FMU's messages contain no printf conversions, so the plain callback is exact.
+        self._callbacks = cb                    # the FMU keeps a pointer: keep alive
+        self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        self._freed = False
+        _LIVE.append(self)
+        self.t = 0.0
+        if init:
+            self.initialize(params, inputs)
+
+    def _logger(self, env, instance, status, category, message):
+        self.messages.append((status, message.decode("utf-8", "replace")))
+
+    def initialize(self, params: dict | None = None, inputs: dict | None = None) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**(params or {}))
+        self.set(**(inputs or {}))
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values: Any) -> None:
+        for name, val in values.items():
+            v = self.vr[name]
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean, "String": self.fmu.setString}[v.type]
+            setter([v.valueReference], [val])
+
+    def get(self, names: list[str]) -> list[float]:
+        return self.fmu.getReal([self.vr[n].valueReference for n in names])
+
+    def get_bool(self, name: str) -> bool:
+        return bool(self.fmu.getBoolean([self.vr[name].valueReference])[0])
+
+    def step(self, h: float = 1e-3) -> int:
+        try:
+            self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
+        except FMICallException as e:
+            return e.status
+        self.t += h
+        return OK
+
+    def free(self) -> None:
+        if not self._freed:
+            self._freed = True
+            self.fmu.terminate()
+            self.fmu.freeInstance()
+
+    def new_messages(self) -> list[tuple[int, str]]:
+        m, self.messages = self.messages, []
+        return m
+
+
+def real_outputs(built) -> list[str]:
+    return [v.name for v in built["md"].modelVariables if v.causality == "output" and v.type == "Real"]
+
+
+def manoeuvre(t: float) -> dict[str, float]:
+    """Rigid pitch/plunge with consistent derivatives plus a heating ramp (SI)."""
+    w1, w2 = 2 * math.pi * 1.5, 2 * math.pi * 0.8
+    a0, h0 = math.radians(1.0), 0.05
+    return {"alpha": a0 * math.sin(w1 * t), "alpha_dot": a0 * w1 * math.cos(w1 * t),
+            "alpha_ddot": -a0 * w1**2 * math.sin(w1 * t),
+            "h_dot": h0 * w2 * math.cos(w2 * t), "h_ddot": -h0 * w2**2 * math.sin(w2 * t),
+            "delta_T": 300.0 / 1.8 * t / 20.0}
+
+
+def run(inst: Inst, nsteps: int, h: float = 1e-3, record: list[str] | None = None) -> np.ndarray:
+    out = []
+    for _ in range(nsteps):
+        inst.set(**manoeuvre(inst.t))
+        assert inst.step(h) == OK, inst.messages
+        out.append(inst.get(record or real_outputs(inst.b)))
+    return np.array(out)
+
+
+# ---------------------------------------------------------------------------
+# modelDescription
+# ---------------------------------------------------------------------------
+
+def test_validate_fmu_is_clean(built):
+    assert validate_fmu(str(built["fmu"])) == []
+
+
+def test_model_description_quality(built):
+    md = built["md"]
+    cs = md.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 20.0, 1e-3)
+    units = {u.name: u for u in md.unitDefinitions}
+    assert units["N.m"].baseUnit.kg == 1 and units["N.m"].baseUnit.m == 2 and units["N.m"].baseUnit.s == -2
+    assert units["Pa"].baseUnit.m == -1 and units["rad/s2"].baseUnit.rad == 1
+    degF = {d.name: d for d in units["K"].displayUnits}["degF"]
+    assert (degF.factor, degF.offset) == (1.8, -459.67)
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            unit = v.unit or (v.declaredType.unit if v.declaredType else None)
+            assert unit in units, v.name
+    vr = built["vr"]
+    assert vr["delta_T"].displayUnit == "degF"
+    # (fmpy 0.3.32 does not parse relativeQuantity on variables; read the XML)
+    import xml.etree.ElementTree as ET
+    root = ET.fromstring(zipfile.ZipFile(built["fmu"]).read("modelDescription.xml"))
+    dT = root.find("ModelVariables/ScalarVariable[@name='delta_T']/Real")
+    assert dT.get("relativeQuantity") == "true"
+    assert float(vr["mach"].min) == 1.0 and float(vr["q_inf"].min) == 0.0
+    assert float(vr["piston_order"].max) == 3
+    # start values: Mach 12 at 85,000 ft (ISO 2533 via ambiance)
+    ambiance = pytest.importorskip("ambiance")
+    atm = ambiance.Atmosphere(25908.0)
+    assert float(vr["a_inf"].start) == pytest.approx(float(atm.speed_of_sound[0]), rel=1e-12)
+    assert float(vr["q_inf"].start) == pytest.approx(0.7 * float(atm.pressure[0]) * 144.0, rel=1e-12)
+    assert float(vr["mach"].start) == 12.0 and float(vr["delta_T"].start) == 0.0
+
+
+def test_model_structure(built):
+    md = built["md"]
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    init = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+    n = sum(1 for name in deps if name.startswith("Q["))
+    assert set(deps) == set(init) == {v.name for v in md.modelVariables if v.causality == "output"}
+    for name in ["tip_displacement"] + [f"q_modal[{k}]" for k in range(1, n + 1)]:
+        assert deps[name] == set() and init[name] == set(), name      # state only
+    load = {"alpha", "alpha_dot", "h_dot", "mach", "q_inf", "a_inf"}
+    assert deps["lift"] == deps["pivot_moment"] == load
+    assert deps["Q[1]"] == load | {"alpha_ddot", "h_ddot"}
+    assert deps["stability_margin"] == {"mach", "q_inf", "a_inf", "delta_T"}
+    assert deps["buckled"] == {"delta_T"}
+    params = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    assert init["lift"] == load | params
+
+
+def test_dependencies_match_the_model(built):
+    """Declared direct dependencies agree with D and with the delta_T dependence of C, D."""
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    try:
+        from hsvcs.fmu import A_85KFT, Q_START, resolve_load_model
+        load_model, _ = resolve_load_model(built["backend"])
+        model = load_model(None)
+    finally:
+        sys.path.pop(0)
+    n = model.n
+    A, B, C, D = model.state_space(12.0, Q_START, A_85KFT, 0.0)
+    A2, B2, C2, D2 = model.state_space(12.0, Q_START, A_85KFT, 50.0)
+    assert np.array_equal(C, C2) and np.array_equal(D, D2)        # no delta_T feedthrough
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in built["md"].outputs}
+    rows = {"tip_displacement": 0, "lift": n + 1, "pivot_moment": n + 2,
+            **{f"Q[{k}]": k for k in range(1, min(n, 8) + 1)}}
+    for name, r in rows.items():
+        for j, inp in enumerate(RIGID):
+            if inp not in deps[name]:
+                assert D[r, j] == 0.0, (name, inp)
+    assert not np.any(C[1:n + 1])                                 # Q: inputs only
+    assert not np.any(D[0])                                       # tip: state only
+
+
+# ---------------------------------------------------------------------------
+# running
+# ---------------------------------------------------------------------------
+
+FRESH = r"""
+import importlib.abc, json, sys
+sys.path[:] = [p for p in sys.path if 'fmu_src' not in p and p not in ('', '.')]
+import numpy, scipy, scipy.linalg, fmpy, fmpy.simulation, fmpy.fmi2, fmpy.model_description
+assert importlib.util.find_spec('hsvcs') is None, 'hsvcs must not be importable in the host'
+assert importlib.util.find_spec('pythonfmu') is not None   # (installed here, but the FMU embeds its own)
+allowed = set(sys.stdlib_module_names) | {'numpy', 'scipy', 'hsvcs', 'pythonfmu', 'HSVControlSurface'}
+class Block(importlib.abc.MetaPathFinder):
+    # fail imports of anything but stdlib/numpy/scipy made by code inside the FMU
+    def find_spec(self, name, path, target=None):
+        if name.split('.')[0] in allowed:
+            return None
+        f = sys._getframe(1)
+        while f is not None and f.f_code.co_filename.startswith('<frozen'):
+            f = f.f_back
+        if f is not None and '/resources/' in f.f_code.co_filename:
+            raise ImportError(f'{f.f_code.co_filename} imports {name!r}: the FMU may only need numpy and scipy')
+        return None
+sys.meta_path.insert(0, Block())
+sys.modules.pop('pythonfmu', None)
+res = fmpy.simulate_fmu(sys.argv[1], stop_time=0.2, output_interval=1e-3,
+                        start_values={'alpha': 0.01}, output=['tip_displacement', 'lift'])
+import hsvcs, pythonfmu
+print(json.dumps({'hsvcs': hsvcs.__file__, 'pythonfmu': pythonfmu.__file__,
+                  'tip': res['tip_displacement'].tolist(), 'lift': res['lift'].tolist()}))
+"""
+
+
+def test_simulates_in_a_fresh_process(built, tmp_path):
+    r = subprocess.run([PY, "-c", FRESH, str(built["fmu"])], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert "fmu_src" not in out["hsvcs"] and "resources" in out["hsvcs"]   # embedded package
+    assert "resources" in out["pythonfmu"]
+    tip, lift = np.array(out["tip"]), np.array(out["lift"])
+    assert len(tip) == 201 and np.isfinite(tip).all() and np.abs(tip).max() > 0
+    assert lift[0] > 0
+
+
+def test_fmu_contents(built):
+    names = zipfile.ZipFile(built["fmu"]).namelist()
+    assert "resources/hsvcs/fmu.py" in names and "resources/hsvcs/response.py" in names
+    assert "resources/HSVControlSurface.py" in names and "binaries/linux64/HSVControlSurface.so" in names
+    assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+
+
+def test_get_set_state_rollback(built):
+    inst = Inst(built)
+    run(inst, 300)
+    s = inst.fmu.getFMUstate()
+    t0 = inst.t
+    a = run(inst, 200)
+    inst.fmu.setFMUstate(s)
+    inst.t = t0
+    b = run(inst, 200)
+    inst.fmu.freeFMUstate(s)
+    assert np.array_equal(a, b)
+    inst.free()
+
+
+def test_serialize_into_second_instance(built):
+    i1 = Inst(built, "first")
+    run(i1, 300)
+    blob = i1.fmu.serializeFMUstate(s := i1.fmu.getFMUstate())
+    i1.fmu.freeFMUstate(s)
+    state = json.loads(blob)
+    assert state["format"] == "hsvcs.fmu.state" and len(state["x"]) > 0 and state["initialized"]
+    # second instance with other parameters: the state carries the parameters
+    i2 = Inst(built, "second", params={"plate_thickness": 0.05})
+    s2 = i2.fmu.deSerializeFMUstate(blob)
+    i2.fmu.setFMUstate(s2)
+    i2.fmu.freeFMUstate(s2)
+    i2.t = i1.t
+    names = real_outputs(built)
+    assert i2.get(names) == i1.get(names)
+    assert np.array_equal(run(i1, 200), run(i2, 200))
+    i1.free()
+    i2.free()
+
+
+def test_invalid_state_and_access_errors_keep_the_instance(built):
+    """Foreign state bytes and mistyped accesses: logged errors, no fmi2Fatal, state kept."""
+    inst = Inst(built)
+    ref = Inst(built, "ref")
+    run(inst, 50)
+    run(ref, 50)
+    inst.new_messages()
+    bad = inst.fmu.deSerializeFMUstate(b"not a state")
+    inst.fmu.setFMUstate(bad)                       # status OK (pythonfmu), error logged
+    inst.fmu.freeFMUstate(bad)
+    assert any(s == ERROR and "previous state is kept" in m for s, m in inst.new_messages())
+    inst.fmu.getInteger([inst.vr["lift"].valueReference])      # wrong type
+    assert any(s == ERROR and "get_integer" in m for s, m in inst.new_messages())
+    assert np.array_equal(run(inst, 20), run(ref, 20))
+
+
+def test_load_free_load_again(built):
+    def two_runs() -> list[np.ndarray]:
+        insts = [Inst(built, f"inst{k}") for k in range(2)]
+        res = [run(i, 100, record=["tip_displacement", "lift"]) for i in insts]
+        for i in insts:
+            i.free()
+        return res
+    first = two_runs()
+    second = two_runs()
+    assert np.array_equal(first[0], first[1])
+    assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
+
+
+def test_instances_with_different_parameters_do_not_interfere(built):
+    names = ["tip_displacement", "lift", "Q[1]", "q_modal[1]", "stability_margin"]
+    alone_a = run(Inst(built, "a"), 150, record=names)
+    alone_b = run(Inst(built, "b", params={"plate_thickness": 0.05, "n_modes": 4}), 150, record=names)
+    a = Inst(built, "a2")
+    b = Inst(built, "b2", params={"plate_thickness": 0.05, "n_modes": 4})
+    ra, rb = [], []
+    for _ in range(150):                       # interleaved
+        ra.append(run(a, 1, record=names)[0])
+        rb.append(run(b, 1, record=names)[0])
+    assert np.array_equal(np.array(ra), alone_a) and np.array_equal(np.array(rb), alone_b)
+    assert not np.allclose(alone_a, alone_b)
+    assert b.get(["q_modal[5]"]) == [0.0]      # beyond n_modes = 4
+
+
+def test_outputs_feed_through_without_a_step(built):
+    inst = Inst(built)
+    lift0 = inst.get(["lift"])[0]
+    inst.set(alpha=0.02)
+    assert inst.get(["lift"])[0] != lift0      # direct feedthrough, no doStep
+    assert inst.get(["tip_displacement"]) == [0.0]
+
+
+# ---------------------------------------------------------------------------
+# bad inputs
+# ---------------------------------------------------------------------------
+
+BAD = [
+    # (inputs, step, expected status, message fragment)
+    ({"alpha": float("nan")}, 1e-3, DISCARD, "input 'alpha' = nan is not a finite number"),
+    ({"mach": float("inf")}, 1e-3, DISCARD, "input 'mach' = inf is not a finite number"),
+    ({"h_ddot": float("-inf")}, 1e-3, DISCARD, "input 'h_ddot' = -inf is not a finite number"),
+    ({"mach": 0.5}, 1e-3, DISCARD, "input 'mach' = 0.5 is outside the allowed range [1, inf)"),
+    ({"q_inf": -10.0}, 1e-3, DISCARD, "input 'q_inf' = -10.0 is outside the allowed range [0, inf) Pa"),
+    ({"a_inf": 0.0}, 1e-3, DISCARD, "input 'a_inf' = 0.0 is outside the allowed range (0, inf) m/s"),
+    ({"a_inf": -300.0}, 1e-3, DISCARD, "input 'a_inf' = -300.0 is outside"),
+    ({"alpha": 2.0}, 1e-3, DISCARD, "input 'alpha' = 2.0 is outside the allowed range [-1.5708, 1.5708] rad"),
+    ({}, 0.0, DISCARD, "communication step size h = 0.0 s is not allowed"),
+    ({}, -1e-3, DISCARD, "communication step size h = -0.001 s is not allowed"),
+    ({"mach": 1.5}, 1e-3, OK, "input 'mach' = 1.5 is below 2: piston theory is not valid"),
+]
+
+
+@pytest.mark.parametrize("bad,h,status,fragment", BAD, ids=[b[3][:40] for b in BAD])
+def test_bad_input(built, bad, h, status, fragment):
+    names = real_outputs(built)
+    ref = Inst(built, "ref")
+    inst = Inst(built, "bad")
+    run(ref, 20)
+    run(inst, 20)
+    before = inst.get(names)
+    inst.new_messages()
+    inst.set(**bad)
+    st = inst.step(h)
+    msgs = inst.new_messages()
+    assert st == status
+    assert any(fragment in m for _, m in msgs), msgs
+    level = WARNING if status == OK else ERROR
+    assert any(s == level for s, _ in msgs), msgs
+    if status == DISCARD:
+        assert "fmi2Discard" in " ".join(m for _, m in msgs)
+        assert inst.get(["tip_displacement", "q_modal[1]"]) == [before[0], before[names.index("q_modal[1]")]]
+        # the next valid step works and continues from the kept state
+        t = inst.t
+        inst.set(**{"mach": 12.0, "q_inf": float(built["vr"]["q_inf"].start),
+                    "a_inf": float(built["vr"]["a_inf"].start), **manoeuvre(t)})
+        ref.set(**manoeuvre(t))
+        assert inst.step(1e-3) == OK and ref.step(1e-3) == OK
+        assert inst.get(names) == ref.get(names)
+    ref.free()
+    inst.free()
+
+
+def test_buckling_warning_and_flag(built):
+    inst = Inst(built)
+    tb = None
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    try:
+        from hsvcs.fmu import resolve_load_model
+        tb = resolve_load_model(built["backend"])[0](None).buckling_delta_t
+    finally:
+        sys.path.pop(0)
+    assert tb is not None and tb > 0
+    run(inst, 5)
+    assert not inst.get_bool("buckled")
+    inst.new_messages()
+    inst.set(delta_T=1.01 * tb)
+    assert inst.get_bool("buckled")
+    assert inst.step() == OK
+    msgs = inst.new_messages()
+    assert any(s == WARNING and "buckling temperature" in m and "'delta_T'" in m for s, m in msgs), msgs
+    assert inst.step() == OK and not inst.new_messages()       # warned once
+    inst.set(delta_T=0.0)
+    assert not inst.get_bool("buckled") and inst.step() == OK
+    inst.free()
+
+
+@pytest.mark.parametrize("params,fragment", [
+    ({"config": "no_such_config.toml"}, "parameter 'config' = 'no_such_config.toml': no such file"),
+    ({"config": "BADTOML"}, "cannot load the model from parameter 'config'"),
+    ({"piston_order": 5}, "parameter 'piston_order' = 5 is outside the allowed range [1, 3]"),
+    ({"plate_thickness": -0.01}, "parameter 'plate_thickness' = -0.01 is outside the allowed range"),
+])
+def test_bad_configuration(built, tmp_path, params, fragment):
+    if params.get("config") == "BADTOML":
+        bad = tmp_path / "bad.toml"
+        bad.write_text("this is = = not toml [\n")
+        params = {"config": str(bad)}
+    inst = Inst(built, "cfg", params=params)                 # exitInitializationMode: fmi2OK
+    msgs = inst.new_messages()
+    assert any(s == ERROR and fragment in m for s, m in msgs), msgs
+    assert inst.step() == DISCARD
+    assert any("returns fmi2Discard" in m for _, m in inst.new_messages())
+    # recovery: fmi2Reset, valid parameters, next step works
+    inst.fmu.reset()
+    inst.initialize()
+    assert inst.step() == OK
+    inst.free()
+
+
+PROBE_RUN = r"""
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+f = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier="Probe", instanceName="probe")
+f.instantiate()
+f.setupExperiment(startTime=0.0)
+f.enterInitializationMode()
+f.exitInitializationMode()
+statuses = []
+for u in (0.0, 1.0, 2.0):
+    f.setReal([0], [u])
+    try:
+        f.doStep(0.0, 0.1)
+        statuses.append(0)
+    except FMICallException as e:
+        statuses.append(e.status)
+print(json.dumps(statuses))   # no fmi2FreeInstance after fmi2Fatal (FMI 2.0 forbids it)
+"""
+
+
+def test_pythonfmu_status_mapping(tmp_path):
+    """Documents pythonfmu 0.7: do_step False -> fmi2Discard; an exception -> fmi2Fatal.
+
+    Runs in a subprocess: after the exception pythonfmu 0.7.0 has released the
+    Python objects of the instance but keeps using them, and the host later
+    crashes (seen as a segfault in the garbage collector). This is why the slave
+    never lets an exception escape a step.
+    """
+    src = tmp_path / "Probe.py"
+    src.write_text(textwrap.dedent("""
+        from pythonfmu import Fmi2Slave, Fmi2Causality, Real
+        class Probe(Fmi2Slave):
+            def __init__(self, **kw):
+                super().__init__(**kw)
+                self.u = 0.0
+                self.register_variable(Real("u", causality=Fmi2Causality.input))
+            def do_step(self, t, h):
+                if self.u == 1.0:
+                    return False
+                if self.u == 2.0:
+                    raise ValueError("boom")
+                return True
+        """))
+    r = subprocess.run([PY, "-c", "from pythonfmu.builder import FmuBuilder;"
+                        f"FmuBuilder.build_FMU({str(src)!r}, dest={str(tmp_path)!r})"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([PY, "-c", PROBE_RUN, str(tmp_path / "Probe.fmu")], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert json.loads(r.stdout.strip().splitlines()[0]) == [OK, DISCARD, FATAL], r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("h,t_end", [(1e-4, 0.03), (1e-3, 0.2), (1e-2, 0.5)])
+def test_accuracy_against_solve_ivp_with_held_inputs(built, h, t_end):
+    """Tip displacement of the manoeuvre with heating (from 100 K) against solve_ivp
+    (rtol 1e-10) on the same model with the inputs held over each step (ZOH)."""
+    from scipy.integrate import solve_ivp
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    try:
+        from hsvcs.fmu import A_85KFT, Q_START, resolve_load_model
+        model = resolve_load_model(built["backend"])[0](None)
+    finally:
+        sys.path.pop(0)
+    n = model.n
+    inst = Inst(built)
+    x = np.zeros(2 * n)
+    tip, tip_ref = [], []
+    nsteps = int(round(t_end / h))
+    for k in range(nsteps):
+        m = manoeuvre(k * h)
+        m["delta_T"] += 100.0
+        inst.set(**m)
+        assert inst.step(h) == OK
+        tip.append(inst.get(["tip_displacement"])[0])
+        A, B, C, D = model.state_space(12.0, Q_START, A_85KFT, m["delta_T"])
+        u = np.array([m[r] for r in RIGID])
+        sol = solve_ivp(lambda t, y: A @ y + B @ u, (0.0, h), x, method="DOP853",
+                        rtol=1e-10, atol=1e-16)
+        x = sol.y[:, -1]
+        tip_ref.append(C[0] @ x + D[0] @ u)
+    tip, tip_ref = np.array(tip), np.array(tip_ref)
+    peak = np.abs(tip_ref).max()
+    assert peak > 0
+    assert np.abs(tip - tip_ref).max() <= 1e-8 * peak
+    inst.free()
