@@ -39,3 +39,14 @@ def test_cli_reports_bad_input_cleanly(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "planform.taper" in out.stderr and "1.5" in out.stderr and "allowed" in out.stderr
+
+
+def test_cli_plots(tmp_path):
+    from hsvcs.cli import main
+
+    for argv in (["plot", "planform", str(MODELS / "square.toml")],
+                 ["plot", "frequencies", str(MODELS / "square.toml"), "--n-temps", "4"],
+                 ["plot", "flutter", str(MODELS / "taper_075.toml"), "--n-temps", "3"]):
+        out = tmp_path / f"{argv[1]}.png"
+        assert main([*argv, "--out", str(out)]) == 0
+        assert out.read_bytes()[:4] == b"\x89PNG"

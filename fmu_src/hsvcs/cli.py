@@ -308,6 +308,51 @@ def _register_analysis(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_study)
 
 
+def cmd_plot_planform(args: argparse.Namespace) -> int:
+    """Planform, coordinates and the FMU's inputs and outputs as a PNG."""
+    from .plots import plot_planform
+
+    print(f"wrote {plot_planform(build_surface(load_cli_config(args)), args.out)}")
+    return 0
+
+
+def _temperatures(args: argparse.Namespace) -> np.ndarray:
+    return np.linspace(0.0, args.t_max, args.n_temps)
+
+
+def cmd_plot_frequencies(args: argparse.Namespace) -> int:
+    """Natural frequencies against T_ref (full Ritz basis) as a PNG."""
+    from .plots import plot_frequencies
+
+    cfgs = [load_config(c) for c in args.configs]
+    temps = _temperatures(args)
+    f = []
+    for cfg in cfgs:
+        s = build_surface(cfg)
+        f.append([frequencies_hz(s.ritz.K + t * s.ritz.KT1, s.ritz.M, args.count) for t in temps])
+    out = plot_frequencies(temps, np.array(f), [c.name for c in cfgs], args.out,
+                           "Natural frequencies of the heated plate (in vacuum)")
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_plot_flutter(args: argparse.Namespace) -> int:
+    """Flutter Mach against T_ref at constant altitude as a PNG."""
+    from .atmosphere import THESIS_ALTITUDE_M
+    from .boundary import flutter_boundary
+    from .plots import plot_flutter_mach
+    from .system import load_model
+
+    temps = _temperatures(args)
+    alt = THESIS_ALTITUDE_M if args.altitude is None else args.altitude
+    models = [load_model(c) for c in args.configs]
+    curves = [(m.config.name, flutter_boundary(m, temps, alt).mach) for m in models]
+    out = plot_flutter_mach(temps, curves, args.out,
+                            f"Flutter boundary at {alt:.0f} m (p-method, piston order from config)")
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hsvcs", description="Aerothermoelastic model of a hypersonic control surface")
@@ -319,7 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=int, default=5, help="number of frequencies (default 5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_modes)
-    p = sub.add_parser("plot", help="figures: mode shapes")
+    p = sub.add_parser("plot", help="figures: modes, planform, frequencies, flutter")
     psub = p.add_subparsers(dest="figure", required=True)
     p = psub.add_parser("modes", help="mode shapes of the cold and heated plate (PNG)")
     _add_model_args(p)
@@ -328,6 +373,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=int, default=4, help="number of modes (default 4)")
     p.add_argument("--out", default="modes.png", help="output PNG (default modes.png)")
     p.set_defaults(func=cmd_plot_modes)
+    p = psub.add_parser("planform", help="planform, coordinates, FMU inputs and outputs (PNG)")
+    _add_model_args(p)
+    p.add_argument("--out", default="planform.png", help="output PNG (default planform.png)")
+    p.set_defaults(func=cmd_plot_planform)
+    for name, func, text in (("frequencies", cmd_plot_frequencies, "frequencies against T_ref"),
+                             ("flutter", cmd_plot_flutter, "flutter Mach against T_ref")):
+        p = psub.add_parser(name, help=f"{text} for one or more configurations (PNG)")
+        p.add_argument("configs", nargs="+", help="configurations (TOML)")
+        p.add_argument("--t-max", type=float, default=300 / 1.8, metavar="KELVIN",
+                       help="highest T_ref [K] (default 166.7 K = 300 degF)")
+        p.add_argument("--n-temps", type=int, default=31, help="temperatures (default 31)")
+        p.add_argument("--count", type=int, default=3, help="modes (frequencies; default 3)")
+        p.add_argument("--altitude", type=float, default=None, metavar="METRES",
+                       help="altitude [m] (flutter; default 85,000 ft)")
+        p.add_argument("--out", default=f"{name}.png", help=f"output PNG (default {name}.png)")
+        p.set_defaults(func=func)
     for register in _EXTENSIONS:
         register(sub)
     return parser

@@ -108,3 +108,50 @@ def plot_flutter_mach(temps_k: np.ndarray, curves: Sequence[tuple[str, np.ndarra
     ax.set_xlim(temps_k[0] * K_TO_DEGF, temps_k[-1] * K_TO_DEGF)
     return _save_temperature_plot(fig, ax, path, title, "Temperature increase T_ref [degF]",
                                   "Flutter Mach number")
+
+
+def plot_planform(surface: SurfaceMatrices, path: str | Path) -> Path:
+    """Planform with the coordinate system, pivot line, tip output point and the
+    FMU's inputs and outputs (for the README)."""
+    pf, cfg = surface.planform, surface.config
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    out = pf.outline()
+    ax.fill(out[:, 1], out[:, 0], color="#dde8f3", ec="k", lw=1.5)
+    yp = cfg.pivot
+    ax.axvline(yp, color="C3", ls="--", lw=1)
+    ax.text(yp + 0.05, -0.35, "pivot line y = y_p", color="C3", fontsize=8)
+    xs = np.linspace(0, pf.span, 2)
+    f = cfg.planform.sweep_reference
+    ax.plot(pf.leading_edge(xs) + f * pf.chord(xs), xs, color="C2", lw=1, ls=":")
+    ax.text(float(pf.leading_edge(0.5 * pf.span) + f * pf.chord(0.5 * pf.span)) + 0.05,
+            0.5 * pf.span, f"swept line\n(chord fraction {f:g})", color="C2", fontsize=8)
+    xt, yt = pf.tip_midchord
+    ax.plot([yt], [xt], "ko")
+    ax.annotate("tip_displacement\n(tip mid-chord, w up)", (yt, xt), (pf.root_chord + 0.4, xt + 0.1),
+                arrowprops={"arrowstyle": "->"}, fontsize=8)
+    ax.plot([0, pf.root_chord], [0, 0], color="k", lw=4)
+    ax.text(0.0, -0.25, "clamped root x = 0", fontsize=8)
+    ax.annotate("", (1.2, -0.9), (-0.2, -0.9), arrowprops={"arrowstyle": "->", "lw": 2})
+    ax.text(-0.2, -1.15, "free stream U = M a_inf (+y)", fontsize=8)
+    ax.annotate("", (-0.9, 1.0), (-0.9, 0.0), arrowprops={"arrowstyle": "->"})
+    ax.annotate("", (-0.1, 0.0), (-0.9, 0.0), arrowprops={"arrowstyle": "->"})
+    ax.text(-1.3, 1.08, "x (span)", fontsize=8)
+    ax.text(-0.35, 0.08, "y", fontsize=8)
+    ax.text(pf.root_chord + 0.6, 2.4,
+            "FMU inputs\n alpha, alpha_dot, alpha_ddot (rigid pitch, nose up)\n"
+            " h_dot, h_ddot (rigid plunge, down)\n mach, q_inf, a_inf (free stream)\n"
+            " delta_T (heating T_ref, K)\n\nFMU outputs\n tip_displacement, lift, pivot_moment\n"
+            " Q[k], q_modal[k] (cold modes)\n stability_margin, buckled",
+            fontsize=8, va="top", family="monospace")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.4, pf.root_chord + 5.2)
+    ax.set_ylim(-1.4, pf.span + 0.5)
+    ax.set_xlabel("y [m]")
+    ax.set_ylabel("x [m]")
+    ax.set_title(f"{cfg.name}: r = {pf.taper:g}, sweep {np.degrees(pf.sweep):g} deg, "
+                 f"span {pf.span:g} m, root chord {pf.root_chord:g} m", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
