@@ -1,20 +1,23 @@
 """Steps per second of the HSVControlSurface FMU through fmpy, against a trivial pythonfmu FMU.
 
-    python benchmarks/fmu_step.py [--steps 20000] [--model auto|real|standin]
+    python benchmarks/fmu_step.py [--steps 20000]
 
 Builds both FMUs in a temporary directory (same run, same pythonfmu), then for
 each runs an FMU2Slave loop: setReal of the inputs, doStep(h = 1e-3 s),
 getReal of one output. Input rows are precomputed so the loop measures the FMU
 calls only; the FMUs run interleaved in chunks and the fastest chunk counts,
-which makes the ratio robust against other load on the machine. Scenarios for HSVControlSurface: the manoeuvre of
-examples/thesis_fig15 (rigid pitch/plunge at Mach 12, 85,000 ft) with the
-0-300 degF heating ramp, and the same manoeuvre at constant delta_T.
-Prints the step times and their ratio to the trivial FMU's.
+which makes the ratio robust against other load on the machine. Scenarios for
+HSVControlSurface: the manoeuvre of examples/thesis_fig15.py
+(hsvcs.manoeuvre.thesis_fig15: rigid pitch/plunge at Mach 12, 85,000 ft, all
+nine inputs set every step) with the 0-300 degF heating ramp, and the same
+manoeuvre at constant delta_T = 100 K. Prints the step times and their ratio to
+the trivial FMU's.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 
@@ -31,6 +34,8 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+
+from hsvcs.manoeuvre import SIGNALS, thesis_fig15
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -51,14 +56,14 @@ TRIVIAL = textwrap.dedent('''
     ''')
 
 
-def manoeuvre(t: float, heating: bool = True) -> dict[str, float]:
-    """Rigid pitch/plunge with consistent derivatives, heating 0-300 degF over 20 s (SI)."""
-    w1, w2 = 2 * math.pi * 1.5, 2 * math.pi * 0.8
-    a0, h0 = math.radians(1.0), 0.05
-    return {"alpha": a0 * math.sin(w1 * t), "alpha_dot": a0 * w1 * math.cos(w1 * t),
-            "alpha_ddot": -a0 * w1**2 * math.sin(w1 * t),
-            "h_dot": h0 * w2 * math.cos(w2 * t), "h_ddot": -h0 * w2**2 * math.sin(w2 * t),
-            "delta_T": (300.0 / 1.8) * t / 20.0 if heating else 100.0}
+def input_rows(steps: int, h: float, heating: bool = True) -> list[list[float]]:
+    """The nine inputs (SIGNALS order) at t = k h of the Fig. 15 manoeuvre, with its
+    0-300 degF heating ramp or at a constant delta_T = 100 K."""
+    man = thesis_fig15()
+    if not heating:
+        man = dataclasses.replace(man, delta_t_start=100.0, delta_t_end=100.0)
+    s = man.inputs([k * h for k in range(steps)])
+    return [list(r) for r in zip(*(s[n].tolist() for n in SIGNALS))]
 
 
 def open_fmu(path: Path, name: str) -> tuple[FMU2Slave, dict]:
@@ -101,22 +106,21 @@ def interleaved(cases: list[tuple[FMU2Slave, list[int], list[list[float]], list[
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--model", default="auto", choices=("auto", "real", "standin"))
     ap.add_argument("--chunk", type=int, default=1000, help="steps per timed, interleaved chunk")
     args = ap.parse_args(argv)
     h = 1e-3
     with tempfile.TemporaryDirectory(prefix="fmu_bench_") as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(tmp),
-                        "--model", args.model], check=True, capture_output=True)
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(tmp)],
+                       check=True, capture_output=True)
         (tmp / "Trivial.py").write_text(TRIVIAL)
         subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder;"
                         f"FmuBuilder.build_FMU({str(tmp / 'Trivial.py')!r}, dest={str(tmp)!r})"],
                        check=True, capture_output=True, cwd=tmp)
         print(f"built both FMUs in {time.perf_counter() - t0:.1f} s")
 
-        names = ["alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "delta_T"]
+        names = SIGNALS
         triv, tv = open_fmu(tmp / "Trivial.fmu", "trivial")
         cases = [(triv, [tv["u"]], [[math.sin(k * h)] for k in range(args.steps)], [tv["y"]])]
         labels = ["manoeuvre + heating ramp", "manoeuvre, constant delta_T"]
@@ -124,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         for label, heating in zip(labels, (True, False)):
             f, v = open_fmu(tmp / "HSVControlSurface.fmu", label.split()[0])
             insts.append(f)
-            rows = [[manoeuvre(k * h, heating)[n] for n in names] for k in range(args.steps)]
+            rows = input_rows(args.steps, h, heating)
             cases.append((f, [v[n] for n in names], rows, [v["tip_displacement"]]))
         (t_triv, m_triv), *res = interleaved(cases, h, args.chunk)
         results = list(zip(labels, res))
@@ -139,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
               f"median {m_hsv * 1e6:5.1f})  ratio of step times {t_hsv / t_triv:.2f} "
               f"(medians {m_hsv / m_triv:.2f})")
     print(f"({args.steps} steps of h = {h} s in interleaved chunks of {args.chunk}, {len(names)} "
-          f"inputs set per step; fastest chunk reported; model={args.model}, "
+          f"inputs set per step; fastest chunk reported, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')})")
     return 0
 

@@ -32,9 +32,7 @@ class HSVControlSurface(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         info = hf.read_build_info(self.resources)          # written by build_fmu.py
-        load_model, backend = hf.resolve_load_model(info["model"])
-        self.core = core = hf.SlaveCore(load_model, self.resources, self._log, backend=backend,
-                                        n_exposed=info["n_exposed"])
+        self.core = core = hf.SlaveCore(self.resources, self._log, n_exposed=info["n_exposed"])
         for s in core.specs:
             if s.causality == "input":
                 get = (lambda n=s.name: core.inputs[n])

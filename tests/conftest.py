@@ -1,6 +1,8 @@
 """Shared fixtures: model configurations and built surfaces (cached per session)."""
 from __future__ import annotations
 
+import subprocess
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -30,3 +32,22 @@ def square() -> SurfaceMatrices:
 @pytest.fixture(scope="session")
 def default_config() -> SurfaceConfig:
     return SurfaceConfig()
+
+
+@pytest.fixture(scope="session")
+def fmu_path(tmp_path_factory) -> Path:
+    """HSVControlSurface.fmu built by build_fmu.py in a fresh process, once per session."""
+    d = tmp_path_factory.mktemp("fmu")
+    fmu = d / "HSVControlSurface.fmu"
+    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(fmu)],
+                       cwd=d, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return fmu
+
+
+@pytest.fixture(scope="session")
+def fig15_result(fmu_path):
+    """Thesis Fig. 15 simulated through the session's FMU (hsvcs.fig15.run), once per session."""
+    from hsvcs import fig15
+
+    return fig15.run(fmu=fmu_path)

@@ -1,17 +1,13 @@
 """FMI infrastructure of the HSVControlSurface FMU, exercised through fmpy.
 
-The FMU is built (by ``build_fmu.py`` in a subprocess) once per model backend:
-``standin`` (the stand-in linear model of hsvcs.fmu) and ``real``
-(hsvcs.system, skipped if it is not importable). Low-level calls use
-fmpy.fmi2.FMU2Slave.
+The FMU is built once per session by ``build_fmu.py`` in a subprocess (the
+``fmu_path`` fixture of conftest.py). Low-level calls use fmpy.fmi2.FMU2Slave.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import os
 import subprocess
 import sys
 import textwrap
@@ -30,36 +26,30 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy import calloc, free  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
+from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere  # noqa: E402
+from hsvcs.boundary import flutter_point  # noqa: E402
+from hsvcs.fmu import A_85KFT, Q_START  # noqa: E402
+from hsvcs.system import load_model  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 RIGID = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 
 
-def _has_real_model() -> bool:
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        return importlib.util.find_spec("hsvcs.system") is not None
-    finally:
-        sys.path.pop(0)
-
-
-BACKENDS = ["standin", pytest.param("real", marks=pytest.mark.skipif(
-    not _has_real_model(), reason="hsvcs.system not available yet"))]
-
-
-@pytest.fixture(scope="session", params=BACKENDS)
-def built(request, tmp_path_factory) -> dict[str, Any]:
-    """Build the FMU with build_fmu.py in a fresh process; extract it once."""
-    backend = request.param
-    d = tmp_path_factory.mktemp(f"fmu_{backend}")
-    fmu = d / "HSVControlSurface.fmu"
-    r = subprocess.run([PY, str(ROOT / "build_fmu.py"), "--dest", str(fmu), "--model", backend],
-                       cwd=d, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stdout + r.stderr
-    md = read_model_description(str(fmu))
-    return {"backend": backend, "fmu": fmu, "md": md, "dir": extract(str(fmu), str(d / "x")),
+@pytest.fixture(scope="session")
+def built(fmu_path, tmp_path_factory) -> dict[str, Any]:
+    """The built FMU, its model description and its extraction (once per session)."""
+    md = read_model_description(str(fmu_path))
+    d = tmp_path_factory.mktemp("fmu_x")
+    return {"fmu": fmu_path, "md": md, "dir": extract(str(fmu_path), str(d)),
             "vr": {v.name: v for v in md.modelVariables}}
+
+
+@pytest.fixture(scope="session")
+def model():
+    """The default model (square plate), as the FMU loads it without parameters."""
+    return load_model(None)
 
 
 _LIVE: list["Inst"] = []
@@ -183,12 +173,16 @@ def test_model_description_quality(built):
     assert units["Pa"].baseUnit.m == -1 and units["rad/s2"].baseUnit.rad == 1
     degF = {d.name: d for d in units["K"].displayUnits}["degF"]
     assert (degF.factor, degF.offset) == (1.8, -459.67)
+    # modal quantities of mass-normalized modes: kg^(1/2), not expressible as a BaseUnit
+    assert units["m.kg0.5"].baseUnit is None and units["N/kg0.5"].baseUnit is None
+    vr = built["vr"]
+    assert vr["q_modal[1]"].unit == "m.kg0.5" and vr["Q[1]"].unit == "N/kg0.5"
+    assert "q_1'' + ... = Q_1" in vr["Q[1]"].description
     for v in md.modelVariables:
         assert v.description, v.name
         if v.type == "Real":
             unit = v.unit or (v.declaredType.unit if v.declaredType else None)
             assert unit in units, v.name
-    vr = built["vr"]
     assert vr["delta_T"].displayUnit == "degF"
     # (fmpy 0.3.32 does not parse relativeQuantity on variables; read the XML)
     import xml.etree.ElementTree as ET
@@ -222,19 +216,15 @@ def test_model_structure(built):
     assert init["lift"] == load | params
 
 
-def test_dependencies_match_the_model(built):
-    """Declared direct dependencies agree with D and with the delta_T dependence of C, D."""
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        from hsvcs.fmu import A_85KFT, Q_START, resolve_load_model
-        load_model, _ = resolve_load_model(built["backend"])
-        model = load_model(None)
-    finally:
-        sys.path.pop(0)
+def test_dependencies_match_the_model(built, model):
+    """Declared direct dependencies agree with D and with the delta_T dependence of C, D;
+    A is affine in delta_T with the slope the FMU steps with."""
     n = model.n
     A, B, C, D = model.state_space(12.0, Q_START, A_85KFT, 0.0)
     A2, B2, C2, D2 = model.state_space(12.0, Q_START, A_85KFT, 50.0)
-    assert np.array_equal(C, C2) and np.array_equal(D, D2)        # no delta_T feedthrough
+    assert np.array_equal(B, B2) and np.array_equal(C, C2) and np.array_equal(D, D2)
+    np.testing.assert_allclose(A2, A + 50.0 * model.thermal_state_matrix(), rtol=0,
+                               atol=1e-12 * np.abs(A).max())
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in built["md"].outputs}
     rows = {"tip_displacement": 0, "lift": n + 1, "pivot_moment": n + 2,
             **{f"Q[{k}]": k for k in range(1, min(n, 8) + 1)}}
@@ -433,15 +423,9 @@ def test_bad_input(built, bad, h, status, fragment):
     inst.free()
 
 
-def test_buckling_warning_and_flag(built):
+def test_buckling_warning_and_flag(built, model):
     inst = Inst(built)
-    tb = None
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        from hsvcs.fmu import resolve_load_model
-        tb = resolve_load_model(built["backend"])[0](None).buckling_delta_t
-    finally:
-        sys.path.pop(0)
+    tb = model.buckling_delta_t
     assert tb is not None and tb > 0
     run(inst, 5)
     assert not inst.get_bool("buckled")
@@ -455,6 +439,16 @@ def test_buckling_warning_and_flag(built):
     inst.set(delta_T=0.0)
     assert not inst.get_bool("buckled") and inst.step() == OK
     inst.free()
+
+
+def test_shipped_config_by_name(built):
+    """config = the name of a models/*.toml shipped in the FMU, or its path: the same model."""
+    names = ["tip_displacement", "lift", "Q[1]", "stability_margin"]
+    by_name = run(Inst(built, "name", params={"config": "taper_075_sweep_5"}), 50, record=names)
+    by_path = run(Inst(built, "path", params={"config": str(ROOT / "models" / "taper_075_sweep_5.toml")}),
+                  50, record=names)
+    square = run(Inst(built, "square"), 50, record=names)
+    assert np.array_equal(by_name, by_path) and not np.allclose(by_name, square)
 
 
 @pytest.mark.parametrize("params,fragment", [
@@ -537,16 +531,10 @@ def test_pythonfmu_status_mapping(tmp_path):
 
 
 @pytest.mark.parametrize("h,t_end", [(1e-4, 0.03), (1e-3, 0.2), (1e-2, 0.5)])
-def test_accuracy_against_solve_ivp_with_held_inputs(built, h, t_end):
+def test_accuracy_against_solve_ivp_with_held_inputs(built, model, h, t_end):
     """Tip displacement of the manoeuvre with heating (from 100 K) against solve_ivp
     (rtol 1e-10) on the same model with the inputs held over each step (ZOH)."""
     from scipy.integrate import solve_ivp
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    try:
-        from hsvcs.fmu import A_85KFT, Q_START, resolve_load_model
-        model = resolve_load_model(built["backend"])[0](None)
-    finally:
-        sys.path.pop(0)
     n = model.n
     inst = Inst(built)
     x = np.zeros(2 * n)
@@ -569,3 +557,61 @@ def test_accuracy_against_solve_ivp_with_held_inputs(built, h, t_end):
     assert peak > 0
     assert np.abs(tip - tip_ref).max() <= 1e-8 * peak
     inst.free()
+
+
+# ---------------------------------------------------------------------------
+# consistency with the p-method
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("delta_t", [0.0, 100.0])
+def test_free_response_agrees_with_the_p_method(built, model, delta_t):
+    """At a fixed delta_T, 3 % above the flutter Mach of the p-method (constant altitude
+    85,000 ft, q = gamma p M^2 / 2) the free response to a small disturbance grows, 3 %
+    below it decays, and stability_margin changes sign between them.
+
+    Disturbance: a plunge-velocity burst h_dot = 0.1 m/s sin(2 pi f t) of 10 cycles at the
+    p-method's flutter frequency f (a pulse would mostly excite the well-damped first mode),
+    then zero rigid inputs. The run lasts long enough for the growth rate of the frozen
+    eigenvalues at +-3 % to change the amplitude by e^0.3 between the first and the last
+    second; late in the run the envelope follows that rate."""
+    fp = flutter_point(model, delta_t, THESIS_ALTITUDE_M)
+    assert fp.kind == "flutter"
+    p, _, a, _ = standard_atmosphere(THESIS_ALTITUDE_M)
+    gamma = model.config.discretization.gamma
+
+    def condition(factor: float) -> tuple[float, float, float]:
+        mach = factor * fp.mach
+        return mach, 0.5 * gamma * p * mach**2, a
+
+    rates = {f: float(np.linalg.eigvals(model.state_matrix(*condition(f), delta_t)).real.max())
+             for f in (0.97, 1.03)}
+    assert rates[0.97] < 0.0 < rates[1.03]
+    h = 2e-3
+    nsteps = int(math.ceil((1.0 + 0.3 / min(abs(r) for r in rates.values())) / h))
+    t = h * np.arange(1, nsteps + 1)
+    burst = 10.0 / fp.frequency_hz
+
+    def envelope(t0: float, t1: float) -> float:
+        return float(np.abs(tip[(t > t0) & (t <= t1)]).max())
+
+    for factor, rate in rates.items():
+        mach, q, a_inf = condition(factor)
+        inst = Inst(built, f"M{factor}", inputs={"mach": mach, "q_inf": q, "a_inf": a_inf,
+                                                 "delta_T": delta_t})
+        margin = inst.get(["stability_margin"])[0]
+        assert margin == pytest.approx(-rate, rel=1e-9)
+        tip = np.empty(nsteps)
+        for k in range(nsteps):
+            tk = k * h
+            inst.set(h_dot=0.1 * math.sin(2 * math.pi * fp.frequency_hz * tk) if tk < burst else 0.0)
+            assert inst.step(h) == OK
+            tip[k] = inst.get(["tip_displacement"])[0]
+        inst.free()
+        T = t[-1]
+        ratio = envelope(T - 1.0, T) / envelope(0.0, 1.0)
+        if factor > 1.0:
+            assert margin < 0.0 and ratio > 1.0          # grows: flutter
+        else:
+            assert margin > 0.0 and ratio < 1.0          # decays
+        late_rate = math.log(envelope(T - 1.0, T) / envelope(T - 3.0, T - 2.0)) / 2.0
+        assert late_rate == pytest.approx(rate, rel=0.25)

@@ -1,4 +1,5 @@
-"""The thesis study: files, report, Table 3 against the thesis, Fig. 10-11 trends, Fig. 15 hook."""
+"""The thesis study: files, report, Table 3 against the thesis, Fig. 10-11 trends, Fig. 15 hook
+(Fig. 15 itself, hsvcs.fig15, is tested in test_fig15.py)."""
 from __future__ import annotations
 
 import csv
@@ -19,13 +20,21 @@ from hsvcs.studies import (FIGURES, THESIS_GEOMETRIES, THESIS_TABLE3, Artifact, 
 EXPECTED = ["table3_frequencies.csv", "fig10_frequencies_square.csv", "fig10_frequencies_square.png",
             "fig11_frequencies_taper_075_sweep_5.csv", "fig11_frequencies_taper_075_sweep_5.png",
             "fig12_flutter_mach.csv", "fig12_flutter_mach.png", "fig13_flutter_mach.csv",
-            "fig13_flutter_mach.png", "thesis_comparison.csv", "convergence_square.csv", "report.md"]
+            "fig13_flutter_mach.png", "thesis_comparison.csv", "convergence_square.csv",
+            "fig15_tip_displacement.csv", "fig15_tip_displacement.png", "report.md"]
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def study(tmp_path_factory, fig15_result):
     out = tmp_path_factory.mktemp("study")
-    return run_thesis_study(out, n_temps=7, progress=False)
+
+    def fig15_run(manoeuvre, n_modes):          # the session's Fig. 15 simulation (same scenario)
+        assert manoeuvre == fig15_result.manoeuvre and n_modes is None
+        return fig15_result
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("hsvcs.fig15.run", fig15_run)
+        return run_thesis_study(out, n_temps=7, progress=False)
 
 
 def _rows(path):
@@ -45,8 +54,9 @@ def test_study_writes_every_file_and_report_lists_them(study):
     for f in EXPECTED[:-1]:
         assert f"`{f}`" in report
     for text in ("1.35 (2 eta - 1)^2", "85,000 ft", "piston theory", "N = 5", "n_modes = 15",
-                 "Fig. 15", "taper_075_sweep_5"):
+                 "Fig. 15", "taper_075_sweep_5", "p-method crossing"):
         assert text in report
+    assert "Not in this run" not in report
 
 
 def test_csvs_carry_kelvin_and_degf_over_0_to_300_degf(study):
@@ -113,7 +123,7 @@ def test_fig15_hook(tmp_path, monkeypatch):
 
 
 def test_cli_study(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("hsvcs.studies.FIGURES", FIGURES[:2])
+    monkeypatch.setattr("hsvcs.studies.study_figures", lambda: FIGURES[:2])  # quick: no Fig. 15
     assert main(["study", "thesis", "--out", str(tmp_path), "--n-temps", "3", "--no-progress"]) == 0
     assert (tmp_path / "report.md").exists() and (tmp_path / "fig10_frequencies_square.png").exists()
     assert "report.md" in capsys.readouterr().out

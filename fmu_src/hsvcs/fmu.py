@@ -12,9 +12,9 @@ This is the only module of ``hsvcs`` that may import pythonfmu. It holds
 - :class:`SlaveCore`, the whole slave behaviour (parameters, input checks,
   stepping, lazy outputs, FMU state) independent of pythonfmu's class so the
   slave in ``fmu_src/HSVControlSurface.py`` stays a thin adapter,
-- FMU-state (de)serialization, and
-- a STAND-IN linear model (bottom of the file) used until ``hsvcs.system``
-  provides the real ``load_model`` / ``ReducedModel``.
+- FMU-state (de)serialization.
+
+The model is :func:`hsvcs.system.load_model` / :class:`hsvcs.system.ReducedModel`.
 
 Status mapping of pythonfmu 0.7.0 (read from its C++ wrapper and checked by
 tests): ``do_step`` returning False gives ``fmi2Discard``; True gives
@@ -42,15 +42,17 @@ import numpy as np
 
 from pythonfmu.enums import Fmi2Status
 
+from .config import Discretization
 from .response import AffineStepIntegrator
+from .system import ReducedModel, load_model
 
 # ---------------------------------------------------------------------------
 # Constants
 # ---------------------------------------------------------------------------
 
-#: modes exposed as Q[k], q_modal[k] when no build info is present (build_fmu.py
-#: writes n = number of modes of the default configuration: 15 for hsvcs.system)
-N_EXPOSED: int = 8
+#: modes exposed as Q[k], q_modal[k] when no build info is present: the number of
+#: modes of the default configuration (build_fmu.py writes the built model's n)
+N_EXPOSED: int = Discretization().n_modes or Discretization().terms ** 2
 
 #: rigid-body inputs, in the order of the model's u vector
 INPUT_NAMES: tuple[str, ...] = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
@@ -76,8 +78,11 @@ STATE_VERSION = 1
 # Units and types (FMI 2.0 §2.2.2/2.2.3)
 # ---------------------------------------------------------------------------
 
-#: unit name -> SI base-unit exponents
-UNITS: dict[str, dict[str, int]] = {
+#: unit name -> SI base-unit exponents; None: no BaseUnit element. The modal
+#: quantities of mass-normalized modes carry kg^(1/2), which the integer
+#: exponents of an FMI 2.0 BaseUnit cannot express; FMI 2.0 allows a Unit
+#: without BaseUnit (the name is then the whole definition).
+UNITS: dict[str, dict[str, int] | None] = {
     "1": {},
     "m": {"m": 1},
     "N": {"kg": 1, "m": 1, "s": -2},
@@ -90,6 +95,8 @@ UNITS: dict[str, dict[str, int]] = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "1/s": {"s": -1},
+    "m.kg0.5": None,         # q_modal[k]: m kg^(1/2)
+    "N/kg0.5": None,         # Q[k]: N / kg^(1/2) = m kg^(1/2) / s^2
 }
 
 #: unit name -> display units (name, factor, offset): display = factor * value + offset
@@ -126,10 +133,11 @@ TYPES: dict[str, SimpleType] = {
     "Length": SimpleType("Length", "m"),
     "Force": SimpleType("Force", "N"),
     "Torque": SimpleType("Torque", "N.m"),
-    # Units of the modal quantities assume mode shapes scaled so that q_modal is
-    # in metres (generalized mass normalization); see the docs of hsvcs.system.
-    "ModalCoordinate": SimpleType("ModalCoordinate", "m"),
-    "GeneralizedForce": SimpleType("Force", "N"),
+    # mass-normalized cold modes (phi_k^T M phi_l = delta_kl, M in kg): the mode
+    # shapes carry kg^(-1/2), so q_modal is in m kg^(1/2) and the generalized
+    # force Q_k = phi_k^T (QI + QA) in N / kg^(1/2)
+    "ModalCoordinate": SimpleType("ModalCoordinate", "m.kg0.5"),
+    "GeneralizedForce": SimpleType("GeneralizedForce", "N/kg0.5"),
     "GrowthRate": SimpleType("GrowthRate", "1/s"),
     "Ratio": SimpleType("Ratio", "1"),
 }
@@ -212,8 +220,11 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
                 depends_on=(), initial_depends_on=()),
     ]
     v += [VarSpec(f"Q[{k}]", "Real", "output",
-                  f"Generalized force QI+QA on retained mode {k} (model mode order, ascending cold "
-                  f"frequency); 0 if n_modes < {k}", type="GeneralizedForce",
+                  f"Generalized force on mass-normalized cold mode {k} (modes in ascending cold "
+                  f"frequency): the right-hand side of q_{k}'' + ... = Q_{k}, i.e. phi_{k}^T (QI + QA) "
+                  f"with phi_{k}^T M phi_{k} = 1; Q[{k}] / phi_{k}(P) [N] is the force on the mode "
+                  f"scaled to 1 m at a point P (README, FMU); 0 if n_modes < {k}",
+                  type="GeneralizedForce",
                   depends_on=_Q_DEPS, initial_depends_on=_Q_DEPS + P) for k in range(1, n + 1)]
     v += [
         VarSpec("lift", "Real", "output",
@@ -224,7 +235,9 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
                 type="Torque", depends_on=_LOAD_DEPS, initial_depends_on=_LOAD_DEPS + P),
     ]
     v += [VarSpec(f"q_modal[{k}]", "Real", "output",
-                  f"Modal coordinate of retained mode {k}; 0 if n_modes < {k}", type="ModalCoordinate",
+                  f"Coordinate of mass-normalized cold mode {k}: w(x, y) = sum_k phi_k(x, y) q_k; "
+                  f"phi_{k}(P) q_modal[{k}] [m] is the deflection of mode {k} at a point P; "
+                  f"0 if n_modes < {k}", type="ModalCoordinate",
                   depends_on=(), initial_depends_on=()) for k in range(1, n + 1)]
     v += [
         VarSpec("stability_margin", "Real", "output",
@@ -300,7 +313,8 @@ def enrich_model_description(root: Element, specs: Sequence[VarSpec] = VARIABLES
         if name not in used_units:
             continue
         u = SubElement(units, "Unit", name=name)
-        SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
+        if exps is not None:
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
         for dname, factor, offset in DISPLAY_UNITS.get(name, []):
             attrs = {"name": dname, "factor": _fmt(factor)}
             if offset:
@@ -397,37 +411,16 @@ def state_from_bytes(data: bytes) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------
-# Model backend
+# Parameters and configuration
 # ---------------------------------------------------------------------------
-
-LoadModel = Callable[..., Any]
 
 #: FMU parameter name -> keyword of load_model (hsvcs.system calls the profile "profile")
 OVERRIDE_KEYS: dict[str, str] = {"temperature_profile": "profile"}
 
 
-def resolve_load_model(choice: str = "auto") -> tuple[LoadModel, str]:
-    """Return ``(load_model, backend_name)``.
-
-    ``choice``: "real" (hsvcs.system, must import), "standin", or "auto"
-    (hsvcs.system if the module exists, else the stand-in). Errors inside an
-    existing hsvcs.system always propagate.
-    """
-    choice = (choice or "auto").strip().lower()
-    if choice == "standin":
-        return standin_load_model, "standin"
-    try:
-        from hsvcs.system import load_model  # type: ignore[import-not-found]
-    except ModuleNotFoundError as e:
-        if choice == "real" or e.name != "hsvcs.system":
-            raise
-        return standin_load_model, "standin"
-    return load_model, "real"
-
-
 def read_build_info(resources: str | None) -> dict[str, Any]:
     """Build-time settings written by build_fmu.py to resources/hsvcs_fmu.json."""
-    info: dict[str, Any] = {"model": "auto", "n_exposed": N_EXPOSED}
+    info: dict[str, Any] = {"n_exposed": N_EXPOSED}
     if resources:
         try:
             info.update(json.loads((Path(resources) / "hsvcs_fmu.json").read_text()))
@@ -510,28 +503,25 @@ def output_names(n: int = N_EXPOSED) -> list[str]:
 
 LogFn = Callable[[str, Fmi2Status], None]
 _BIG = 1.7976931348623157e308
-T_PROBE = 100.0      # K, second point for splitting A(T) = A0 + T A1
 
 
 class SlaveCore:
     """State and behaviour of one FMU instance (pythonfmu-independent).
 
     Inputs are latched by :meth:`set_input`; :meth:`step` checks them, rebuilds
-    the system matrices only when (mach, q_inf, a_inf, delta_T) changed, and
-    advances x = [q; q_dot] exactly with the rigid inputs held over the step
-    (zero-order hold: an input set at a communication point holds until the
-    next). When the model is affine in delta_T with T-independent B, C, D
-    (checked numerically at load; true for SPEC §4) a change of delta_T alone
-    costs no model call, and a heating ramp uses the interpolated exact
-    discretization of :class:`hsvcs.response.AffineStepIntegrator`. Outputs
-    are evaluated lazily from the current state and the current inputs
-    (direct feedthrough). :meth:`step` and the getters never raise.
+    the system matrices only when (mach, q_inf, a_inf) changed, and advances
+    x = [q; q_dot] exactly with the rigid inputs held over the step (zero-order
+    hold: an input set at a communication point holds until the next). The
+    state matrix is affine in delta_T, A = A0 + delta_T A1 (SPEC §4: the
+    thermal stiffness is linear in T_ref; B, C, D do not depend on it), so a
+    change of delta_T alone costs no model call, and a heating ramp uses the
+    interpolated exact discretization of
+    :class:`hsvcs.response.AffineStepIntegrator`. Outputs are evaluated lazily
+    from the current state and the current inputs (direct feedthrough).
+    :meth:`step` and the getters never raise.
     """
 
-    def __init__(self, load_model: LoadModel, resources: str | None, log: LogFn,
-                 backend: str = "", n_exposed: int = N_EXPOSED) -> None:
-        self._load_model = load_model
-        self.backend = backend
+    def __init__(self, resources: str | None, log: LogFn, n_exposed: int = N_EXPOSED) -> None:
         self.resources = resources
         self._log = log
         self.n_exposed = N = int(n_exposed)
@@ -556,13 +546,12 @@ class SlaveCore:
         self.overridden: set[str] = set()
         self.out_names = output_names(N)
         self.output_index = {n: i for i, n in enumerate(self.out_names)}
-        self.model: Any = None
+        self.model: ReducedModel | None = None
         self.n = 0
-        self._tb: float | None = None
         self.time = 0.0
         self.init_error: str | None = None
         self._params_dirty = True
-        self._affine = False
+        self._A1: np.ndarray | None = None          # dA/d(delta_T) of the model
         self._z = np.zeros(len(INPUT_NAMES))       # [x; u]
         self._T_prev = float("nan")                 # delta_T of the last step
         self._base_key: tuple[float, ...] | None = None
@@ -623,15 +612,20 @@ class SlaveCore:
             key = (self._base_key, self.inp[self._i_T])
             if key != self._margin_key:
                 try:
-                    A = self._fam.A(self._p())
+                    A = self._fam.A(self.inp[self._i_T])
                     self._margin = float(-np.linalg.eigvals(A).real.max())
                 except Exception as e:  # pragma: no cover - eig failure
                     self._report_output_error(e)
                 self._margin_key = key
         return self._margin
 
+    @property
+    def buckling_delta_t(self) -> float | None:
+        """Thermal buckling T_ref [K] of the model (None: cannot buckle, or no model)."""
+        return None if self.model is None else self.model.buckling_delta_t
+
     def buckled(self) -> bool:
-        tb = self._tb
+        tb = self.buckling_delta_t
         return tb is not None and self.inp[self._i_T] >= tb
 
     # -- initialization -----------------------------------------------------
@@ -640,14 +634,14 @@ class SlaveCore:
         if not self._params_dirty:
             return self.model is not None
         self._params_dirty = False
-        self.model, self.n, self.init_error, self._tb = None, 0, None, None
+        self.model, self.n, self.init_error, self._A1 = None, 0, None, None
         self._checked = False
         self._base_key = self._fam = self._CDe = self._margin_key = None
         try:
             overrides = check_parameters(self.params, self.overridden, self.spec_by_name)
             path = resolve_config(str(self.params["config"]), self.resources)
             try:
-                model = self._load_model(path, **overrides)
+                model = load_model(path, **overrides)
                 n = int(model.n)
             except ConfigError:
                 raise
@@ -662,38 +656,14 @@ class SlaveCore:
                      f"fix the parameters and call fmi2Reset.", Fmi2Status.error)
             return False
         self.model, self.n = model, n
-        tb = getattr(model, "buckling_delta_t", None)     # may be computed on each access: cache
-        self._tb = None if tb is None else float(tb)
+        self._A1 = model.thermal_state_matrix()
         self._z = np.zeros(2 * n + len(INPUT_NAMES))
         self._xbuf = np.zeros(2 * n)
-        self._affine = self._check_affine()
-        if self.backend == "standin":
-            self.log("HSVControlSurface is running the STAND-IN linear model "
-                     "(hsvcs.system not embedded).", Fmi2Status.warning)
         if n > self.n_exposed:
             self.log(f"the model has {n} modes > {self.n_exposed}: Q[k] and q_modal[k] are exposed "
                      f"for k <= {self.n_exposed} only; all {n} modes enter the other outputs.",
                      Fmi2Status.warning)
         return True
-
-    def _check_affine(self) -> bool:
-        """True if A(T) is affine in delta_T and B, C, D do not depend on it."""
-        i = self.inp
-        cond = (i[self._i_mach], i[self._i_q], i[self._i_a])
-        if not (cond[0] >= 1.0 and cond[1] >= 0.0 and cond[2] > 0.0 and all(map(math.isfinite, cond))):
-            cond = (MACH_START, Q_START, A_85KFT)
-        try:
-            m0 = self.model.state_space(*cond, 0.0)
-            m1 = self.model.state_space(*cond, T_PROBE)
-            m2 = self.model.state_space(*cond, 0.37 * T_PROBE)
-        except Exception:
-            return False
-        A0, A1 = np.asarray(m0[0], float), (np.asarray(m1[0], float) - np.asarray(m0[0], float)) / T_PROBE
-        scale = np.abs(A0) + T_PROBE * np.abs(A1) + 1e-300
-        if np.max(np.abs(np.asarray(m2[0], float) - (A0 + 0.37 * T_PROBE * A1)) / scale) > 1e-12:
-            return False
-        return all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in
-                   ((m0[1], m1[1]), (m0[2], m1[2]), (m0[3], m1[3]), (m0[1], m2[1])))
 
     def initialize(self, start_time: float | None = None) -> None:
         """Apply the parameters (fixed) at the end of initialization mode."""
@@ -736,38 +706,22 @@ class SlaveCore:
         b = self.buckled()
         if b and not self._warned["buckled"]:
             self.log(f"input 'delta_T' = {self.inp[self._i_T]!r} K is at or beyond the thermal "
-                     f"buckling temperature {self._tb:.6g} K: buckled = true. The "
+                     f"buckling temperature {self.buckling_delta_t:.6g} K: buckled = true. The "
                      f"linear model is not meaningful past buckling (the outputs are the response of "
                      f"the unstable linearization).", Fmi2Status.warning)
         self._warned["buckled"] = b
 
     # -- system -------------------------------------------------------------
-    def _p(self) -> float:
-        """Parameter of the stepping family: delta_T (affine model) or 0 (T in the base key)."""
-        return self.inp[self._i_T] if self._affine else 0.0
-
     def _prepare(self) -> None:
         """Build the system for the current flight inputs if they changed (raises on failure)."""
         i = self.inp
-        if self._affine:
-            key = (i[self._i_mach], i[self._i_q], i[self._i_a])
-        else:
-            key = (i[self._i_mach], i[self._i_q], i[self._i_a], i[self._i_T])
+        key = (i[self._i_mach], i[self._i_q], i[self._i_a])
         if key == self._base_key:
             return
-        T0 = 0.0 if self._affine else key[3]
-        m0 = self.model.state_space(key[0], key[1], key[2], T0)
-        A0, B, C, D = (np.asarray(M, dtype=float) for M in m0)
-        A1 = np.zeros_like(A0)
-        if self._affine:
-            A1 = (np.asarray(self.model.state_space(key[0], key[1], key[2], T_PROBE)[0], float) - A0) / T_PROBE
-        n, N, ni = self.n, self.n_exposed, len(INPUT_NAMES)
-        if A0.shape != (2 * n, 2 * n) or B.shape != (2 * n, ni) \
-                or C.shape != (n + 3, 2 * n) or D.shape != (n + 3, ni):
-            raise ValueError(f"state_space returned shapes A{A0.shape} B{B.shape} C{C.shape} "
-                             f"D{D.shape} for n = {n}")
-        if not all(np.isfinite(M).all() for M in (A0, A1, B, C, D)):
+        A0, B, C, D = self.model.state_space(*key, 0.0)       # A(delta_T) = A0 + delta_T A1
+        if not all(np.isfinite(M).all() for M in (A0, B, C, D)):
             raise ValueError("state_space returned non-finite matrices")
+        n, N, ni = self.n, self.n_exposed, len(INPUT_NAMES)
         k = min(n, N)
         CD = np.hstack([C, D])
         CDe = np.zeros((len(self.out_names), 2 * n + ni))
@@ -775,9 +729,9 @@ class SlaveCore:
         CDe[1:1 + k] = CD[1:1 + k]                      # Q[1..k]
         CDe[1 + N:3 + N] = CD[n + 1:n + 3]              # lift, pivot moment
         CDe[3 + N + np.arange(k), np.arange(k)] = 1.0   # q_modal[1..k]
-        tb = self._tb
-        checks = (0.0,) if not tb or not self._affine else (0.0, 0.9 * tb)
-        self._fam = AffineStepIntegrator(A0, A1, B, p_checks=checks, interpolate=self._affine)
+        tb = self.buckling_delta_t
+        checks = (0.0,) if not tb else (0.0, 0.9 * tb)
+        self._fam = AffineStepIntegrator(A0, self._A1, B, p_checks=checks)
         self._CDe = np.ascontiguousarray(CDe)
         self._base_key = key
 
@@ -835,7 +789,7 @@ class SlaveCore:
         if not self._checked:
             if not self._inputs_ok():
                 return self._discard(t, h, "; ".join(self.check_inputs()))
-            tb = self._tb
+            tb = self.model.buckling_delta_t
             if inp[self._i_mach] < 2.0 or (tb is not None and inp[self._i_T] >= tb) \
                     or self._warned["mach_low"] or self._warned["buckled"]:
                 self._warnings()
@@ -844,10 +798,7 @@ class SlaveCore:
             self._checked = True
         T = inp[self._i_T]
         x_new = self._xbuf
-        if self._affine:
-            self._fam.step(z, h, T, self._T_prev, out=x_new)
-        else:
-            self._fam.step(z, h, 0.0, 0.0, out=x_new)
+        self._fam.step(z, h, T, self._T_prev, out=x_new)
         # overflow guard (x.x overflows long before x does; NaN fails the test too)
         if not x_new.dot(x_new) < math.inf:
             return self._discard(t, h, "the modal state is overflowing (|x| > 1e154: the response "
@@ -895,93 +846,3 @@ class SlaveCore:
         self.time = float(s["time"])
         self._warned = dict(s["warned"])
         self._y_valid = self._checked = False
-
-
-# ---------------------------------------------------------------------------
-# STAND-IN MODEL -- delete when hsvcs.system (load_model, ReducedModel) lands.
-# Implements exactly the ReducedModel interface the slave uses; numbers are
-# plausible for the square plate but carry no physics beyond the structure.
-# ---------------------------------------------------------------------------
-
-class StandInReducedModel:
-    """STAND-IN for ``hsvcs.system.ReducedModel``: n decoupled modes, M = I,
-    K = diag(omega^2), thermal softening, piston-theory-like aero coupling."""
-
-    def __init__(self, n_modes: int = N_EXPOSED, taper: float = 1.0, sweep: float = 0.0,
-                 plate_thickness: float = 0.07, pivot: float = 1.575, piston_order: int = 2,
-                 temperature_profile: str = "edge") -> None:
-        if temperature_profile not in ("edge", "uniform"):
-            raise ValueError(f"temperature_profile = {temperature_profile!r}: expected 'edge' or 'uniform'")
-        n = int(n_modes)
-        self.n = n
-        f_hz = np.array([14.28, 34.62, 87.10, 112.63, 127.01] + [127.01 * (1 + 0.35 * k)
-                                                                 for k in range(1, max(1, n - 4))])[:n]
-        scale = (plate_thickness / 0.07) * (1.0 + 0.3 * (1.0 - taper)) * (1.0 + 0.1 * math.sin(sweep))
-        self.omega = 2 * math.pi * f_hz * scale
-        tb1 = 170.0 if temperature_profile == "edge" else 120.0
-        tb1 *= (plate_thickness / 0.07) ** 2
-        tb = tb1 * np.array([1.0, 1.7, 3.0, 3.6, 4.4] + [4.4 + k for k in range(1, max(1, n - 4))])[:n]
-        self.buckling_delta_t: float | None = float(tb.min())
-        self.K = np.diag(self.omega ** 2)
-        self.KT1 = -np.diag(self.omega ** 2 / tb)
-        rng = np.random.default_rng(20240601)
-        area, mass, c_r = 9.92 * (1 + taper) / 2, 382.0 * (1 + taper) / 2, 3.15
-        w = math.sqrt(area / mass)                    # modal integral scale
-        fac = 1.0 + 0.05 * (int(piston_order) - 1)
-        c = rng.standard_normal(n) / np.arange(1, n + 1)
-        e = rng.standard_normal(n) / np.arange(1, n + 1)
-        self.g = w * area * c * fac                   # int f phi_k dA
-        self.gm = w * area * (e - (pivot - 1.575) * c) * fac    # int f phi_k (y - y_p) dA
-        self.gy = w * area * rng.standard_normal(n) / c_r * fac  # int f phi_k,y dA
-        self.gym = w * area * rng.standard_normal(n) * fac       # int f (y - y_p) phi_k,y dA
-        self.m = math.sqrt(mass) * c                   # int rho h phi_k dA
-        self.mm = math.sqrt(mass) * (e - (pivot - 1.575) * c)
-        self.S0 = area * fac                           # int f dA
-        self.S1 = area * (c_r / 2 - pivot) * fac       # int f (y - y_p) dA
-        self.S2 = area * (c_r ** 2 / 12 + (c_r / 2 - pivot) ** 2) * fac
-        self.Wc = w * w * area * (0.5 * np.eye(n) + 0.05 * np.ones((n, n))) * fac
-        Wk = np.zeros((n, n))
-        if n >= 2:
-            Wk[0, 1], Wk[1, 0] = 1.0, -1.0
-        self.Wk = w * w * area / c_r * (Wk + 0.1 * np.eye(n)) * fac
-        self.phi_tip = 1.0 / math.sqrt(mass) * (1 + 0.5 * rng.standard_normal(n))
-
-    def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float):
-        """(A, B, C, D) of the stand-in at the flight condition (SI)."""
-        n = self.n
-        U = mach * a_inf
-        ra = 4.0 * q_inf / (mach * U)                  # 4 q / (M U) = 2 rho a
-        Ks = self.K + delta_t * self.KT1 + (4.0 * q_inf / mach) * self.Wk
-        A = np.zeros((2 * n, 2 * n))
-        A[:n, n:] = np.eye(n)
-        A[n:, :n] = -Ks
-        A[n:, n:] = -ra * self.Wc
-        # u = (alpha, alpha_dot, alpha_ddot, h_dot, h_ddot)
-        G = np.column_stack([ra * U * self.g, ra * self.gm, self.mm, ra * self.g, self.m])
-        B = np.vstack([np.zeros((n, 5)), G])
-        C = np.zeros((n + 3, 2 * n))
-        D = np.zeros((n + 3, 5))
-        C[0, :n] = self.phi_tip
-        D[1:n + 1] = G
-        C[n + 1] = -ra * np.concatenate([U * self.gy, self.g])
-        D[n + 1] = ra * np.array([U * self.S0, self.S1, 0.0, self.S0, 0.0])
-        C[n + 2] = ra * np.concatenate([U * self.gym, self.gm])
-        D[n + 2] = -ra * np.array([U * self.S1, self.S2, 0.0, self.S1, 0.0])
-        return A, B, C, D
-
-
-def standin_load_model(config: str | Path | None = None, **overrides: Any) -> StandInReducedModel:
-    """STAND-IN for ``hsvcs.system.load_model``: a TOML config is parsed (its
-    top-level keys named like the overrides are used), overrides win."""
-    kw: dict[str, Any] = {}
-    if config is not None:
-        import tomllib
-        with open(config, "rb") as fh:
-            data = tomllib.load(fh)
-        kw.update({k: v for k, v in data.items() if k in PARAMETER_NAMES and k != "config"})
-    kw.update(overrides)
-    if "profile" in kw:
-        kw["temperature_profile"] = kw.pop("profile")
-    if kw.get("n_modes") == 0:
-        kw["n_modes"] = 25
-    return StandInReducedModel(**kw)

@@ -4,7 +4,10 @@
 ``n_modes`` mass-normalized cold modes.  State ``x = [q; q_t]`` (2n), inputs
 ``u = [alpha, alpha_dot, alpha_ddot, h_dot, h_ddot]`` (rad, rad/s, rad/s^2,
 m/s, m/s^2), outputs ``y = [tip_displacement, Q_1..Q_n, lift, pivot_moment]``
-(m, N, N, N m).  Building a condition costs a few small matrix sums.
+(m, N/kg^(1/2), N, N m).  The modes are mass-normalized (M = I up to rounding),
+so ``q`` is in m kg^(1/2) and the generalized force ``Q_k = phi_k^T (QI + QA)``
+of ``q_k'' + ... = Q_k`` in N/kg^(1/2).  Building a condition costs a few
+small matrix sums.
 """
 from __future__ import annotations
 
@@ -47,13 +50,13 @@ class ReducedModel:
         """Number of modal coordinates."""
         return self.ops.n
 
-    @property
+    @cached_property
     def buckling_delta_t(self) -> float | None:
-        """Smallest T_ref [K] at which this reduced model buckles (None: never)."""
+        """Smallest T_ref [K] at which this reduced model buckles (None: never); computed once."""
         return buckling_delta_t(self.ops.K, self.ops.KT1)
 
     def structural_stiffness(self, delta_t: float) -> np.ndarray:
-        """K + T_ref KT1 [N/m] in modal coordinates."""
+        """K + T_ref KT1 in modal coordinates [1/s^2] (mass-normalized modes: M = I)."""
         return self.ops.K + delta_t * self.ops.KT1
 
     def aero(self, mach: float, q_inf: float, a_inf: float,
@@ -80,6 +83,15 @@ class ReducedModel:
         A[..., n:, :n] = -self._minv @ Kt
         A[..., n:, n:] = -self._minv @ Gd[..., :n, :]
         return A
+
+    def thermal_state_matrix(self) -> np.ndarray:
+        """dA/dT_ref [1/(s^2 K)]: A(T_ref) = A(0) + T_ref * this (KT is linear in T_ref, and
+        B, C, D of :meth:`state_space` do not depend on T_ref). Only the lower-left block,
+        -M^-1 KT1, is non-zero."""
+        n = self.n
+        A1 = np.zeros((2 * n, 2 * n))
+        A1[n:, :n] = -self._minv @ self.ops.KT1
+        return A1
 
     def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float,
                     order: int | None = None

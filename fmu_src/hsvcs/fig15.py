@@ -1,0 +1,295 @@
+"""Thesis Fig. 15: tip displacement in the Fig. 14-15 manoeuvre, simulated with the FMU.
+
+The scenario (:func:`hsvcs.manoeuvre.thesis_fig15`): Mach 12 at 85,000 ft for
+20 s, rigid pitch ``alpha = 2 deg sin(2 pi 0.5 t)`` and plunge
+``h = 0.5 m sin(2 pi 0.25 t)`` (down positive) with their exact derivatives,
+and a linear heating ramp of T_ref from 0 to 300 degF (166.67 K) over the 20 s,
+chordwise profile ``tau = 1.35 (2 eta - 1)^2``. The square plate
+(``models/square.toml``) and the tapered swept plate
+(``models/taper_075_sweep_5.toml``) run through the built
+``HSVControlSurface.fmu`` with ``fmpy.simulate_fmu`` (the FMU's ``config``
+parameter selects the plate), inputs held over each communication step.
+
+The tip response is mostly the quasi-static answer to the slow manoeuvre
+(0.25-0.5 Hz, far below the plate's modes); the elastic oscillation is its
+part above :data:`HIGHPASS_HZ` (zero-phase Butterworth high-pass). At Mach 12
+the p-method puts the square plate's flutter at T_ref = 157 K, 18.9 s into the
+ramp: its oscillation decays until then and grows after it, steeply but from a
+very small amplitude, so the growth shows in the last second. The tapered swept
+plate stays stable over the whole ramp.
+
+:func:`simulate` is the scripted run (``examples/thesis_fig15.py`` is a thin
+CLI over :func:`run` and :func:`write`); :func:`figure` is the step of
+``hsvcs study thesis``. fmpy is imported only when a simulation runs.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .manoeuvre import SIGNALS, Manoeuvre, thesis_fig15
+
+__all__ = ["PLATES", "DEFAULT_FMU", "HIGHPASS_HZ", "ensure_fmu", "plate_config", "simulate",
+           "Fig15Result", "run", "write", "figure"]
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+MODELS_DIR = REPO_ROOT / "models"
+DEFAULT_FMU = MODELS_DIR / "HSVControlSurface.fmu"
+"""Where build_fmu.py writes the FMU by default (built here when missing)."""
+
+PLATES: dict[str, str] = {"square": "r = 1, theta = 0",
+                          "taper_075_sweep_5": "r = 0.75, theta = 5 deg"}
+"""Plates of Fig. 15: configuration name -> thesis label."""
+
+STEP = 1e-3
+"""Communication step [s] (the FMU's DefaultExperiment)."""
+
+HIGHPASS_HZ = 4.0
+"""Corner [Hz] separating the elastic oscillation from the quasi-static response."""
+
+K_TO_DEGF = 1.8
+
+
+def _sources() -> list[Path]:
+    """What the FMU is built from (in a source checkout)."""
+    src = REPO_ROOT / "fmu_src"
+    return [REPO_ROOT / "build_fmu.py", src / "HSVControlSurface.py",
+            *(src / "hsvcs").glob("*.py"), *MODELS_DIR.glob("*.toml")]
+
+
+def ensure_fmu(fmu: str | Path | None = None) -> Path:
+    """Path of the FMU (default :data:`DEFAULT_FMU`), built with build_fmu.py if it is
+    missing or, in a source checkout, older than its sources."""
+    path = Path(fmu) if fmu is not None else DEFAULT_FMU
+    builder = REPO_ROOT / "build_fmu.py"
+    if path.is_file() and (not builder.is_file() or path.stat().st_mtime
+                           >= max(p.stat().st_mtime for p in _sources() if p.is_file())):
+        return path
+    if not builder.is_file():
+        raise FileNotFoundError(f"no FMU at {path} and no build_fmu.py at {builder} to build it; "
+                                "build it from a source checkout with `python build_fmu.py`")
+    spec = importlib.util.spec_from_file_location("build_fmu", builder)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return Path(mod.build(path))
+
+
+def plate_config(name: str) -> str:
+    """The FMU's ``config`` value for a plate: ``models/<name>.toml`` when present,
+    else the name of the copy shipped inside the FMU."""
+    path = MODELS_DIR / f"{name}.toml"
+    return str(path) if path.is_file() else name
+
+
+def input_signals(manoeuvre: Manoeuvre, step: float = STEP) -> np.ndarray:
+    """The nine FMU inputs at ``t = k step`` over the manoeuvre, as fmpy's structured input."""
+    n = int(round(manoeuvre.duration / step))
+    t = step * np.arange(n + 1)
+    values = manoeuvre.inputs(t)
+    sig = np.zeros(t.size, dtype=[("time", float)] + [(k, float) for k in SIGNALS])
+    sig["time"] = t
+    for k in SIGNALS:
+        sig[k] = values[k]
+    return sig
+
+
+def simulate(config: str | Path | None = None, fmu: str | Path | None = None,
+             manoeuvre: Manoeuvre | None = None, step: float = STEP,
+             n_modes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Tip displacement [m] against time [s] of one plate through the FMU (fmpy).
+
+    ``config``: the FMU's ``config`` parameter (a TOML path or a shipped name;
+    None = its default square plate); ``manoeuvre`` default :func:`thesis_fig15`;
+    the inputs are sampled at ``t = k step`` and held over each step (fmpy sets
+    them at every communication point); ``n_modes`` overrides the retained modes.
+    """
+    import fmpy
+
+    man = manoeuvre or thesis_fig15()
+    sig = input_signals(man, step)
+    start: dict[str, object] = {}
+    if config is not None:
+        start["config"] = str(config)
+    if n_modes is not None:
+        start["n_modes"] = int(n_modes)
+    res = fmpy.simulate_fmu(str(ensure_fmu(fmu)), start_time=0.0, stop_time=float(sig["time"][-1]),
+                            step_size=step, output_interval=step, input=sig,
+                            output=["tip_displacement"], start_values=start)
+    return np.asarray(res["time"], dtype=float), np.asarray(res["tip_displacement"], dtype=float)
+
+
+def oscillation(time: np.ndarray, tip: np.ndarray, corner_hz: float = HIGHPASS_HZ) -> np.ndarray:
+    """Elastic oscillation [m]: ``tip`` high-passed at ``corner_hz`` (4th-order
+    Butterworth, zero phase) on the uniform time grid ``time`` [s]."""
+    from scipy.signal import butter, sosfiltfilt
+
+    fs = 1.0 / float(time[1] - time[0])
+    return sosfiltfilt(butter(4, corner_hz, "highpass", fs=fs, output="sos"), tip)
+
+
+@dataclass(frozen=True)
+class Fig15Result:
+    """Tip displacement [m] of each plate of :data:`PLATES` against ``time`` [s]."""
+
+    time: np.ndarray
+    tip: dict[str, np.ndarray]
+    manoeuvre: Manoeuvre
+    step: float
+    critical_time: dict[str, float | None]
+    """Time [s] at which the ramp reaches the p-method's critical T_ref at the
+    manoeuvre's Mach and altitude (None: stable over the ramp)."""
+
+    def oscillation(self, name: str) -> np.ndarray:
+        return oscillation(self.time, self.tip[name])
+
+    def envelope(self, signal: np.ndarray, t0: float, t1: float) -> float:
+        """max |signal| over t0 < t <= t1 [s]."""
+        w = (self.time > t0) & (self.time <= t1)
+        return float(np.abs(signal[w]).max())
+
+    def growth_onset(self, name: str, window: float = 0.1) -> float | None:
+        """Start [s] of the window of least oscillation over the second half of the run, where
+        the elastic oscillation stops decaying; None if it does not grow after it (by 2x)."""
+        osc = self.oscillation(name)
+        t_end = float(self.time[-1])
+        starts = np.arange(0.5 * t_end, t_end - window + 1e-9, window)
+        env = np.array([self.envelope(osc, s, s + window) for s in starts])
+        k = int(np.argmin(env))
+        return float(starts[k]) if env[k:].max() > 2.0 * env[k] else None
+
+    def rms(self, name: str) -> float:
+        return float(np.sqrt(np.mean(self.tip[name] ** 2)))
+
+
+def _critical_time(name: str, manoeuvre: Manoeuvre, n_modes: int | None = None) -> float | None:
+    """Time [s] at which the heating ramp reaches the p-method's critical T_ref of plate
+    ``name`` at the manoeuvre's (constant) Mach and altitude; None: never, or not constant."""
+    from .boundary import critical_delta_t
+    from .studies import thesis_config
+    from .system import load_model
+
+    m = manoeuvre
+    if m.mach_start != m.mach_end or m.altitude_start != m.altitude_end:
+        return None
+    path = MODELS_DIR / f"{name}.toml"
+    model = load_model(path if path.is_file() else thesis_config(name), n_modes=n_modes)
+    crit = critical_delta_t(model, m.mach_start, m.altitude_start)
+    lo, hi = m.delta_t_start, m.delta_t_end
+    if crit.delta_t_k is None or hi == lo or not min(lo, hi) <= crit.delta_t_k <= max(lo, hi):
+        return None
+    return m.duration * (crit.delta_t_k - lo) / (hi - lo)
+
+
+def run(fmu: str | Path | None = None, manoeuvre: Manoeuvre | None = None, step: float = STEP,
+        n_modes: int | None = None) -> Fig15Result:
+    """Simulate both plates of :data:`PLATES` (the FMU is built first if missing)."""
+    man = manoeuvre or thesis_fig15()
+    path = ensure_fmu(fmu)
+    tips, crit, time = {}, {}, None
+    for name in PLATES:
+        time, tips[name] = simulate(plate_config(name), path, man, step, n_modes)
+        crit[name] = _critical_time(name, man, n_modes)
+    return Fig15Result(time, tips, man, step, crit)
+
+
+def caption(result: Fig15Result) -> str:
+    """Scenario in one line: flight condition, temperature profile, manoeuvre amplitudes."""
+    m = result.manoeuvre
+    return (f"Mach {m.mach_start:g} at {m.altitude_start / 0.3048:,.0f} ft; T_ref "
+            f"{m.delta_t_start * K_TO_DEGF:g}-{m.delta_t_end * K_TO_DEGF:g} degF "
+            f"({m.delta_t_start:g}-{m.delta_t_end:.2f} K) linear over {m.duration:g} s, "
+            f"tau = 1.35 (2 eta - 1)^2;\nalpha = "
+            + (f"{np.degrees(m.alpha_mean):g} deg + " if m.alpha_mean else "")
+            + f"{np.degrees(m.alpha_amplitude):g} deg sin(2 pi {m.alpha_frequency:g} t), "
+            f"h = {m.plunge_amplitude:g} m sin(2 pi {m.plunge_frequency:g} t); FMU, "
+            f"step {result.step:g} s, inputs held per step")
+
+
+def _plot(result: Fig15Result, path: Path) -> Path:
+    from . import plots  # noqa: F401  (selects the Agg backend)
+    import matplotlib.pyplot as plt
+
+    t = result.time
+    t_zoom = max(0.0, float(t[-1]) - 4.0)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9.0, 7.0))
+    for name, label in PLATES.items():
+        line, = ax1.plot(t, result.tip[name], lw=0.8, label=label)
+        w = t >= t_zoom
+        ax2.plot(t[w], 1e3 * result.oscillation(name)[w], lw=0.8, color=line.get_color(), label=label)
+        tc = result.critical_time[name]
+        if tc is not None:
+            for ax in (ax1, ax2):
+                ax.axvline(tc, color=line.get_color(), ls=":", lw=1.0)
+            ax2.annotate(f"p-method crossing\n{tc:.2f} s", (tc, 0.0), xytext=(4, 10),
+                         textcoords="offset points", fontsize=8, color=line.get_color())
+    ax1.set_xlabel("time [s]")
+    ax1.set_ylabel("tip displacement [m]")
+    ax1.legend(loc="upper left")
+    ax1.grid(alpha=0.3)
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylabel(f"oscillation > {HIGHPASS_HZ:g} Hz [mm]")
+    ax2.set_title(f"elastic oscillation (tip high-passed at {HIGHPASS_HZ:g} Hz), last "
+                  f"{float(t[-1]) - t_zoom:g} s", fontsize=9)
+    ax2.grid(alpha=0.3)
+    fig.suptitle("Fig. 15 - tip displacement (elastic, tip mid-chord, up positive)\n"
+                 + caption(result), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write(result: Fig15Result, out: str | Path) -> tuple[Path, Path]:
+    """``fig15_tip_displacement.csv`` and ``.png`` in ``out``; returns their paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sig = result.manoeuvre.inputs(result.time)
+    names = list(PLATES)
+    csv_path = out / "fig15_tip_displacement.csv"
+    cols = [result.time, sig["delta_T"], sig["delta_T"] * K_TO_DEGF, sig["alpha"],
+            *(result.tip[n] for n in names), *(result.oscillation(n) for n in names)]
+    with csv_path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "delta_t_k", "delta_t_degf", "alpha_rad",
+                    *(f"tip_{n}_m" for n in names), *(f"oscillation_{n}_m" for n in names)])
+        for row in zip(*cols):
+            w.writerow([f"{v:.10g}" for v in row])
+    return csv_path, _plot(result, out / "fig15_tip_displacement.png")
+
+
+def describe(result: Fig15Result) -> tuple[str, ...]:
+    """Markdown lines of the observations: peaks, RMS, growth against the p-method."""
+    t_end = float(result.time[-1])
+    lines = [caption(result).replace("\n", " ") + ".", ""]
+    rows = []
+    for name, label in PLATES.items():
+        osc = result.oscillation(name)
+        tc, onset = result.critical_time[name], result.growth_onset(name)
+        rows.append(f"| {label} | {np.abs(result.tip[name]).max() * 1e3:.2f} | "
+                    f"{result.rms(name) * 1e3:.2f} | {result.envelope(osc, t_end - 2, t_end - 1) * 1e3:.3g} | "
+                    f"{result.envelope(osc, t_end - 1, t_end) * 1e3:.3g} | "
+                    f"{'stable over the ramp' if tc is None else f'{tc:.2f} s'} | "
+                    f"{'none' if onset is None else f'from {onset:.1f} s'} |")
+    lines += ["| plate | peak tip [mm] | RMS tip [mm] | oscillation, second-to-last s [mm] | "
+              "oscillation, last s [mm] | p-method crossing | oscillation grows |",
+              "|---|---|---|---|---|---|---|", *rows, "",
+              f"Oscillation: the tip high-passed at {HIGHPASS_HZ:g} Hz (the manoeuvre is at "
+              "0.25-0.5 Hz, the plate's modes above 9 Hz). The square plate's oscillation decays "
+              "until the heating reaches the p-method's critical T_ref and grows after it; the "
+              "tapered swept plate stays stable and deflects less."]
+    return tuple(lines)
+
+
+def figure(ctx) -> "Artifact":
+    """Study step (``hsvcs study thesis``): Fig. 15 at the study's altitude and n_modes."""
+    from .studies import Artifact
+
+    man = dataclasses.replace(thesis_fig15(), altitude_start=ctx.altitude_m, altitude_end=ctx.altitude_m)
+    result = run(manoeuvre=man, n_modes=ctx.n_modes)
+    files = write(result, ctx.out)
+    return Artifact("Fig. 15 - tip displacement (time response, FMU)", files, describe(result))
