@@ -1,0 +1,64 @@
+"""Vehicle-level co-simulation: VehicleTrajectory -> HSVControlSurface as an SSP package,
+run by a real master (libcosim).  Runs in a subprocess: the FMUs embed Python and
+must not share this test process' interpreter state."""
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+pytest.importorskip("libcosimpy")
+STEP, STOP = 1e-3, 0.3
+
+
+@pytest.fixture(scope="module")
+def cosim(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp")
+    ex = ROOT / "examples" / "ssp"
+    subprocess.run([sys.executable, str(ex / "build_ssp.py"), "--out", str(out)], check=True,
+                   capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, str(ex / "run_ssp.py"), "--ssp", str(out / "ascent.ssp"),
+                        "--stop", str(STOP), "--step", str(STEP), "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    with (out / "ascent_cosim.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    data = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
+    return out, data
+
+
+def test_package_layout(cosim):
+    out, _ = cosim
+    with zipfile.ZipFile(out / "ascent.ssp") as z:
+        assert {"SystemStructure.ssd", "resources/VehicleTrajectory.fmu",
+                "resources/HSVControlSurface.fmu"} <= set(z.namelist())
+
+
+def test_surface_inputs_equal_vehicle_outputs(cosim):
+    _, d = cosim
+    from hsvcs.manoeuvre import SIGNALS, ascent
+
+    assert len(d["time"]) == round(STOP / STEP)
+    first = ascent().inputs(0.0)
+    for s in SIGNALS:
+        v, c = d[f"vehicle.{s}"], d[f"surface.{s}"]
+        # the master passes the outputs at each communication point to the next step
+        np.testing.assert_array_equal(c[1:], v[:-1], err_msg=s)
+        # the first step already sees the vehicle's initial outputs (not zeros)
+        assert c[0] == pytest.approx(float(first[s]), rel=1e-12, abs=1e-15), s
+        # and the vehicle's outputs are its trajectory at the step's end time
+        np.testing.assert_allclose(v, ascent().inputs(d["time"])[s], rtol=1e-12, atol=1e-15)
+
+
+def test_surface_responds_to_the_coupled_inputs(cosim):
+    _, d = cosim
+    assert np.all(np.isfinite(d["surface.tip_displacement"]))
+    assert np.abs(d["surface.tip_displacement"]).max() > 0
+    # stable at the start of the ascent (Mach 8, cold): positive stability margin
+    assert np.all(d["surface.stability_margin"] > 0)
