@@ -556,6 +556,7 @@ class SlaveCore:
         self._T_prev = float("nan")                 # delta_T of the last step
         self._base_key: tuple[float, ...] | None = None
         self._fam: AffineStepIntegrator | None = None
+        self._restored: tuple | None = None  # (system key, interpolating) of a restored state
         self._CDe: np.ndarray | None = None
         self._margin_key: Any = None
         self._margin = float("nan")
@@ -716,8 +717,16 @@ class SlaveCore:
         """Build the system for the current flight inputs if they changed (raises on failure)."""
         i = self.inp
         key = (i[self._i_mach], i[self._i_q], i[self._i_a])
+        # A condition that moves (a trajectory) is stepped exactly, one expm per
+        # step; one that has held since the last build earns the interpolating
+        # stepper (its grid costs ~20 expm once, then a heating ramp is cheap).
         if key == self._base_key:
-            return
+            if self._fam.interpolate:
+                return
+            interpolate = True
+        else:
+            interpolate = self._restored == (key, True)
+        self._restored = None
         A0, B, C, D = self.model.state_space(*key, 0.0)       # A(delta_T) = A0 + delta_T A1
         if not all(np.isfinite(M).all() for M in (A0, B, C, D)):
             raise ValueError("state_space returned non-finite matrices")
@@ -731,7 +740,8 @@ class SlaveCore:
         CDe[3 + N + np.arange(k), np.arange(k)] = 1.0   # q_modal[1..k]
         tb = self.buckling_delta_t
         checks = (0.0,) if not tb else (0.0, 0.9 * tb)
-        self._fam = AffineStepIntegrator(A0, self._A1, B, p_checks=checks)
+        self._fam = AffineStepIntegrator(A0, self._A1, B, p_checks=checks,
+                                         interpolate=interpolate)
         self._CDe = np.ascontiguousarray(CDe)
         self._base_key = key
 
@@ -822,6 +832,7 @@ class SlaveCore:
             "overridden": sorted(self.overridden),
             "initialized": self.model is not None,
             "system_key": list(self._base_key) if self._base_key is not None else None,
+            "interpolating": bool(self._fam is not None and self._fam.interpolate),
             "warned": dict(self._warned),
         }
 
@@ -845,4 +856,8 @@ class SlaveCore:
         self._T_prev = float(s["T_prev"])
         self.time = float(s["time"])
         self._warned = dict(s["warned"])
+        # rebuild the stepper exactly as the saved instance had it
+        key = s.get("system_key")
+        self._base_key = None
+        self._restored = (tuple(key), bool(s.get("interpolating"))) if key else None
         self._y_valid = self._checked = False
