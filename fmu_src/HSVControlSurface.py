@@ -16,7 +16,10 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from hsvcs import fmu as hf
+try:  # inside the FMU: the private copy of hsvcs embedded in resources/ (build_fmu.py)
+    from _hsvcs_fmu import fmu as hf
+except ImportError:  # building from the source tree
+    from hsvcs import fmu as hf
 
 _KINDS = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 

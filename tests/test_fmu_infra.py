@@ -246,7 +246,7 @@ sys.path[:] = [p for p in sys.path if 'fmu_src' not in p and p not in ('', '.')]
 import numpy, scipy, scipy.linalg, fmpy, fmpy.simulation, fmpy.fmi2, fmpy.model_description
 assert importlib.util.find_spec('hsvcs') is None, 'hsvcs must not be importable in the host'
 assert importlib.util.find_spec('pythonfmu') is not None   # (installed here, but the FMU embeds its own)
-allowed = set(sys.stdlib_module_names) | {'numpy', 'scipy', 'hsvcs', 'pythonfmu', 'HSVControlSurface'}
+allowed = set(sys.stdlib_module_names) | {'numpy', 'scipy', '_hsvcs_fmu', 'pythonfmu', 'HSVControlSurface'}
 class Block(importlib.abc.MetaPathFinder):
     # fail imports of anything but stdlib/numpy/scipy made by code inside the FMU
     def find_spec(self, name, path, target=None):
@@ -262,7 +262,7 @@ sys.meta_path.insert(0, Block())
 sys.modules.pop('pythonfmu', None)
 res = fmpy.simulate_fmu(sys.argv[1], stop_time=0.2, output_interval=1e-3,
                         start_values={'alpha': 0.01}, output=['tip_displacement', 'lift'])
-import hsvcs, pythonfmu
+import _hsvcs_fmu as hsvcs, pythonfmu
 print(json.dumps({'hsvcs': hsvcs.__file__, 'pythonfmu': pythonfmu.__file__,
                   'tip': res['tip_displacement'].tolist(), 'lift': res['lift'].tolist()}))
 """
@@ -282,7 +282,7 @@ def test_simulates_in_a_fresh_process(built, tmp_path):
 
 def test_fmu_contents(built):
     names = zipfile.ZipFile(built["fmu"]).namelist()
-    assert "resources/hsvcs/fmu.py" in names and "resources/hsvcs/response.py" in names
+    assert "resources/_hsvcs_fmu/fmu.py" in names and "resources/_hsvcs_fmu/response.py" in names
     assert "resources/HSVControlSurface.py" in names and "binaries/linux64/HSVControlSurface.so" in names
     assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
 
@@ -615,3 +615,37 @@ def test_free_response_agrees_with_the_p_method(built, model, delta_t):
             assert margin > 0.0 and ratio < 1.0          # decays
         late_rate = math.log(envelope(T - 1.0, T) / envelope(T - 3.0, T - 2.0)) / 2.0
         assert late_rate == pytest.approx(rate, rel=0.25)
+
+
+def test_readme_variable_table_is_generated_from_the_fmu(fmu_path):
+    # README's FMU table is build_fmu.variables_table of the built FMU, not hand-written
+    sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    text = (ROOT / "README.md").read_text()
+    i, j = text.index(build_fmu.TABLE_START), text.index(build_fmu.TABLE_END)
+    assert text[i + len(build_fmu.TABLE_START):j].strip() == \
+        build_fmu.variables_table(fmu_path).strip()
+
+
+COEXIST = r"""
+import json, sys
+from fmpy import simulate_fmu
+import hsvcs.system                                     # the host's own package first
+res = simulate_fmu(sys.argv[1], stop_time=0.05, output=['tip_displacement'])
+from hsvcs.boundary import flutter_point               # still the host's, after the FMU ran
+import hsvcs, _hsvcs_fmu
+print(json.dumps({'host': hsvcs.__file__, 'fmu': _hsvcs_fmu.__file__,
+                  'M': flutter_point(hsvcs.system.load_model(None), 0.0).mach}))
+"""
+
+
+def test_fmu_and_host_package_coexist_in_one_process(built, tmp_path):
+    # An FMU loaded into a Python host runs its embedded copy (_hsvcs_fmu) and leaves the
+    # host's hsvcs alone, before and after the FMU's unzip directory is removed.
+    r = subprocess.run([PY, "-c", COEXIST, str(built["fmu"])], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert "fmu_src" in out["host"] and "resources" in out["fmu"]
+    assert 40 < out["M"] < 80

@@ -250,7 +250,7 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
                 initial_depends_on=("delta_T",) + P),
         VarSpec("config", "String", "parameter",
                 "Model configuration TOML: empty = square plate shipped in the FMU; the name of a "
-                "shipped config (resources/hsvcs/data/<name>.toml) or a file path", ""),
+                "shipped config (resources/_hsvcs_fmu/data/<name>.toml) or a file path", ""),
         VarSpec("taper", "Real", "parameter",
                 "Override (used only if set): taper ratio c_tip/c_r; start = shipped default",
                 1.0, "Ratio", 0.0, None, min_exclusive=True),
@@ -453,7 +453,7 @@ def resolve_config(value: str, resources: str | None) -> Path | None:
 def _data_dirs(resources: str | None) -> list[Path]:
     dirs = []
     if resources:
-        dirs.append(Path(resources) / "hsvcs" / "data")
+        dirs.append(Path(resources) / "_hsvcs_fmu" / "data")
     here = Path(__file__).resolve().parent / "data"
     if here not in dirs:
         dirs.append(here)
