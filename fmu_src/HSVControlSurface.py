@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
-from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 try:  # inside the FMU: the private copy of hsvcs embedded in resources/ (build_fmu.py)
@@ -30,7 +29,7 @@ class HSVControlSurface(Fmi2Slave):
                    "(piston theory, thermal stresses, modal structure); SI units")
     version = "0.1.0"
     license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=1e-3)
+    default_experiment = hf.DEFAULT_EXPERIMENT       # single source: hsvcs.fmu
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.aero import PistonOperators, order_coefficients
+from hsvcs.aero import (PistonOperators, PistonTheoryWarning, check_validity, order_coefficients,
+                        validity_issues, warn_validity)
 from hsvcs.basis import Field
 from hsvcs.config import SurfaceConfig
 from hsvcs.surface import build_surface
@@ -97,3 +98,17 @@ def test_inertial_forcing_closed_form():
     assert s.ritz.inertial[0, 0] == pytest.approx(rho_h * a * a / 3, rel=1e-12)
     assert abs(s.ritz.inertial[0, 1]) < 1e-12 * rho_h * a**3
     assert s.ritz.tip[0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_validity_checks_report_without_warning_unless_asked():
+    import warnings
+
+    assert check_validity(5.0, TAU, 0.05) == [] and validity_issues(5.0, TAU, 0.05) == {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                     # check_validity issues none
+        issues = validity_issues(40.0, TAU, -0.03)
+        assert set(issues) == {"mach_thickness", "mach_alpha"}
+        assert check_validity(40.0, TAU, -0.03) == list(issues.values())
+        assert set(validity_issues(1.5, TAU)) == {"mach_low"}
+    with pytest.warns(PistonTheoryWarning, match="piston theory is not valid"):
+        assert warn_validity(1.5, TAU) == check_validity(1.5, TAU)

@@ -199,6 +199,50 @@ def test_model_description_quality(built):
     assert float(vr["mach"].start) == 12.0 and float(vr["delta_T"].start) == 0.0
 
 
+def test_parameter_ranges_are_the_config_limits(built):
+    """Declared min/max of the parameters come from hsvcs.config (no drift), the
+    DefaultExperiment from hsvcs.fmu.DEFAULT_EXPERIMENT."""
+    from hsvcs import config
+    from hsvcs.fmu import DEFAULT_EXPERIMENT, SPEC_BY_NAME
+
+    vr = built["vr"]
+    assert (float(vr["taper"].min), float(vr["taper"].max)) == (config.TAPER_MIN, config.TAPER_MAX)
+    assert (float(vr["sweep"].min), float(vr["sweep"].max)) == (-config.SWEEP_MAX, config.SWEEP_MAX)
+    assert float(vr["plate_thickness"].min) == config.PLATE_THICKNESS_MIN
+    assert (int(vr["piston_order"].min), int(vr["piston_order"].max)) == config.PISTON_ORDERS
+    assert (int(vr["n_modes"].min), int(vr["n_modes"].max)) == (0, config.N_MODES_MAX)
+    assert SPEC_BY_NAME["taper"].min_exclusive and SPEC_BY_NAME["plate_thickness"].min_exclusive
+    assert SPEC_BY_NAME["sweep"].min_exclusive and SPEC_BY_NAME["sweep"].max_exclusive
+    de = built["md"].defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (
+        DEFAULT_EXPERIMENT.start_time, DEFAULT_EXPERIMENT.stop_time, DEFAULT_EXPERIMENT.step_size)
+
+
+@pytest.mark.parametrize("inputs,fragment", [
+    ({"mach": 35.0}, "mach * thickness_ratio = 1.176 > 1: piston theory loses accuracy"),
+    ({"alpha": 0.1}, "|mach * alpha| = 1.2 > 1: piston theory loses accuracy"),
+], ids=["mach_thickness", "mach_alpha"])
+def test_piston_theory_accuracy_warning(built, inputs, fragment):
+    """M tau_w > 1 or |M alpha| > 1: one fmi2Warning message, the step is fmi2OK, later steps too."""
+    inst = Inst(built, "acc")
+    run(inst, 5)
+    assert not inst.new_messages()
+    inst.set(**inputs)
+    assert inst.step() == OK
+    msgs = inst.new_messages()
+    assert [s for s, m in msgs] == [WARNING] and fragment in msgs[0][1], msgs
+    assert "reported once per instance" in msgs[0][1]
+    for _ in range(5):                                   # still outside: warned once
+        inst.set(**inputs)
+        assert inst.step() == OK
+    assert not inst.new_messages()
+    assert all(math.isfinite(y) for y in inst.get(real_outputs(built)))
+    inst.set(mach=12.0)
+    run(inst, 5)                                         # back in range: steps go on
+    assert not inst.new_messages()
+    inst.free()
+
+
 def test_model_structure(built):
     md = built["md"]
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
@@ -456,6 +500,8 @@ def test_shipped_config_by_name(built):
     ({"config": "BADTOML"}, "cannot load the model from parameter 'config'"),
     ({"piston_order": 5}, "parameter 'piston_order' = 5 is outside the allowed range [1, 3]"),
     ({"plate_thickness": -0.01}, "parameter 'plate_thickness' = -0.01 is outside the allowed range"),
+    ({"taper": 1.5}, "parameter 'taper' = 1.5 is outside the allowed range (0, 1]"),
+    ({"sweep": 1.2}, "parameter 'sweep' = 1.2 is outside the allowed range (-1.0472, 1.0472) rad"),
 ])
 def test_bad_configuration(built, tmp_path, params, fragment):
     if params.get("config") == "BADTOML":

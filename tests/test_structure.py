@@ -7,6 +7,7 @@ import pytest
 from hsvcs.config import SurfaceConfig
 from hsvcs.structure import bending_stiffness, frequencies_hz, natural_modes
 from hsvcs.surface import build_surface
+from hsvcs.system import reduce
 
 from conftest import surface
 
@@ -58,12 +59,25 @@ def test_mass_normalized_modes(square):
     assert np.all(np.diff(omega) > 0)
 
 
-def test_matrices_converge_with_quadrature():
-    cfg = SurfaceConfig()
-    a, b = build_surface(cfg), build_surface(cfg, points=(30, 16))
-    for name in ("M", "K", "KT1"):
-        x, y = getattr(a.ritz, name), getattr(b.ritz, name)
-        assert np.abs(x - y).max() < 1e-9 * np.abs(y).max(), name
+@pytest.mark.parametrize("n_modes", [5, 0])
+def test_reduced_model_modal_mass_is_identity(square, n_modes):
+    """ReducedModel uses M = I in its state-space matrices: reduce() must give mass-normalized modes."""
+    model = reduce(square, n_modes)
+    np.testing.assert_allclose(model.ops.M, np.eye(model.n), atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["square", "validation_r050_sweep_10", "taper_075_sweep_5"])
+def test_matrices_converge_with_quadrature(name):
+    # the default points integrate the polynomial integrands exactly: more points
+    # change nothing beyond round-off, on tapered and swept plates too
+    from conftest import MODELS
+    from hsvcs.config import load_config
+
+    cfg = load_config(MODELS / f"{name}.toml")
+    a, b = build_surface(cfg), build_surface(cfg, points=(40, 20))
+    for m in ("M", "K", "KT1"):
+        x, y = getattr(a.ritz, m), getattr(b.ritz, m)
+        assert np.abs(x - y).max() < 1e-10 * np.abs(y).max(), m
 
 
 def test_square_plate_mode_symmetry(square):

@@ -99,7 +99,17 @@ def test_comparison_reports_altitude_for_mach_40(study):
     h = float(rows["altitude [m] where cold square M_f = 40"]["hsvcs"])
     assert 15e3 < h < 25908.0  # lower (denser) than 85,000 ft
     conv = _rows(study.out / "convergence_square.csv")
-    assert all(abs(float(r["diff_pct"])) < 1.0 for r in conv)
+    # issue 3: the default modes are within 1% of the full Ritz basis at 0 and 150 K;
+    # SPEC section 6: near buckling (300 degF) cold modes converge more slowly
+    assert all(abs(float(r["diff_pct"])) < 1.0 for r in conv if float(r["delta_t_k"]) <= 150.0)
+    assert all(abs(float(r["diff_pct"])) < 3.0 for r in conv)
+    # SPEC section 3: refining the 25-term basis lowers the hot flutter Mach (Ritz softening
+    # of the heated plate) and barely moves the cold one
+    basis = _rows(study.out / "basis_convergence_square.csv")
+    hot = [float(r[list(r)[3]]) for r in basis]
+    cold = [float(r[list(r)[1]]) for r in basis]
+    assert hot[0] > hot[1] > hot[2]
+    assert max(cold) / min(cold) - 1 < 0.01
 
 
 def test_fig15_hook(tmp_path, monkeypatch):

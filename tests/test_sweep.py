@@ -1,7 +1,6 @@
 """Parameter sweeps: file validation, serial against independent calls, Dask against serial."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

@@ -33,18 +33,45 @@ def thickness_slope(eta: np.ndarray, thickness_ratio: float) -> np.ndarray:
     return np.where(np.asarray(eta) < 0.5, thickness_ratio, -thickness_ratio)
 
 
+#: piston theory is valid for roughly M >= 2-3 (SPEC section 5): below MACH_MIN it is not
+MACH_MIN = 2.0
+#: ... and for M tau_w and M alpha "not too large": above these it loses accuracy
+MACH_THICKNESS_MAX = 1.0
+MACH_ALPHA_MAX = 1.0
+
+
+class PistonTheoryWarning(UserWarning):
+    """A flight condition outside the validity range of piston theory."""
+
+
+def validity_issues(mach: float, thickness_ratio: float, alpha: float = 0.0) -> dict[str, str]:
+    """Where piston theory is outside its validity range, as ``{kind: message}``
+    (empty: valid). Kinds: ``"mach_low"`` (M < MACH_MIN), ``"mach_thickness"``
+    (M tau_w > MACH_THICKNESS_MAX), ``"mach_alpha"`` (|M alpha| > MACH_ALPHA_MAX).
+    Issues no warnings: the caller decides how to report (see :func:`warn_validity`)."""
+    issues = {}
+    if mach < MACH_MIN:
+        issues["mach_low"] = (f"mach = {mach:g} < {MACH_MIN:g}: piston theory is not valid "
+                              f"(use M >= 2-3)")
+    if mach * thickness_ratio > MACH_THICKNESS_MAX:
+        issues["mach_thickness"] = (f"mach * thickness_ratio = {mach * thickness_ratio:g} > "
+                                    f"{MACH_THICKNESS_MAX:g}: piston theory loses accuracy")
+    if abs(mach * alpha) > MACH_ALPHA_MAX:
+        issues["mach_alpha"] = (f"|mach * alpha| = {abs(mach * alpha):g} > {MACH_ALPHA_MAX:g}: "
+                                f"piston theory loses accuracy")
+    return issues
+
+
 def check_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> list[str]:
-    """Warnings (also issued) where piston theory is outside its validity range."""
-    msgs = []
-    if mach < 2.0:
-        msgs.append(f"mach = {mach:g} < 2: piston theory is not valid (use M >= 2-3)")
-    if mach * thickness_ratio > 1.0:
-        msgs.append(f"mach * thickness_ratio = {mach * thickness_ratio:g} > 1: "
-                    "piston theory loses accuracy")
-    if abs(mach * alpha) > 1.0:
-        msgs.append(f"|mach * alpha| = {abs(mach * alpha):g} > 1: piston theory loses accuracy")
+    """Messages where piston theory is outside its validity range (empty: valid); no warnings."""
+    return list(validity_issues(mach, thickness_ratio, alpha).values())
+
+
+def warn_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> list[str]:
+    """:func:`check_validity`, each message also issued as a :class:`PistonTheoryWarning`."""
+    msgs = check_validity(mach, thickness_ratio, alpha)
     for m in msgs:
-        warnings.warn(m, stacklevel=2)
+        warnings.warn(m, PistonTheoryWarning, stacklevel=2)
     return msgs
 
 

@@ -22,8 +22,7 @@ __all__ = [
     "FlightCondition",
 ]
 
-FT_TO_M: float = 0.3048
-"""International foot in metres (exact)."""
+from .units import FT_TO_M  # noqa: E402  (re-exported: feet only at the edges)
 
 THESIS_ALTITUDE_M: float = 85000 * FT_TO_M
 """Flight altitude of the thesis studies, 85,000 ft = 25,908 m (geometric)."""

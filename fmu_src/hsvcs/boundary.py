@@ -31,16 +31,18 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from .aero import PistonTheoryWarning, check_validity
 from .atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from .flutter import (DEFAULT_TOL, CriticalParameterResult, InstabilityResult, Loci,
-                      critical_parameter, find_instability, loci)
+                      critical_parameter, find_instability, loci, shifted_growth)
 from .system import ReducedModel
+from .units import K_TO_DEGF
 
 __all__ = [
     "MACH_MIN", "MACH_MAX", "PoorlyResolvedInstabilityWarning", "PlateFlutterSystem",
     "FlutterPoint", "FlutterBoundary", "flutter_point", "flutter_boundary", "CriticalTemperature",
     "critical_delta_t", "TRAJECTORY_COLUMNS", "TrajectoryMargin", "trajectory_margin",
-    "read_trajectory", "margin_csv", "plate_loci", "resolved_modes",
+    "read_trajectory", "margin_csv", "plate_loci", "resolved_modes", "flutter_margin",
 ]
 
 MACH_MIN = 2.0
@@ -126,12 +128,15 @@ class FlutterPoint:
     dominant_modes : cold modes (0-based) with participation >= 5 %, largest first.
     unresolved_share : participation of the modes above ``resolved_modes(model)``;
         ``well_resolved`` is False when it exceeds 1/2 (a likely spurious root).
+    piston_theory_issues : why piston theory is outside its range at the critical
+        Mach (SPEC section 5: M >= 2-3, M tau_w not too large); empty when valid.
     """
 
     delta_t_k: float
     altitude_m: float
     result: InstabilityResult
     unresolved_share: float = 0.0
+    piston_theory_issues: tuple[str, ...] = ()
 
     @property
     def kind(self) -> str:
@@ -163,7 +168,8 @@ class FlutterPoint:
         return {"delta_t_k": self.delta_t_k, "kind": self.kind, "mach": self.mach,
                 "frequency_hz": self.frequency_hz, "altitude_m": self.altitude_m,
                 "dominant_modes": [k + 1 for k in self.dominant_modes],
-                "well_resolved": self.well_resolved}
+                "well_resolved": self.well_resolved,
+                "piston_theory_valid": not self.piston_theory_issues}
 
 
 @dataclass(frozen=True)
@@ -236,12 +242,12 @@ def flutter_boundary(model: ReducedModel, delta_t: float | Sequence[float] | np.
         raise ValueError(f"need 0 < mach_min < mach_max (finite), got {mach_min!r}, {mach_max!r}")
     machs = np.linspace(mach_min, mach_max, int(n_grid))
     gamma = model.config.discretization.gamma
+    tau_w = model.config.airfoil.thickness_ratio
     p, _, a, _ = standard_atmosphere(alt)
     workers = max(1, min(workers or os.cpu_count() or 1, T.size))
 
     def growth(A: np.ndarray) -> np.ndarray:  # max Re - tol max|lambda| (flutter.py convention)
-        lam = np.linalg.eigvals(A)
-        return lam.real.max(-1) - tol * np.abs(lam).max(-1)
+        return shifted_growth(np.linalg.eigvals(A), tol)[0]
 
     h0 = growth(model.state_matrix(1.0, 0.0, a, T))  # no flow
     h = np.full((T.size, machs.size), np.nan)  # NaN: beyond the first crossing, not evaluated
@@ -280,9 +286,18 @@ def flutter_boundary(model: ReducedModel, delta_t: float | Sequence[float] | np.
             res = find_instability(system, machs[k - 1], machs[k], 2, rtol, tol)
             res = replace(res, grid_machs=machs[done], grid_growth=h[i, done],
                           n_eig=res.n_eig + int(done.sum()) - 1)
-        pt = FlutterPoint(float(T[i]), float(alt[i]), res, _resolution(model, res.participation))
+        issues = () if res.mach is None else tuple(check_validity(res.mach, tau_w))
+        pt = FlutterPoint(float(T[i]), float(alt[i]), res, _resolution(model, res.participation),
+                          issues)
         _check_resolution(model, pt)
         points.append(pt)
+    outside = [p for p in points if p.piston_theory_issues]
+    if outside:
+        warnings.warn(
+            f"{model.config.name}: at {len(outside)} of {len(points)} conditions the critical "
+            f"Mach lies outside piston theory's range, e.g. T_ref = {outside[0].delta_t_k:g} K: "
+            f"{outside[0].piston_theory_issues[0]} (SPEC section 5); see piston_theory_valid",
+            PistonTheoryWarning, stacklevel=2)
     return FlutterBoundary(tuple(points), model.config.name)
 
 
@@ -370,10 +385,20 @@ class TrajectoryMargin:
             for i in range(self.time_s.size):
                 w.writerow([f"{self.time_s[i]:.10g}", f"{self.mach[i]:.10g}",
                             f"{self.altitude_m[i]:.10g}", f"{self.delta_t_k[i]:.10g}",
-                            f"{1.8 * self.delta_t_k[i]:.10g}", self.kind[i],
+                            f"{K_TO_DEGF * self.delta_t_k[i]:.10g}", self.kind[i],
                             f"{self.mach_flutter[i]:.8g}", f"{self.frequency_hz[i]:.8g}",
                             f"{self.margin[i]:.8g}"])
         return path
+
+
+def flutter_margin(kind: str, mach_flutter: float | None, mach: float) -> float:
+    """Flutter margin ``M_flutter / M - 1`` [-]: -1 when buckled (unstable at any
+    Mach), +inf when stable up to the search's top, negative when unstable at M."""
+    if kind == "buckled":
+        return -1.0
+    if mach_flutter is None or not math.isfinite(mach_flutter):
+        return math.inf
+    return mach_flutter / mach - 1.0
 
 
 def trajectory_margin(model: ReducedModel, time_s: np.ndarray, mach: np.ndarray,
@@ -398,8 +423,8 @@ def trajectory_margin(model: ReducedModel, time_s: np.ndarray, mach: np.ndarray,
     fb = flutter_boundary(model, pairs[:, 0], pairs[:, 1], mach_max=mach_max, **kwargs)
     kinds = [fb[j].kind for j in inverse]
     mf = fb.mach[inverse]
+    margin = np.array([flutter_margin(k, m, mi) for k, m, mi in zip(kinds, mf, M)])
     mf[np.array([k == "buckled" for k in kinds])] = 0.0
-    margin = np.where(np.isnan(mf), np.inf, mf / M - 1.0)
     return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max)
 
 
@@ -437,7 +462,7 @@ def plate_loci(model: ReducedModel, delta_t: float, machs: np.ndarray,
     (both members of each conjugate pair, so 2 n_branches columns).
     """
     lc = loci(PlateFlutterSystem(model, delta_t, altitude_m), machs)
-    if n_branches is None or 2 * n_branches >= lc.eigenvalues.shape[1]:
+    if not n_branches or 2 * n_branches >= lc.eigenvalues.shape[1]:  # None or 0: all
         return lc
     order = np.argsort(np.abs(lc.eigenvalues.imag).mean(axis=0), kind="stable")
     return Loci(lc.machs, lc.eigenvalues[:, np.sort(order[:2 * n_branches])])

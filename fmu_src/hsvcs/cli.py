@@ -11,6 +11,7 @@ import numpy as np
 from .config import ConfigError, load_config
 from .surface import build_surface, with_terms
 from .structure import frequencies_hz
+from .units import K_TO_DEGF, degf_to_k
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -110,7 +111,8 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     for p in fb.points:
         modes = ",".join(str(k + 1) for k in p.dominant_modes) + ("" if p.well_resolved
                                                                   else "  (poorly resolved!)")
-        print(f"{p.delta_t_k:10.3f} {1.8 * p.delta_t_k:8.2f}  {p.kind:10s} {_fmt(p.mach):>9s} "
+        modes += "  (outside piston theory's range)" if p.piston_theory_issues else ""
+        print(f"{p.delta_t_k:10.3f} {K_TO_DEGF * p.delta_t_k:8.2f}  {p.kind:10s} {_fmt(p.mach):>9s} "
               f"{_fmt(p.frequency_hz, '.3f'):>10s}  {modes}")
     return 0
 
@@ -126,7 +128,7 @@ def cmd_critical(args: argparse.Namespace) -> int:
         return 0
     print(f"{model.config.name}: altitude {_altitude(args):.0f} m, n_modes {model.n}")
     for r in res:
-        t = "-" if r.delta_t_k is None else f"{r.delta_t_k:.3f} K ({1.8 * r.delta_t_k:.2f} degF)"
+        t = "-" if r.delta_t_k is None else f"{r.delta_t_k:.3f} K ({K_TO_DEGF * r.delta_t_k:.2f} degF)"
         print(f"  Mach {r.mach:8.3f}: {r.kind:13s} T_ref {t}, {_fmt(r.frequency_hz, '.3f')} Hz")
     return 0
 
@@ -169,7 +171,7 @@ def cmd_loci(args: argparse.Namespace) -> int:
                    comments="", fmt="%.8g")
         pt = flutter_point(model, dt, alt, mach_min=args.mach_min, mach_max=mach_max)
         plot_loci(lc, stem.with_suffix(".png"), instability=pt.result,
-                  title=f"{model.config.name}: T_ref = {dt:g} K ({1.8 * dt:g} degF), {alt:.0f} m, "
+                  title=f"{model.config.name}: T_ref = {dt:g} K ({K_TO_DEGF * dt:g} degF), {alt:.0f} m, "
                         f"lowest {up.size} branches of {model.n}")
         print(f"wrote {stem}.csv, {stem}.png ({pt.kind}"
               + ("" if pt.mach is None else f" at Mach {pt.mach:.4f}, {pt.frequency_hz:.3f} Hz") + ")")
@@ -381,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
                              ("flutter", cmd_plot_flutter, "flutter Mach against T_ref")):
         p = psub.add_parser(name, help=f"{text} for one or more configurations (PNG)")
         p.add_argument("configs", nargs="+", help="configurations (TOML)")
-        p.add_argument("--t-max", type=float, default=300 / 1.8, metavar="KELVIN",
+        p.add_argument("--t-max", type=float, default=degf_to_k(300.0), metavar="KELVIN",
                        help="highest T_ref [K] (default 166.7 K = 300 degF)")
         p.add_argument("--n-temps", type=int, default=31, help="temperatures (default 31)")
         p.add_argument("--count", type=int, default=3, help="modes (frequencies; default 3)")
@@ -398,8 +400,16 @@ def build_parser() -> argparse.ArgumentParser:
 _EXTENSIONS: list[Callable[[argparse._SubParsersAction], None]] = [_register_analysis]
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings on the command line: one plain line each, no source excerpt."""
+    print(f"hsvcs: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
     args = build_parser().parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
         return args.func(args)
     except (ConfigError, ValueError, FileNotFoundError) as exc:

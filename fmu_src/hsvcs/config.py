@@ -17,9 +17,22 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .units import K_TO_DEGF
+
 
 class ConfigError(ValueError):
     """A configuration value is missing, unknown or out of its allowed range."""
+
+
+# Limits of :func:`validate` that do not depend on other values; hsvcs.fmu declares
+# them as the min/max of its parameters, so the two cannot drift apart.
+TAPER_MIN = 0.0  #: taper > TAPER_MIN (exclusive)
+TAPER_MAX = 1.0  #: taper <= TAPER_MAX
+SWEEP_MAX = math.radians(60.0)  #: |sweep| < SWEEP_MAX [rad] (exclusive)
+PLATE_THICKNESS_MIN = 0.0  #: plate_thickness > PLATE_THICKNESS_MIN [m] (exclusive)
+TERMS_MAX = 14  #: 1 <= terms, stress_terms <= TERMS_MAX
+N_MODES_MAX = TERMS_MAX**2  #: 0 <= n_modes <= terms^2 <= N_MODES_MAX (0 = full Ritz basis)
+PISTON_ORDERS = (1, 3)  #: piston_order in [1, 3]
 
 
 @dataclass(frozen=True)
@@ -28,7 +41,7 @@ class Material:
 
     youngs_modulus: float = 79.1e9  # E [Pa]
     density: float = 550.0  # rho [kg/m^3]
-    thermal_expansion: float = 12.8e-6 * 1.8  # alpha_T [1/K] (12.8e-6 /degF)
+    thermal_expansion: float = 12.8e-6 * K_TO_DEGF  # alpha_T [1/K] (12.8e-6 /degF)
     poisson_ratio: float = 0.333  # nu [-]
 
 
@@ -154,14 +167,17 @@ def validate(cfg: SurfaceConfig) -> None:
         ("material.thermal_expansion", m.thermal_expansion),
         ("planform.span", p.span),
         ("planform.root_chord", p.root_chord),
-        ("planform.plate_thickness", p.plate_thickness),
     ]:
         _check(key, v, _finite(v) and v > 0, "> 0 (finite)")
+    _check("planform.plate_thickness", p.plate_thickness,
+           _finite(p.plate_thickness) and p.plate_thickness > PLATE_THICKNESS_MIN,
+           f"> {PLATE_THICKNESS_MIN:g} (finite)")
     _check("material.poisson_ratio", m.poisson_ratio,
            _finite(m.poisson_ratio) and 0 < m.poisson_ratio < 0.5, "0 < nu < 0.5")
-    _check("planform.taper", p.taper, _finite(p.taper) and 0 < p.taper <= 1, "0 < taper <= 1")
-    _check("planform.sweep", p.sweep, _finite(p.sweep) and abs(p.sweep) < math.radians(60),
-           "|sweep| < 1.0472 rad (60 deg)")
+    _check("planform.taper", p.taper, _finite(p.taper) and TAPER_MIN < p.taper <= TAPER_MAX,
+           f"{TAPER_MIN:g} < taper <= {TAPER_MAX:g}")
+    _check("planform.sweep", p.sweep, _finite(p.sweep) and abs(p.sweep) < SWEEP_MAX,
+           f"|sweep| < {SWEEP_MAX:.5g} rad ({math.degrees(SWEEP_MAX):g} deg)")
     _check("planform.sweep_reference", p.sweep_reference,
            _finite(p.sweep_reference) and 0 <= p.sweep_reference <= 1, "0 <= f_ref <= 1")
     _check("planform.plate_thickness", p.plate_thickness,
@@ -184,9 +200,9 @@ def validate(cfg: SurfaceConfig) -> None:
         _check("heating.eta", list(h.eta), bool(np.all(np.diff(eta) > 0)), "strictly increasing")
         _check("heating.eta", list(h.eta), bool(eta[0] >= 0 and eta[-1] <= 1), "values in [0, 1]")
     for key, v, lo, hi in [
-        ("discretization.terms", d.terms, 1, 14),
-        ("discretization.stress_terms", d.stress_terms, 1, 14),
-        ("discretization.piston_order", d.piston_order, 1, 3),
+        ("discretization.terms", d.terms, 1, TERMS_MAX),
+        ("discretization.stress_terms", d.stress_terms, 1, TERMS_MAX),
+        ("discretization.piston_order", d.piston_order, *PISTON_ORDERS),
     ]:
         _check(key, v, isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi,
                f"an integer in [{lo}, {hi}]")

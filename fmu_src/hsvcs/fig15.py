@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .manoeuvre import SIGNALS, Manoeuvre, thesis_fig15
+from .units import FT_TO_M, K_TO_DEGF
 
 __all__ = ["PLATES", "DEFAULT_FMU", "HIGHPASS_HZ", "ensure_fmu", "plate_config", "simulate",
            "Fig15Result", "run", "write", "figure"]
@@ -52,7 +53,6 @@ STEP = 1e-3
 HIGHPASS_HZ = 4.0
 """Corner [Hz] separating the elastic oscillation from the quasi-static response."""
 
-K_TO_DEGF = 1.8
 
 
 def _sources() -> list[Path]:
@@ -200,7 +200,7 @@ def run(fmu: str | Path | None = None, manoeuvre: Manoeuvre | None = None, step:
 def caption(result: Fig15Result) -> str:
     """Scenario in one line: flight condition, temperature profile, manoeuvre amplitudes."""
     m = result.manoeuvre
-    return (f"Mach {m.mach_start:g} at {m.altitude_start / 0.3048:,.0f} ft; T_ref "
+    return (f"Mach {m.mach_start:g} at {m.altitude_start / FT_TO_M:,.0f} ft; T_ref "
             f"{m.delta_t_start * K_TO_DEGF:g}-{m.delta_t_end * K_TO_DEGF:g} degF "
             f"({m.delta_t_start:g}-{m.delta_t_end:.2f} K) linear over {m.duration:g} s, "
             f"tau = 1.35 (2 eta - 1)^2;\nalpha = "

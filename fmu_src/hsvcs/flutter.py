@@ -128,7 +128,7 @@ def stability_exponents(system, machs) -> np.ndarray:
     return np.take_along_axis(lam, order, axis=-1)
 
 
-def _shifted_growth(lam: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+def shifted_growth(lam: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """(max Re - tol * max|lam|, max Re) along the last axis."""
     g = lam.real.max(axis=-1)
     scale = np.abs(lam).max(axis=-1)
@@ -139,7 +139,7 @@ def growth_rate(system, machs, tol: float = 0.0) -> np.ndarray:
     """Largest real part of the roots, max Re(lambda) - tol max|lambda| [1/s]."""
     machs = np.atleast_1d(np.asarray(machs, dtype=float))
     lam = np.linalg.eigvals(_stack(_as_system(system), machs))
-    return _shifted_growth(lam, tol)[0]
+    return shifted_growth(lam, tol)[0]
 
 
 def _critical_root(A: np.ndarray, n_dof: int, tol: float):
@@ -182,7 +182,7 @@ def _first_crossing(stack_fn, grid: np.ndarray, n_dof_fn, rtol: float, tol: floa
     A = stack_fn(grid)
     n_dof = n_dof_fn(A.shape[-1])
     lam = np.linalg.eigvals(A)
-    h, _ = _shifted_growth(lam, tol)
+    h, _ = shifted_growth(lam, tol)
     n_eig = len(grid)
     unstable = h > 0.0
     if unstable[0]:
@@ -202,7 +202,7 @@ def _first_crossing(stack_fn, grid: np.ndarray, n_dof_fn, rtol: float, tol: floa
     def hfun(p: float) -> float:
         count[0] += 1
         lam_p = np.linalg.eigvals(stack_fn(np.array([p]))[0])
-        return float(_shifted_growth(lam_p, shift)[0])
+        return float(shifted_growth(lam_p, shift)[0])
 
     ref = max(abs(lo), abs(hi))
     # brentq stops when the bracket is narrower than xtol + rtol*|x|: with
@@ -284,7 +284,7 @@ def _no_flow_check(system: StateSpaceFamily, mach_tiny: float, tol: float):
     A0 = np.asarray(A0, dtype=float)
     n_dof = _n_dof(system, A0.shape[-1])
     lam = np.linalg.eigvals(A0)
-    h, _ = _shifted_growth(lam, tol)
+    h, _ = shifted_growth(lam, tol)
     return float(h), A0, n_dof
 
 

@@ -40,11 +40,15 @@ from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
 
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from .config import Discretization
+from . import config as _cfg
+from .aero import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, validity_issues
+from .config import ConfigError, Discretization
 from .response import AffineStepIntegrator
-from .system import ReducedModel, load_model
+from .system import INPUT_NAMES, ReducedModel, load_model
+from .system import output_names as model_output_names
 
 # ---------------------------------------------------------------------------
 # Constants
@@ -54,22 +58,20 @@ from .system import ReducedModel, load_model
 #: modes of the default configuration (build_fmu.py writes the built model's n)
 N_EXPOSED: int = Discretization().n_modes or Discretization().terms ** 2
 
-#: rigid-body inputs, in the order of the model's u vector
-INPUT_NAMES: tuple[str, ...] = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
-#: flight-condition inputs: the system matrices are rebuilt when one of them changes
-FLIGHT_NAMES: tuple[str, ...] = ("mach", "q_inf", "a_inf", "delta_T")
 PARAMETER_NAMES: tuple[str, ...] = ("config", "taper", "sweep", "plate_thickness", "pivot",
                                     "n_modes", "piston_order", "temperature_profile")
 
 # ISO 2533 standard atmosphere at 85,000 ft = 25908 m, from ambiance 1.3.1
 # (ambiance.Atmosphere(25908.0)); hard-coded because the FMU runs with numpy
 # and scipy only. tests/test_fmu_infra.py checks them against ambiance.
-ALTITUDE_85KFT = 25908.0                   # m
 P_85KFT = 2219.246438652357                # Pa
 A_85KFT = 298.9950086736704                # m/s
 GAMMA = 1.4
 MACH_START = 12.0
 Q_START = 0.5 * GAMMA * P_85KFT * MACH_START**2   # Pa, = 223700.04 Pa
+
+#: the FMU's DefaultExperiment (HSVControlSurface.default_experiment)
+DEFAULT_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=1e-3)
 
 STATE_FORMAT = "hsvcs.fmu.state"
 STATE_VERSION = 1
@@ -161,6 +163,7 @@ class VarSpec:
     min: float | None = None
     max: float | None = None
     min_exclusive: bool = False    # the bound value itself is rejected (a_inf > 0)
+    max_exclusive: bool = False    # likewise for max (|sweep| < 60 deg)
     depends_on: tuple[str, ...] = ()
     initial_depends_on: tuple[str, ...] = ()
 
@@ -178,7 +181,8 @@ class VarSpec:
         lo = "-inf" if self.min is None else f"{self.min:g}"
         hi = "inf" if self.max is None else f"{self.max:g}"
         unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
-        return f"{'(' if self.min is None or self.min_exclusive else '['}{lo}, {hi}{')' if self.max is None else ']'}{unit}"
+        return (f"{'(' if self.min is None or self.min_exclusive else '['}{lo}, "
+                f"{hi}{')' if self.max is None or self.max_exclusive else ']'}{unit}")
 
 
 _HALF_PI = 0.5 * math.pi
@@ -203,7 +207,9 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
         VarSpec("h_dot", "Real", "input", "Rigid plunge velocity, down positive", 0.0, "Velocity"),
         VarSpec("h_ddot", "Real", "input", "Rigid plunge acceleration, down positive", 0.0, "Acceleration"),
         VarSpec("mach", "Real", "input",
-                "Free-stream Mach number (error below 1; warning below 2, where piston theory is not valid)",
+                f"Free-stream Mach number (error below 1; warning below {MACH_MIN:g}, where piston "
+                f"theory is not valid, and where mach * thickness_ratio > {MACH_THICKNESS_MAX:g} or "
+                f"|mach * alpha| > {MACH_ALPHA_MAX:g}, where it loses accuracy)",
                 MACH_START, "MachNumber", 1.0, None),
         VarSpec("q_inf", "Real", "input",
                 "Free-stream dynamic pressure rho U^2/2 (start: Mach 12 at 85,000 ft)",
@@ -253,21 +259,25 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
                 "shipped config (resources/_hsvcs_fmu/data/<name>.toml) or a file path", ""),
         VarSpec("taper", "Real", "parameter",
                 "Override (used only if set): taper ratio c_tip/c_r; start = shipped default",
-                1.0, "Ratio", 0.0, None, min_exclusive=True),
+                1.0, "Ratio", _cfg.TAPER_MIN, _cfg.TAPER_MAX, min_exclusive=True),
         VarSpec("sweep", "Real", "parameter",
                 "Override (used only if set): sweep angle of the reference chord line, tip aft positive",
-                0.0, "Angle", -_HALF_PI, _HALF_PI),
+                0.0, "Angle", -_cfg.SWEEP_MAX, _cfg.SWEEP_MAX, min_exclusive=True,
+                max_exclusive=True),
         VarSpec("plate_thickness", "Real", "parameter",
-                "Override (used only if set): plate thickness h_p", 0.07, "Length", 0.0, None,
+                "Override (used only if set): plate thickness h_p (below half the smallest "
+                "in-plane dimension)", 0.07, "Length", _cfg.PLATE_THICKNESS_MIN, None,
                 min_exclusive=True),
         VarSpec("pivot", "Real", "parameter",
                 "Override (used only if set): chordwise position y_p of the pivot line from the "
                 "root leading edge", 1.575, "Length"),
         VarSpec("n_modes", "Integer", "parameter",
                 f"Override (used only if set): number of retained modes (0 = full Ritz basis); "
-                f"Q[k], q_modal[k] exposed for k <= {n}, all modes enter the other outputs", n, min=0),
+                f"at most terms^2 of the configuration (25 for the shipped ones); Q[k], q_modal[k] exposed for k <= {n}, "
+                f"all modes enter the other outputs", n, min=0, max=_cfg.N_MODES_MAX),
         VarSpec("piston_order", "Integer", "parameter",
-                "Override (used only if set): piston-theory order 1, 2 or 3", 2, min=1, max=3),
+                "Override (used only if set): piston-theory order 1, 2 or 3", 2,
+                min=_cfg.PISTON_ORDERS[0], max=_cfg.PISTON_ORDERS[1]),
         VarSpec("temperature_profile", "String", "parameter",
                 "Override (used only if set): chordwise temperature profile, 'edge' or 'uniform'", "edge"),
     ]
@@ -332,12 +342,6 @@ def enrich_model_description(root: Element, specs: Sequence[VarSpec] = VARIABLES
         SubElement(st, "Real", attrs)
     root.insert(pos, units)
     root.insert(pos + 1, types)
-
-    de = root.find("DefaultExperiment")
-    if de is None:
-        de = Element("DefaultExperiment")
-        root.insert(list(root).index(root.find("ModelVariables")), de)
-    de.attrib.update(startTime="0.0", stopTime="20.0", stepSize="0.001")
 
     mv = root.find("ModelVariables")
     index: dict[str, int] = {}
@@ -429,10 +433,6 @@ def read_build_info(resources: str | None) -> dict[str, Any]:
     return info
 
 
-class ConfigError(ValueError):
-    """An invalid parameter or configuration (message names variable and value)."""
-
-
 def resolve_config(value: str, resources: str | None) -> Path | None:
     """Path of the configuration named by the ``config`` parameter, None for the default."""
     v = (value or "").strip()
@@ -488,13 +488,13 @@ def check_parameters(params: Mapping[str, Any], overridden: set[str],
 def _outside(s: VarSpec, val: float) -> bool:
     if s.min is not None and (val < s.min or (s.min_exclusive and val <= s.min)):
         return True
-    return s.max is not None and val > s.max
+    return s.max is not None and (val > s.max or (s.max_exclusive and val >= s.max))
 
 
-def output_names(n: int = N_EXPOSED) -> list[str]:
-    """Layout of the exposed Real outputs (without stability_margin)."""
-    return (["tip_displacement"] + [f"Q[{k}]" for k in range(1, n + 1)] + ["lift", "pivot_moment"]
-            + [f"q_modal[{k}]" for k in range(1, n + 1)])
+def exposed_output_names(n: int = N_EXPOSED) -> list[str]:
+    """Layout of the exposed Real outputs (without stability_margin): the model's
+    outputs (:func:`hsvcs.system.output_names`) followed by q_modal[1..n]."""
+    return [*model_output_names(n), *(f"q_modal[{k}]" for k in range(1, n + 1))]
 
 
 # ---------------------------------------------------------------------------
@@ -502,6 +502,10 @@ def output_names(n: int = N_EXPOSED) -> list[str]:
 # ---------------------------------------------------------------------------
 
 LogFn = Callable[[str, Fmi2Status], None]
+#: warnings issued (True) in the current episode: "mach_low" and "buckled" re-arm when
+#: the condition clears, the accuracy warnings of piston theory are issued once per instance
+_NOT_WARNED: dict[str, bool] = {"mach_low": False, "buckled": False,
+                                "mach_thickness": False, "mach_alpha": False}
 _BIG = 1.7976931348623157e308
 
 
@@ -530,24 +534,25 @@ class SlaveCore:
         self.input_names = [s.name for s in self.specs if s.causality == "input"]
         self.input_index = {n: i for i, n in enumerate(self.input_names)}
         assert tuple(self.input_names[:5]) == INPUT_NAMES
-        self._i_mach, self._i_q, self._i_T, self._i_a = (self.input_index[k] for k in
-                                                         ("mach", "q_inf", "delta_T", "a_inf"))
+        self._i_alpha, self._i_mach, self._i_q, self._i_T, self._i_a = (
+            self.input_index[k] for k in ("alpha", "mach", "q_inf", "delta_T", "a_inf"))
         self.inp: list[float] = [float(self.spec_by_name[n].start) for n in self.input_names]
         lo, hi = [], []
         for n in self.input_names:
             s = self.spec_by_name[n]
             a = -_BIG if s.min is None else (math.nextafter(s.min, math.inf) if s.min_exclusive else s.min)
+            b = _BIG if s.max is None else (math.nextafter(s.max, -math.inf) if s.max_exclusive else s.max)
             lo.append(a)
-            hi.append(_BIG if s.max is None else s.max)
-        self._lo, self._hi = lo, hi
+            hi.append(b)
         self._bounded = [(k, lo[k], hi[k]) for k in range(len(lo)) if lo[k] > -_BIG or hi[k] < _BIG]
         self._checked = False        # inputs unchanged since they were checked and prepared
         self.params: dict[str, Any] = {s.name: s.start for s in self.specs if s.causality == "parameter"}
         self.overridden: set[str] = set()
-        self.out_names = output_names(N)
+        self.out_names = exposed_output_names(N)
         self.output_index = {n: i for i, n in enumerate(self.out_names)}
         self.model: ReducedModel | None = None
         self.n = 0
+        self._tau_w = 0.0                           # airfoil thickness ratio of the model
         self.time = 0.0
         self.init_error: str | None = None
         self._params_dirty = True
@@ -563,7 +568,7 @@ class SlaveCore:
         self._y: list[float] = [0.0] * len(self.out_names)
         self._ybuf = np.zeros(len(self.out_names))
         self._y_valid = False
-        self._warned: dict[str, bool] = {"mach_low": False, "buckled": False}
+        self._warned: dict[str, bool] = dict(_NOT_WARNED)
         self._output_error_logged = False
 
     # -- logging ----------------------------------------------------------
@@ -576,11 +581,6 @@ class SlaveCore:
     def inputs(self) -> dict[str, float]:
         return dict(zip(self.input_names, self.inp))
 
-    @property
-    def x(self) -> np.ndarray:
-        """Modal state [q; q_dot] (copy)."""
-        return self._z[:2 * self.n].copy()
-
     def set_input(self, name: str, value: float) -> None:
         self.inp[self.input_index[name]] = float(value)
         self._y_valid = self._checked = False
@@ -590,7 +590,7 @@ class SlaveCore:
         self._y_valid = self._checked = False
 
     def outputs(self) -> list[float]:
-        """All exposed outputs (see output_names), evaluated lazily."""
+        """All exposed outputs (see exposed_output_names), evaluated lazily."""
         if not self._y_valid:
             self._evaluate_outputs()
         return self._y
@@ -602,7 +602,7 @@ class SlaveCore:
         self._y_valid = self._checked = False
 
     def output(self, i: int) -> float:
-        """Exposed output i (see output_names), evaluated lazily."""
+        """Exposed output i (see exposed_output_names), evaluated lazily."""
         if not self._y_valid:
             self._evaluate_outputs()
         return self._y[i]
@@ -644,9 +644,7 @@ class SlaveCore:
             try:
                 model = load_model(path, **overrides)
                 n = int(model.n)
-            except ConfigError:
-                raise
-            except Exception as e:
+            except Exception as e:          # ConfigError too: the message names the parameters
                 where = f"parameter 'config' = {self.params['config']!r}"
                 if overrides:
                     where += " with overrides " + ", ".join(f"{k}={v!r}" for k, v in overrides.items())
@@ -657,6 +655,7 @@ class SlaveCore:
                      f"fix the parameters and call fmi2Reset.", Fmi2Status.error)
             return False
         self.model, self.n = model, n
+        self._tau_w = float(model.config.airfoil.thickness_ratio)
         self._A1 = model.thermal_state_matrix()
         self._z = np.zeros(2 * n + len(INPUT_NAMES))
         self._xbuf = np.zeros(2 * n)
@@ -697,20 +696,30 @@ class SlaveCore:
                 errs.append(f"input '{name}' = {val!r} is outside the allowed range {s.range_text()}{why}")
         return errs
 
-    def _warnings(self) -> None:
-        mach = self.inp[self._i_mach]
-        low = mach < 2.0
-        if low and not self._warned["mach_low"]:
-            self.log(f"input 'mach' = {mach!r} is below 2: piston theory is not valid there "
-                     f"(valid for mach >= 2..3); results are unreliable.", Fmi2Status.warning)
-        self._warned["mach_low"] = low
+    def _warnings(self, issues: Mapping[str, str]) -> None:
+        """Log the warnings of the current inputs; ``issues``: of :func:`hsvcs.aero.validity_issues`."""
+        w = self._warned
+        inp = self.inp
+        mach = inp[self._i_mach]
+        low = "mach_low" in issues
+        if low and not w["mach_low"]:
+            self.log(f"input 'mach' = {mach!r} is below {MACH_MIN:g}: piston theory is not valid "
+                     f"there (valid for mach >= 2..3); results are unreliable.", Fmi2Status.warning)
+        w["mach_low"] = low
+        for kind, what in (("mach_thickness", f"input 'mach' = {mach!r} (airfoil thickness_ratio "
+                                              f"= {self._tau_w!r})"),
+                           ("mach_alpha", f"inputs 'mach' = {mach!r}, 'alpha' = {inp[self._i_alpha]!r} rad")):
+            if kind in issues and not w[kind]:
+                w[kind] = True
+                self.log(f"{what}: {issues[kind]}; results are less accurate (reported once per "
+                         f"instance).", Fmi2Status.warning)
         b = self.buckled()
-        if b and not self._warned["buckled"]:
-            self.log(f"input 'delta_T' = {self.inp[self._i_T]!r} K is at or beyond the thermal "
+        if b and not w["buckled"]:
+            self.log(f"input 'delta_T' = {inp[self._i_T]!r} K is at or beyond the thermal "
                      f"buckling temperature {self.buckling_delta_t:.6g} K: buckled = true. The "
                      f"linear model is not meaningful past buckling (the outputs are the response of "
                      f"the unstable linearization).", Fmi2Status.warning)
-        self._warned["buckled"] = b
+        w["buckled"] = b
 
     # -- system -------------------------------------------------------------
     def _prepare(self) -> None:
@@ -799,10 +808,11 @@ class SlaveCore:
         if not self._checked:
             if not self._inputs_ok():
                 return self._discard(t, h, "; ".join(self.check_inputs()))
+            issues = validity_issues(inp[self._i_mach], self._tau_w, inp[self._i_alpha])
             tb = self.model.buckling_delta_t
-            if inp[self._i_mach] < 2.0 or (tb is not None and inp[self._i_T] >= tb) \
-                    or self._warned["mach_low"] or self._warned["buckled"]:
-                self._warnings()
+            w = self._warned
+            if issues or (tb is not None and inp[self._i_T] >= tb) or w["mach_low"] or w["buckled"]:
+                self._warnings(issues)
             self._prepare()
             z[n2:] = inp[:5]
             self._checked = True
@@ -855,7 +865,7 @@ class SlaveCore:
             self._z[:2 * self.n] = x
         self._T_prev = float(s["T_prev"])
         self.time = float(s["time"])
-        self._warned = dict(s["warned"])
+        self._warned = {**_NOT_WARNED, **s["warned"]}
         # rebuild the stepper exactly as the saved instance had it
         key = s.get("system_key")
         self._base_key = None

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from .units import degf_to_k
 
 SIGNALS = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "mach", "q_inf", "a_inf",
            "delta_T")
@@ -40,7 +41,7 @@ class Manoeuvre:
     altitude_start: float = THESIS_ALTITUDE_M  # m
     altitude_end: float = THESIS_ALTITUDE_M  # m
     delta_t_start: float = 0.0  # K
-    delta_t_end: float = 300.0 / 1.8  # K (300 degF)
+    delta_t_end: float = degf_to_k(300.0)  # K (300 degF)
     gamma: float = 1.4
 
     def _ramp(self, t: np.ndarray, a: float, b: float) -> np.ndarray:

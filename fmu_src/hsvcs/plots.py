@@ -17,8 +17,8 @@ import numpy as np  # noqa: E402
 from .basis import deflection_basis  # noqa: E402
 from .structure import natural_modes  # noqa: E402
 from .surface import SurfaceMatrices  # noqa: E402
+from .units import K_TO_DEGF  # noqa: E402,F401  (re-exported for the plotting modules)
 
-K_TO_DEGF = 1.8  # a temperature difference of 1 K is 1.8 degF
 
 
 def mode_grid(surface: SurfaceMatrices, n: int = 41) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

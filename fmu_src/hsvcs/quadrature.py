@@ -53,11 +53,14 @@ def trapezoid_rule(planform: Planform, n_span: int, n_chord_half: int) -> Quadra
 
 
 def default_points(terms: int, stress_terms: int) -> tuple[int, int]:
-    """Point counts that integrate the bases' products exactly (with margin).
+    """Point counts (n_span, n_chord_half) that integrate the bases' products exactly.
 
-    The deflection products are of degree <= 4N+1 in xi and 4N-4 in eta; the
-    stress-function products reach about 2(N_F + 6) in each direction.
+    In xi (the trapezoid's y = y_le + c eta is linear in xi, dA carries c(xi)):
+    deflection functions have degree <= 2N, stress functions <= 2 N_F + 4 (the
+    envelope adds 6), so the geometric stiffness integrand F_yy phi_x phi_x
+    reaches 4N + 2N_F + 3 and the compliance integrand 4 N_F + 9; n Gauss
+    points are exact to degree 2n - 1.  In eta per half chord the degrees are
+    lower (2N + N_F + 1 at most).
     """
-    deg = max(4 * terms + 2, 2 * (stress_terms + 7) + 2)
-    n = deg // 2 + 2
+    n = max(2 * terms + stress_terms + 2, 2 * stress_terms + 5) + 1
     return n, max(n // 2 + 2, 6)

@@ -295,23 +295,6 @@ class AffineStepIntegrator:
         self._grid[h] = dp
         return dp
 
-    def matrices(self, h: float, p: float, p_prev: float | None = None) -> np.ndarray | tuple:
-        """``[Phi | Gamma]`` for the step, or ``(stack, weights)`` when interpolating."""
-        h, p = float(h), float(p)
-        if p_prev is not None and p == p_prev:
-            return self.exact(p, h)
-        dp = self.grid_spacing(h)
-        if dp is None or (p_prev is not None and abs(p - p_prev) > 0.25 * dp):
-            return self.exact(p, h)     # interpolation pays only with >= ~4 steps per node
-        t = p / dp
-        k = int(math.floor(t))
-        s = t - k
-        if k != self._stack_k or h != self._stack_h:
-            self._stack = np.ascontiguousarray(np.concatenate(
-                [self._node(h, dp, k + j) for j in self._OFFSETS], axis=0))
-            self._stack_k, self._stack_h = k, h
-        return self._stack, self._weights(s)
-
     def step(self, z: np.ndarray, h: float, p: float, p_prev: float | None = None,
              out: np.ndarray | None = None) -> np.ndarray:
         """State after a step ``h`` [s] from ``z = [x; u]`` (u held) at parameter ``p``.

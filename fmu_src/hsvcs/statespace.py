@@ -3,7 +3,9 @@
 ``x_t = A x + B u``, ``y = C x + D u`` with ``x = [q; q_t]`` (mass-normalized
 modal coordinates and rates), ``u = [alpha, alpha_dot, alpha_ddot, h_dot,
 h_ddot]`` (rad, rad/s, rad/s^2, m/s, m/s^2; h down positive, alpha nose up)
-and ``y = [tip_displacement, Q[1..n], lift, pivot_moment]`` (m, N, N, N m).
+and ``y = [tip_displacement, Q[1..n], lift, pivot_moment]`` (m, N/kg^(1/2), N,
+N m): ``Q[k]`` is the generalized force on mass-normalized mode k (modes with
+``phi^T M phi = 1``, so ``q`` is in m kg^(1/2)), not a force in N.
 Export as ``.npz`` or as a ``control.StateSpace`` (python-control, optional).
 """
 from __future__ import annotations

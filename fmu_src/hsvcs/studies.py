@@ -235,20 +235,29 @@ def comparison(ctx: StudyContext) -> Artifact:
     d = ctx.boundary("taper_075_sweep_5").mach - ctx.boundary("taper_075").mach
     k = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0))
     t_x = (float(np.interp(0.0, d[k[0]:k[0] + 2], ctx.temps_k[k[0]:k[0] + 2])) if k.size else math.nan)
-    conv = []
-    for t in (0.0, 150.0):
+    conv, basis = [], []
+    temps = (0.0, 150.0, t_hot)
+    for t in temps:
         full = flutter_point(ctx.model("square", 0), t, ctx.altitude_m).mach
         red = flutter_point(sq, t, ctx.altitude_m).mach
         m10 = flutter_point(ctx.model("square", 10), t, ctx.altitude_m).mach
         conv.append([t, m10, red, full, 100 * (red / full - 1)])
+    # SPEC section 3: N = 5 is not converged near thermal buckling; show the basis trend
+    for n in (5, 7, 9):
+        m = load_model(thesis_config("square", terms=n, stress_terms=n), n_modes=ctx.n_modes)
+        basis.append([n, *(flutter_point(m, t, ctx.altitude_m).mach for t in temps),
+                      m.buckling_delta_t])
     rows = [["square M_f at 0 degF", m0, "about 40 (Fig. 12 starts near 40)"],
             [f"square M_f at 300 degF ({t_hot:.2f} K)", m1, "about 5-10 (axis bottom 5)"],
             ["altitude [m] where cold square M_f = 40", h40, "not stated"],
-            [f"square M_f at 300 degF, at that altitude", m1_40, "about 5-10"],
+            ["square M_f at 300 degF, at that altitude", m1_40, "about 5-10"],
             ["sweep crossover T_ref [degF] (r = 0.75)", t_x * K_TO_DEGF, "about 100"]]
     path = _write_csv(ctx.path("thesis_comparison.csv"), ["quantity", "hsvcs", "thesis"], rows)
     conv_path = _write_csv(ctx.path("convergence_square.csv"),
                            ["delta_t_k", "mach_n10", f"mach_n{sq.n}", "mach_full_ritz", "diff_pct"], conv)
+    basis_path = _write_csv(ctx.path("basis_convergence_square.csv"),
+                            ["terms_per_direction", *(f"mach_{t:.2f}k" for t in temps),
+                             "buckling_delta_t_k"], basis)
     desc = (f"Thesis figure range: flutter Mach about {THESIS_FLUTTER_RANGE[0]:g}-"
             f"{THESIS_FLUTTER_RANGE[1]:g} over 0-300 degF, cold plates near 40. This model at "
             f"{ctx.altitude_m:.0f} m ({ctx.altitude_m / FT_TO_M:,.0f} ft): square plate "
@@ -260,8 +269,15 @@ def comparison(ctx: StudyContext) -> Artifact:
             f"r = 0.75 plate overtakes the unswept one at {t_x * K_TO_DEGF:.0f} degF (thesis: "
             "near 100 degF).", "", *_md_table(["quantity", "hsvcs", "thesis"], rows), "",
             "Modal convergence, square plate (flutter Mach):", "",
-            *_md_table(["T_ref [K]", "n = 10", f"n = {sq.n}", "full Ritz (25)", "diff %"], conv))
-    return Artifact("Comparison with the thesis' flutter Mach range", (path, conv_path), desc)
+            *_md_table(["T_ref [K]", "n = 10", f"n = {sq.n}", "full Ritz (25)", "diff %"], conv), "",
+            f"Basis convergence, square plate (flutter Mach, {sq.n} modes; SPEC section 3: the "
+            "thesis' N = 5 is not converged near buckling, so the hot end depends on the basis; "
+            "the converged value at 300 degF lies near Mach 2-3, where piston theory itself "
+            "stops being valid):", "",
+            *_md_table(["N (terms per direction)", *(f"{t:.1f} K" for t in temps),
+                        "buckling T_ref [K]"], basis))
+    return Artifact("Comparison with the thesis' flutter Mach range",
+                    (path, conv_path, basis_path), desc)
 
 
 FIGURES: list[FigureFn] = [table3, fig10, fig11, fig12, fig13, comparison]

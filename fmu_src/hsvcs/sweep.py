@@ -29,10 +29,11 @@ import tomllib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from .atmosphere import THESIS_ALTITUDE_M
 from .config import ConfigError, SurfaceConfig, load_config
 
 GRID_KEYS = ("taper", "sweep", "plate_thickness", "delta_t", "mach")
@@ -100,7 +101,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
             raise ConfigError(f"grid.mach = {m!r} is out of range: allowed >= 1")
     for g in itertools.product(*(axes[k] for k in GEOMETRY_KEYS)):
         base.with_overrides(**dict(zip(GEOMETRY_KEYS, g)))  # validate every geometry now
-    spec = SweepSpec(base, axes, float(data.get("altitude_m", 85000 * 0.3048)),
+    spec = SweepSpec(base, axes, float(data.get("altitude_m", THESIS_ALTITUDE_M)),
                      float(data.get("mach_max", 100.0)), int(data.get("n_frequencies", 3)))
     if not 1.0 < spec.mach_max <= 1e3:
         raise ConfigError(f"mach_max = {spec.mach_max!r} is out of range: allowed (1, 1000]")
@@ -111,13 +112,18 @@ def evaluate_geometry(base: SurfaceConfig, geometry: tuple[float, float, float],
                       delta_ts: Sequence[float], machs: Sequence[float], altitude_m: float,
                       mach_max: float, n_frequencies: int) -> list[dict[str, Any]]:
     """All grid points of one geometry, in grid order (delta_t outer, mach inner)."""
-    from .boundary import critical_delta_t, flutter_boundary
+    from .aero import PistonTheoryWarning
+    from .boundary import (PoorlyResolvedInstabilityWarning, critical_delta_t, flutter_boundary,
+                           flutter_margin)
     from .system import load_model
 
     taper, sweep, thickness = geometry
     model = load_model(base.with_overrides(taper=taper, sweep=sweep, plate_thickness=thickness))
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        # one warning per poorly resolved point would flood a sweep: the rows carry
+        # the flag (well_resolved) instead
+        warnings.simplefilter("ignore", PoorlyResolvedInstabilityWarning)
+        warnings.simplefilter("ignore", PistonTheoryWarning)
         fb = flutter_boundary(model, np.asarray(delta_ts), altitude_m, mach_max=mach_max,
                               workers=1)
         crit = [critical_delta_t(model, m, altitude_m) for m in machs]
@@ -129,7 +135,9 @@ def evaluate_geometry(base: SurfaceConfig, geometry: tuple[float, float, float],
             row = {"taper": taper, "sweep_rad": sweep, "plate_thickness_m": thickness,
                    "delta_t_k": dt, "mach": m, "flutter_kind": point.kind,
                    "flutter_mach": point.mach, "flutter_frequency_hz": point.frequency_hz,
-                   "margin": None if point.mach is None else point.mach / m - 1.0,
+                   "well_resolved": point.well_resolved,
+                   "piston_theory_valid": not point.piston_theory_issues,
+                   "margin": flutter_margin(point.kind, point.mach, m),
                    "critical_kind": ct.kind, "critical_delta_t_k": ct.delta_t_k}
             row.update({f"f{k + 1}_hz": float(f) for k, f in enumerate(freqs)})
             rows.append(row)

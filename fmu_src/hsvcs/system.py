@@ -34,7 +34,13 @@ def output_names(n: int) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class ReducedModel:
-    """A surface reduced onto ``n`` cold modes (or its full Ritz basis, in modal form)."""
+    """A surface reduced onto ``n`` cold modes (or its full Ritz basis, in modal form).
+
+    The modes are mass-normalized by construction (:func:`reduce` takes them from
+    ``scipy.linalg.eigh(K, M)``, which returns ``Phi^T M Phi = I``), so the modal mass
+    ``ops.M`` is the identity up to rounding: the state-space matrices use I in its
+    place and never invert it. ``ops.M`` stays available (e.g. to check this).
+    """
 
     surface: SurfaceMatrices
     modes: np.ndarray  # (n_ritz, n) mass-normalized cold mode shapes
@@ -68,29 +74,34 @@ class ReducedModel:
     def state_matrix(self, mach: float | np.ndarray, q_inf: float | np.ndarray,
                      a_inf: float | np.ndarray, delta_t: float | np.ndarray,
                      order: int | None = None) -> np.ndarray:
-        """First-order state matrix A [[0, I], [-M^-1 (K + T KT1 + KA), -M^-1 CA]].
+        """First-order state matrix A = [[0, I], [-(K + T KT1 + KA), -CA]] (M = I).
 
         Arguments broadcast; the result has shape (*broadcast, 2n, 2n), so a
         whole Mach sweep is one call (used by the p-method).
         """
-        n = self.n
         Gd, Gs, _ = self.aero(mach, q_inf, a_inf, order)
+        return self._state_matrix(Gd, Gs, delta_t)
+
+    def _state_matrix(self, Gd: np.ndarray, Gs: np.ndarray,
+                      delta_t: float | np.ndarray) -> np.ndarray:
+        """A from the aerodynamic operators G_damp, G_stiff of :meth:`aero` (broadcasting)."""
+        n = self.n
         dt = np.asarray(delta_t, dtype=float)[..., None, None]
         Kt = self.ops.K + dt * self.ops.KT1 + Gs[..., :n, :]
         shape = np.broadcast_shapes(Kt.shape[:-2], Gd.shape[:-2])
         A = np.zeros((*shape, 2 * n, 2 * n))
         A[..., :n, n:] = np.eye(n)
-        A[..., n:, :n] = -self._minv @ Kt
-        A[..., n:, n:] = -self._minv @ Gd[..., :n, :]
+        A[..., n:, :n] = -Kt
+        A[..., n:, n:] = -Gd[..., :n, :]
         return A
 
     def thermal_state_matrix(self) -> np.ndarray:
         """dA/dT_ref [1/(s^2 K)]: A(T_ref) = A(0) + T_ref * this (KT is linear in T_ref, and
         B, C, D of :meth:`state_space` do not depend on T_ref). Only the lower-left block,
-        -M^-1 KT1, is non-zero."""
+        -KT1 (M = I), is non-zero."""
         n = self.n
         A1 = np.zeros((2 * n, 2 * n))
-        A1[n:, :n] = -self._minv @ self.ops.KT1
+        A1[n:, :n] = -self.ops.KT1
         return A1
 
     def state_space(self, mach: float, q_inf: float, a_inf: float, delta_t: float,
@@ -107,8 +118,8 @@ class ReducedModel:
         Bt[:, 3] = Gf[:, 0]
         Bt[:n, 2] = self.ops.inertial[:, 1]
         Bt[:n, 4] = self.ops.inertial[:, 0]
-        A = self.state_matrix(mach, q_inf, a_inf, delta_t, order)
-        B = np.vstack([np.zeros((n, 5)), self._minv @ Bt[:n]])
+        A = self._state_matrix(Gd, Gs, delta_t)
+        B = np.vstack([np.zeros((n, 5)), Bt[:n]])
         C = np.zeros((n + 3, 2 * n))
         D = np.zeros((n + 3, 5))
         C[0, :n] = self.ops.tip
@@ -117,11 +128,6 @@ class ReducedModel:
         C[n + 1:, n:] = -Gd[n:]
         D[n + 1:] = Bt[n:]
         return A, B, C, D
-
-    @cached_property
-    def _minv(self) -> np.ndarray:
-        """M^-1 (identity up to rounding for mass-normalized modes), computed once."""
-        return np.linalg.inv(self.ops.M)
 
     def frequencies_hz(self, delta_t: float = 0.0) -> np.ndarray:
         """Natural frequencies [Hz] of the heated reduced plate without flow."""
