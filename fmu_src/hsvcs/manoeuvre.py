@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -44,6 +45,20 @@ class Manoeuvre:
     delta_t_end: float = degf_to_k(300.0)  # K (300 degF)
     gamma: float = 1.4
 
+    @cached_property
+    def _atmosphere(self):
+        """log p and a against altitude along the ramp: the standard atmosphere sampled
+        once (cubic splines through 257 points; the library is slow per call)."""
+        from scipy.interpolate import CubicSpline
+
+        lo, hi = sorted((self.altitude_start, self.altitude_end))
+        h = np.linspace(lo, hi, 257) if hi > lo else np.array([lo])
+        p, _, a, _ = standard_atmosphere(h)
+        if h.size == 1:
+            return lambda x: (np.full_like(x, p[0]), np.full_like(x, a[0]))
+        lp, sa = CubicSpline(h, np.log(p)), CubicSpline(h, a)
+        return lambda x: (np.exp(lp(x)), sa(x))
+
     def _ramp(self, t: np.ndarray, a: float, b: float) -> np.ndarray:
         s = np.clip(t / self.duration, 0.0, 1.0)
         return a + (b - a) * s
@@ -56,7 +71,7 @@ class Manoeuvre:
         A, H = self.alpha_amplitude, self.plunge_amplitude
         mach = self._ramp(t, self.mach_start, self.mach_end)
         alt = self._ramp(t, self.altitude_start, self.altitude_end)
-        p, _, a, _ = standard_atmosphere(alt)
+        p, a = self._atmosphere(alt)
         return {
             "alpha": self.alpha_mean + A * np.sin(wa * t),
             "alpha_dot": A * wa * np.cos(wa * t),
