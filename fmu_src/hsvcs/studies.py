@@ -17,6 +17,7 @@ import csv
 import importlib
 import importlib.util
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Sequence
@@ -25,6 +26,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .atmosphere import FT_TO_M, THESIS_ALTITUDE_M
+from .aero import MACH_THICKNESS_MAX, PistonTheoryWarning
 from .boundary import FlutterBoundary, flutter_boundary, flutter_point
 from .config import SurfaceConfig
 from .plots import K_TO_DEGF, plot_flutter_mach, plot_frequencies
@@ -292,6 +294,13 @@ def study_figures() -> list[FigureFn]:
     return figs
 
 
+def _outside_share(ctx: StudyContext) -> str:
+    """How many of the study's flutter points lie outside piston theory's range."""
+    pts = [p for b in ctx._boundaries.values() for p in b.points if p.mach is not None]
+    out = sum(bool(p.piston_theory_issues) for p in pts)
+    return f"{out} of {len(pts)} flutter points"
+
+
 def _report(ctx: StudyContext, figures: Sequence[FigureFn]) -> Path:
     lines = ["# Thesis study (hsvcs)", "",
              "Reproduces Table 3 and Figs. 10-13 of Szpak's thesis (SPEC.md section 9). "
@@ -312,6 +321,10 @@ def _report(ctx: StudyContext, figures: Sequence[FigureFn]) -> Path:
              f"{ctx.temps_k.size} temperatures.",
              "- p-method: Mach 2-100, 64-point bracketing grid, brentq to 1e-4 relative; "
              "instabilities dominated by the top half of the Ritz spectrum are flagged.",
+             f"- Piston theory's range (SPEC section 5): flutter Mach numbers above "
+             f"{MACH_THICKNESS_MAX / ctx.model('square').config.airfoil.thickness_ratio:.1f} have M tau_w > {MACH_THICKNESS_MAX:g} (the cold "
+             f"ends of Figs. 12-13: {_outside_share(ctx)}); there the expansion in M tau_w is "
+             "stretched and the numbers are the model's, not validated predictions.",
              "", "## Configurations", "",
              *_md_table(["name", "thesis", "taper r", "Lambda (quarter chord) [deg]", "n_modes",
                          "mass [kg]", "buckling T_ref [K]"],
@@ -347,8 +360,11 @@ def run_thesis_study(out: str | Path, n_temps: int = 31, altitude_m: float = THE
     ctx = StudyContext(out, np.linspace(0.0, THESIS_T_MAX_K, n_temps), float(altitude_m), n_modes)
     figures = study_figures()
     bar = tqdm(figures, desc="thesis study", unit="step", disable=not progress)
-    for fn in bar:
-        bar.set_postfix_str(fn.__name__)
-        ctx.artifacts.append(fn(ctx))
+    with warnings.catch_warnings():
+        # every cold flutter point lies beyond M tau_w = 1: the report says so once
+        warnings.simplefilter("ignore", PistonTheoryWarning)
+        for fn in bar:
+            bar.set_postfix_str(fn.__name__)
+            ctx.artifacts.append(fn(ctx))
     _report(ctx, figures)
     return ctx
