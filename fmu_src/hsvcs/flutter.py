@@ -45,6 +45,7 @@ __all__ = [
     "CallableSystem",
     "InstabilityResult",
     "CriticalParameterResult",
+    "CriticalRoot",
     "Loci",
     "stability_exponents",
     "growth_rate",
@@ -216,9 +217,35 @@ def _first_crossing(stack_fn, grid: np.ndarray, n_dof_fn, rtol: float, tol: floa
 Kind = Literal["flutter", "divergence", "buckled", "stable"]
 
 
+@dataclass(frozen=True, kw_only=True)
+class CriticalRoot:
+    """The critical root of a stability search (shared by the result types; keywords only).
+
+    eigenvalue : critical root [1/s] (Im >= 0 member of a pair).
+    eigenvector : its state eigenvector (2 n_dof,), largest displacement component 1.
+    participation : |q_i|^2 / sum |q_j|^2 over the displacement part q (sums to 1).
+    growth_rate : max Re(lambda) at the critical point [1/s] (about 0 at a crossing).
+    bracket : grid interval that contained the first crossing.
+    rtol : relative tolerance of the root finder; n_eig : eigenvalue problems solved.
+    """
+
+    eigenvalue: complex | None = None
+    eigenvector: np.ndarray | None = field(default=None, repr=False)
+    participation: np.ndarray | None = None
+    growth_rate: float | None = None
+    bracket: tuple[float, float] | None = None
+    rtol: float = 1e-4
+    n_eig: int = 0
+
+
+def _root(lam: complex, v: np.ndarray | None, part: np.ndarray | None) -> dict:
+    """CriticalRoot keywords of a root (growth rate = its real part)."""
+    return {"eigenvalue": lam, "eigenvector": v, "participation": part, "growth_rate": lam.real}
+
+
 @dataclass(frozen=True)
-class InstabilityResult:
-    """Outcome of `find_instability`.
+class InstabilityResult(CriticalRoot):
+    """Outcome of `find_instability` (with the :class:`CriticalRoot` fields).
 
     kind : "flutter" (complex pair crosses Re = 0), "divergence" (real root
         crosses), "buckled" (unstable with no flow), or "stable" (no
@@ -242,14 +269,7 @@ class InstabilityResult:
     kind: Kind
     mach: float | None
     frequency_hz: float | None
-    eigenvalue: complex | None = None
-    eigenvector: np.ndarray | None = field(default=None, repr=False)
-    participation: np.ndarray | None = None
-    growth_rate: float | None = None
-    bracket: tuple[float, float] | None = None
     below_mach_min: bool = False
-    rtol: float = 1e-4
-    n_eig: int = 0
     grid_machs: np.ndarray | None = field(default=None, repr=False)
     grid_growth: np.ndarray | None = field(default=None, repr=False)
 
@@ -330,8 +350,8 @@ def find_instability(
     h0, A0, n_dof = _no_flow_check(system, mach_tiny, tol)
     if h0 > 0.0:
         lam, v, part, _ = _critical_root(A0, n_dof, tol)
-        return InstabilityResult("buckled", None, abs(lam.imag) / (2 * math.pi), lam, v, part,
-                                 growth_rate=lam.real, rtol=rtol, n_eig=1)
+        return InstabilityResult("buckled", None, abs(lam.imag) / (2 * math.pi),
+                                 **_root(lam, v, part), rtol=rtol, n_eig=1)
 
     stack_fn = lambda m: _stack(system, m)  # noqa: E731
     nd = lambda N: _n_dof(system, N)  # noqa: E731
@@ -346,8 +366,8 @@ def find_instability(
         n_eig += cr2.n_eig
         if cr2.unstable_at_start:  # unstable at the tiny Mach: no-flow limit
             return InstabilityResult("buckled", None, abs(cr2.eigenvalue.imag) / (2 * math.pi),
-                                     cr2.eigenvalue, cr2.eigenvector, cr2.participation,
-                                     growth_rate=cr2.eigenvalue.real, rtol=rtol, n_eig=n_eig)
+                                     **_root(cr2.eigenvalue, cr2.eigenvector, cr2.participation),
+                                     rtol=rtol, n_eig=n_eig)
         cr = _Crossing(cr2.value, cr2.eigenvalue, cr2.eigenvector, cr2.participation, cr2.is_complex,
                        cr2.bracket, False, cr2.n_eig, np.concatenate([grid2[:-1], grid]),
                        np.concatenate([cr2.grid_growth[:-1], cr.grid_growth]))
@@ -357,15 +377,15 @@ def find_instability(
     lam = cr.eigenvalue
     kind: Kind = "flutter" if cr.is_complex else "divergence"
     return InstabilityResult(
-        kind, cr.value, abs(lam.imag) / (2 * math.pi), lam, cr.eigenvector, cr.participation,
-        growth_rate=lam.real, bracket=cr.bracket, below_mach_min=below, rtol=rtol, n_eig=n_eig,
+        kind, cr.value, abs(lam.imag) / (2 * math.pi), **_root(lam, cr.eigenvector, cr.participation),
+        bracket=cr.bracket, below_mach_min=below, rtol=rtol, n_eig=n_eig,
         grid_machs=cr.grid, grid_growth=cr.grid_growth,
     )
 
 
 @dataclass(frozen=True)
-class CriticalParameterResult:
-    """Outcome of `critical_parameter`.
+class CriticalParameterResult(CriticalRoot):
+    """Outcome of `critical_parameter` (with the :class:`CriticalRoot` fields).
 
     kind : "flutter" | "divergence" (first crossing found), "stable" (stable
         over the whole range), "unstable_at_min" (already unstable at p_min).
@@ -376,13 +396,6 @@ class CriticalParameterResult:
     kind: Literal["flutter", "divergence", "stable", "unstable_at_min"]
     value: float | None
     frequency_hz: float | None
-    eigenvalue: complex | None = None
-    eigenvector: np.ndarray | None = field(default=None, repr=False)
-    participation: np.ndarray | None = None
-    growth_rate: float | None = None
-    bracket: tuple[float, float] | None = None
-    rtol: float = 1e-4
-    n_eig: int = 0
 
 
 def critical_parameter(
@@ -436,11 +449,13 @@ def critical_parameter(
         return CriticalParameterResult("stable", None, None, rtol=rtol, n_eig=cr.n_eig)
     lam = cr.eigenvalue
     if cr.unstable_at_start:
-        return CriticalParameterResult("unstable_at_min", float(p_min), abs(lam.imag) / (2 * math.pi), lam,
-                                       cr.eigenvector, cr.participation, lam.real, None, rtol, cr.n_eig)
+        return CriticalParameterResult("unstable_at_min", float(p_min), abs(lam.imag) / (2 * math.pi),
+                                       **_root(lam, cr.eigenvector, cr.participation), rtol=rtol,
+                                       n_eig=cr.n_eig)
     kind = "flutter" if cr.is_complex else "divergence"
-    return CriticalParameterResult(kind, cr.value, abs(lam.imag) / (2 * math.pi), lam, cr.eigenvector,
-                                   cr.participation, lam.real, cr.bracket, rtol, cr.n_eig)
+    return CriticalParameterResult(kind, cr.value, abs(lam.imag) / (2 * math.pi),
+                                   **_root(lam, cr.eigenvector, cr.participation),
+                                   bracket=cr.bracket, rtol=rtol, n_eig=cr.n_eig)
 
 
 @dataclass(frozen=True)
