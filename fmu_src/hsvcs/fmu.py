@@ -808,11 +808,12 @@ class SlaveCore:
         if not self._checked:
             if not self._inputs_ok():
                 return self._discard(t, h, "; ".join(self.check_inputs()))
-            issues = validity_issues(inp[self._i_mach], self._tau_w, inp[self._i_alpha])
-            tb = self.model.buckling_delta_t
-            w = self._warned
-            if issues or (tb is not None and inp[self._i_T] >= tb) or w["mach_low"] or w["buckled"]:
-                self._warnings(issues)
+            mach, tb, w = inp[self._i_mach], self.model.buckling_delta_t, self._warned
+            # the validity thresholds of hsvcs.aero, tested inline first (this runs every step)
+            if (mach < MACH_MIN or mach * self._tau_w > MACH_THICKNESS_MAX
+                    or abs(mach * inp[self._i_alpha]) > MACH_ALPHA_MAX
+                    or (tb is not None and inp[self._i_T] >= tb) or w["mach_low"] or w["buckled"]):
+                self._warnings(validity_issues(mach, self._tau_w, inp[self._i_alpha]))
             self._prepare()
             z[n2:] = inp[:5]
             self._checked = True
