@@ -10,7 +10,6 @@ import numpy as np
 
 from .config import ConfigError, load_config
 from .surface import build_surface, with_terms
-from .structure import frequencies_hz
 from .units import K_TO_DEGF, degf_to_k
 
 Command = Callable[[argparse.Namespace], int]
@@ -36,7 +35,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     """Natural frequencies of the (heated) plate in vacuum, mass, area, buckling T_ref."""
     cfg = load_cli_config(args)
     s = build_surface(cfg)
-    f = frequencies_hz(s.ritz.K + args.delta_t * s.ritz.KT1, s.ritz.M)
+    f = s.frequencies_hz(args.delta_t)
     n = args.count
     tb = s.buckling_delta_t
     out = {"frequencies_hz": [float(v) for v in f[:n]], "mass_kg": s.mass_kg,
@@ -331,7 +330,7 @@ def cmd_plot_frequencies(args: argparse.Namespace) -> int:
     f = []
     for cfg in cfgs:
         s = build_surface(cfg)
-        f.append([frequencies_hz(s.ritz.K + t * s.ritz.KT1, s.ritz.M, args.count) for t in temps])
+        f.append([s.frequencies_hz(t, args.count) for t in temps])
     out = plot_frequencies(temps, np.array(f), [c.name for c in cfgs], args.out,
                            "Natural frequencies of the heated plate (in vacuum)")
     print(f"wrote {out}")

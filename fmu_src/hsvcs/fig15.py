@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .manoeuvre import SIGNALS, Manoeuvre, thesis_fig15
+from .fmu import DEFAULT_EXPERIMENT
 from .units import FT_TO_M, K_TO_DEGF
 
 __all__ = ["PLATES", "DEFAULT_FMU", "HIGHPASS_HZ", "ensure_fmu", "plate_config", "simulate",
@@ -47,7 +48,7 @@ PLATES: dict[str, str] = {"square": "r = 1, theta = 0",
                           "taper_075_sweep_5": "r = 0.75, theta = 5 deg"}
 """Plates of Fig. 15: configuration name -> thesis label."""
 
-STEP = 1e-3
+STEP = DEFAULT_EXPERIMENT.step_size
 """Communication step [s] (the FMU's DefaultExperiment)."""
 
 HIGHPASS_HZ = 4.0

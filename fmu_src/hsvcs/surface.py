@@ -11,7 +11,7 @@ from .basis import Field, deflection_basis, stress_basis
 from .config import SurfaceConfig
 from .geometry import Planform
 from .quadrature import QuadratureRule, default_points, trapezoid_rule
-from .structure import bending_stiffness, mass_matrix, stiffness_matrix
+from .structure import bending_stiffness, frequencies_hz, mass_matrix, stiffness_matrix
 from .thermal import buckling_delta_t, geometric_stiffness, stress_coefficients
 
 
@@ -66,6 +66,11 @@ class SurfaceMatrices:
     def area_m2(self) -> float:
         """Planform area [m^2] (by quadrature; equals the trapezoid's)."""
         return float(self.rule.weight.sum())
+
+    def frequencies_hz(self, delta_t: float = 0.0, n: int | None = None) -> np.ndarray:
+        """Natural frequencies [Hz] of the plate heated to T_ref [K] in vacuum, full Ritz
+        basis, ascending (negative: unstable, i.e. buckled)."""
+        return frequencies_hz(self.ritz.K + delta_t * self.ritz.KT1, self.ritz.M, n)
 
     @property
     def buckling_delta_t(self) -> float | None:
