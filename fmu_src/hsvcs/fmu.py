@@ -33,6 +33,7 @@ from .fmu_monitor import ValidityMonitor
 from .fmu_variables import (  # noqa: F401  (re-exported: the FMU's public constants)
     A_85KFT,
     DEFAULT_EXPERIMENT,
+    HEATING_MODES,
     MACH_START,
     N_EXPOSED,
     OVERRIDE_KEYS,
@@ -119,11 +120,21 @@ def resolve_config(value: str, resources: str | Path | None) -> Any:
 
 PROFILES = ("edge", "uniform")
 
+#: allowed values of the String parameters (other than config)
+STRING_VALUES: dict[str, tuple[str, ...]] = {
+    "temperature_profile": PROFILES,
+    "heating": HEATING_MODES,
+}
+
+#: parameters of the FMU itself, not of the model (not passed to load_model)
+FMU_OPTIONS = ("heating", "thermal_step")
+
 
 def check_parameters(
     params: Mapping[str, Any], overridden: set[str], specs: Mapping[str, VarSpec] = SPEC_BY_NAME
 ) -> dict[str, Any]:
-    """Validate the overridden parameters; return the load_model keyword overrides (SI)."""
+    """Validate the overridden parameters; return them by load_model keyword (SI), plus
+    the :data:`FMU_OPTIONS` under their own names."""
     out: dict[str, Any] = {}
     for name in PARAMETER_NAMES:
         if name == "config" or name not in overridden:
@@ -131,11 +142,11 @@ def check_parameters(
         s, val = specs[name], params[name]
         what = f"parameter '{name}'"
         if s.kind == "String":
-            val = str(val).strip()
-            if val not in PROFILES:
+            val, allowed = str(val).strip(), STRING_VALUES[name]
+            if val not in allowed:
                 raise ConfigError(
                     f"{what} = {params[name]!r} is not allowed: allowed "
-                    f"{' or '.join(repr(p) for p in PROFILES)}"
+                    f"{' or '.join(repr(p) for p in allowed)}"
                 )
         elif s.kind == "Integer":
             if isinstance(val, bool) or not isinstance(val, int) or not s.range.contains(val):
@@ -155,15 +166,17 @@ def load_for_fmu(
     overridden: set[str],
     specs: Mapping[str, VarSpec],
     resources: str | Path | None,
-) -> ReducedModel:
-    """The reduced model the FMU parameters describe; raises ConfigError naming them."""
-    overrides = check_parameters(params, overridden, specs)
+) -> tuple[ReducedModel, dict[str, Any]]:
+    """The reduced model the FMU parameters describe and the FMU options
+    (:data:`FMU_OPTIONS`, all of them); raises ConfigError naming the parameters."""
+    checked = check_parameters(params, overridden, specs)
+    options = {k: checked.pop(k, specs[k].start) for k in FMU_OPTIONS}
     path = resolve_config(str(params["config"]), resources)
     try:
-        return load_model(path, **overrides)
+        return load_model(path, **checked), options
     except Exception as e:  # ConfigError too: say which parameters
         where = f"parameter 'config' = {params['config']!r}" + "".join(
-            f", '{k}' = {v!r}" for k, v in overrides.items()
+            f", '{k}' = {v!r}" for k, v in checked.items()
         )
         raise ConfigError(f"cannot load the model ({where}): {e}") from e
 

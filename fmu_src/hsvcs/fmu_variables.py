@@ -54,7 +54,24 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "n_modes",
     "piston_order",
     "temperature_profile",
+    "heating",
+    "thermal_step",
 )
+
+#: values of the ``heating`` parameter: the prescribed profile scaled by the input
+#: delta_T (default), or the field computed from the flight (docs/model.md §13)
+HEATING_MODES: tuple[str, ...] = ("prescribed", "aerodynamic")
+
+#: the wall-temperature outputs, in this order (docs/fmu.md, "Aerodynamic heating")
+THERMAL_OUTPUT_NAMES: tuple[str, ...] = (
+    "T_wall_max",
+    "T_wall_mean",
+    "T_leading_edge",
+    "delta_T_equivalent",
+)
+
+#: default interval [s] between updates of the computed temperature field
+THERMAL_STEP_START = 0.01
 
 # ISO 2533 standard atmosphere at 85,000 ft = 25908 m, from ambiance 1.3.1
 # (ambiance.Atmosphere(25908.0)); hard-coded because the FMU runs with numpy
@@ -90,6 +107,7 @@ UNITS: dict[str, dict[str, int] | None] = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "1/s": {"s": -1},
+    "s": {"s": 1},
     "m.kg0.5": None,  # q_modal[k]: m kg^(1/2)
     "N/kg0.5": None,  # Q[k]: N / kg^(1/2) = m kg^(1/2) / s^2
 }
@@ -126,6 +144,8 @@ TYPES: dict[str, SimpleType] = {
     "MachNumber": SimpleType("MachNumber", "1"),
     "Pressure": SimpleType("Pressure", "Pa"),
     "TemperatureDifference": SimpleType("ThermodynamicTemperature", "K", "degF", True),
+    "Temperature": SimpleType("ThermodynamicTemperature", "K", "degF"),
+    "Time": SimpleType("Time", "s"),
     "Length": SimpleType("Length", "m"),
     "Force": SimpleType("Force", "N"),
     "Torque": SimpleType("Torque", "N.m"),
@@ -262,7 +282,8 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "Real",
             "input",
             "Reference temperature rise T_ref of the heating profile (quasi-static); "
-            "at or above the buckling temperature the output buckled is true",
+            "at or above the buckling temperature the output buckled is true; "
+            "ignored when heating = 'aerodynamic'",
             0.0,
             "TemperatureDifference",
         ),
@@ -349,8 +370,9 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "buckled",
             "Boolean",
             "output",
-            "True when delta_T is at or above the thermal buckling temperature (the linear "
-            "model is not meaningful there)",
+            "True when delta_T (heating = 'aerodynamic': the computed temperature field) is "
+            "at or above the thermal buckling temperature (the linear model is not "
+            "meaningful there)",
             depends_on=("delta_T",),
             initial_depends_on=("delta_T",) + P,
         ),
@@ -434,6 +456,54 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "parameter",
             "Override (used only if set): chordwise temperature profile, 'edge' or 'uniform'",
             "edge",
+        ),
+    ]
+    # wall temperatures (docs/model.md §13): from delta_T and the profile (prescribed),
+    # from the computed field, a state (aerodynamic)
+    v += [
+        VarSpec(
+            name,
+            "Real",
+            "output",
+            text + " (prescribed: T_0 + delta_T tau(eta); aerodynamic: the computed field)",
+            type=kind,
+            depends_on=("delta_T",),
+            initial_depends_on=("delta_T",) + P,
+        )
+        for name, kind, text in (
+            ("T_wall_max", "Temperature", "Largest wall temperature over the chord"),
+            ("T_wall_mean", "Temperature", "Chordwise mean wall temperature"),
+            ("T_leading_edge", "Temperature", "Wall temperature at the leading edge"),
+            (
+                "delta_T_equivalent",
+                "TemperatureDifference",
+                "Projection of the temperature rise above the stress-free temperature T_0 on "
+                "the prescribed profile tau(eta), i.e. the delta_T of the same profile with "
+                "the closest field (equals delta_T when prescribed)",
+            ),
+        )
+    ]
+    v += [
+        VarSpec(
+            "heating",
+            "String",
+            "parameter",
+            "Temperature field: 'prescribed' = the profile scaled by the input delta_T; "
+            "'aerodynamic' = computed from the flight (Mach, q_inf, a_inf, alpha: "
+            "shock-expansion edge flow, Eckert heating, radiation, chordwise conduction), "
+            "starting uniform at the stress-free temperature; delta_T is then ignored",
+            HEATING_MODES[0],
+        ),
+        VarSpec(
+            "thermal_step",
+            "Real",
+            "parameter",
+            "Interval of simulated time between updates of the computed temperature "
+            "field (heating = 'aerodynamic'; at least one communication step): the "
+            "structure sees the field of the last update",
+            THERMAL_STEP_START,
+            "Time",
+            **_bounds(limits.THERMAL_STEP),
         ),
     ]
     return v

@@ -190,6 +190,11 @@ A_INF = Range(0.0, None, lo_open=True, unit="m/s")
 ALPHA = Range(-0.5 * math.pi, 0.5 * math.pi, unit="rad")
 #: temperature rise T_ref of the heating profile [K] (a finite number; negative = cooling)
 DELTA_T = Range(unit="K")
+#: interval [s] between updates of the FMU's computed temperature field: the structure
+#: lags the field by up to this, against thermal time scales of seconds
+THERMAL_STEP = Range(
+    0.0, 1.0, lo_open=True, unit="s", why="the structure lags the field by up to it"
+)
 #: geometric altitude [m]: the range of the standard atmosphere (ambiance, ISO 2533)
 ALTITUDE = Range(-5004.0, 81020.0, unit="m", why="the standard atmosphere's range")
 #: upper end of a Mach search
