@@ -10,7 +10,9 @@ which makes the ratio robust against other load on the machine. Scenarios for
 HSVControlSurface (all nine inputs set every step): the vehicle ascent of
 hsvcs.manoeuvre.ascent (every input changes every step), the manoeuvre of
 examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
-0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K.
+0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
+the ascent with heating = 'aerodynamic' (the field computed from the flight, updated
+every thermal_step = 0.01 s; issue target: at most 2x the prescribed ascent).
 Prints the step times and their ratio to
 the trivial FMU's.
 """
@@ -89,6 +91,7 @@ FLOOR = textwrap.dedent("""
 
 CASES = {
     "ascent: every input changes": "ascent",
+    "ascent, aerodynamic heating": "ascent_heating",
     "manoeuvre + heating ramp": "ramp",
     "manoeuvre, constant delta_T": "constant",
 }
@@ -99,7 +102,7 @@ def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
     (Mach 8 -> 12, q_inf and a_inf falling, delta_T 0 -> 150 K, pitch and plunge: every
     input changes every step), or the Fig. 15 manoeuvre with its 0-300 degF heating ramp,
     or at a constant delta_T = 100 K."""
-    man = ascent() if case == "ascent" else thesis_fig15()
+    man = ascent() if case.startswith("ascent") else thesis_fig15()
     man = dataclasses.replace(man, duration=steps * h)  # the ramps span the whole run
     if case == "constant":
         man = dataclasses.replace(man, t_ref_start=100.0, t_ref_end=100.0)
@@ -159,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         labels = ["floor: 9 inputs, no model (pythonfmu + adapter alone)", *CASES]
         insts = [floor]
         for case in CASES.values():
-            f, v = open_fmu(tmp / "HSVControlSurface.fmu", case)
+            params = {"heating": "aerodynamic"} if case.endswith("heating") else None
+            f, v = open_fmu(tmp / "HSVControlSurface.fmu", case, params)
             insts.append(f)
             rows = input_rows(args.steps, h, case)
             cases.append((f, [v[n] for n in names], rows, [v["tip_displacement"]]))

@@ -24,8 +24,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .aero import PistonTheoryWarning
-from .atmosphere import standard_atmosphere
-from .boundary import MACH_MAX, flutter_margin, flutter_point
 from .edgeflow import DetachedShockError
 from .heating import DEFAULT_CELLS, MAX_SUBSTEP, PlateThermal
 from .limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
@@ -157,6 +155,8 @@ TIME = Range(unit="s")
 
 def _flight(mach: float, altitude: float, gamma: float) -> tuple[float, float]:
     """(q_inf [Pa], a_inf [m/s]) from the standard atmosphere, q = gamma p M^2 / 2."""
+    from .atmosphere import standard_atmosphere  # not at import: the FMU imports this module
+
     p, _, a, _ = standard_atmosphere(float(altitude))
     return 0.5 * gamma * float(p) * mach * mach, float(a)
 
@@ -168,7 +168,7 @@ def heating_history(
     altitude_m: np.ndarray,
     alpha_rad: np.ndarray | None = None,
     max_substep: float = MAX_SUBSTEP,
-    mach_max: float = MACH_MAX,
+    mach_max: float | None = None,
     flutter: bool = True,
 ) -> HeatingHistory:
     """Integrate the field along a trajectory and evaluate it at every row.
@@ -179,8 +179,13 @@ def heating_history(
     (as ``hsvcs margin``). The field starts uniform at T_0 at the first row.
     With ``flutter``, the flutter Mach of the heated plate at every row is the
     p-method of :func:`hsvcs.boundary.flutter_point` on :meth:`ThermalCoupling.model_at`,
-    searched to at least 1.5 x the largest flight Mach.
+    searched to at least 1.5 x the largest flight Mach (and ``mach_max``, default
+    :data:`hsvcs.boundary.MACH_MAX`).
     """
+    # the flutter machinery is imported here, not with the module: the FMU's aerodynamic
+    # heating imports ThermalCoupling and needs numpy and scipy only
+    from .boundary import MACH_MAX, flutter_margin, flutter_point
+
     t = check_array("time_s", time_s, TIME).ravel()
     M = check_array("mach", mach, MACH_INPUT).ravel()
     h = check_array("altitude_m", altitude_m, ALTITUDE).ravel()
@@ -216,7 +221,7 @@ def heating_history(
     outs = [coupling.outputs(f) for f in F]
     outputs = {k: np.array([o[k] for o in outs]) for k in outs[0]}
     buckled = np.array([coupling.buckled(f) for f in F])
-    mach_max = max(mach_max, 1.5 * float(M.max()))
+    mach_max = max(MACH_MAX if mach_max is None else mach_max, 1.5 * float(M.max()))
     kinds, mf, fr, mg = [], [], [], []
     outside: list[str] = []
     for i in range(t.size if flutter else 0):

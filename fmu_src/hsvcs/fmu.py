@@ -29,6 +29,7 @@ import numpy as np
 
 from . import limits
 from .config import ConfigError, resolve_config_name, shipped_configs
+from .fmu_heating import AerodynamicHeating, ProfileTemperatures
 from .fmu_monitor import ValidityMonitor
 from .fmu_variables import (  # noqa: F401  (re-exported: the FMU's public constants)
     A_85KFT,
@@ -41,6 +42,7 @@ from .fmu_variables import (  # noqa: F401  (re-exported: the FMU's public const
     PARAMETER_NAMES,
     Q_START,
     SPEC_BY_NAME,
+    THERMAL_OUTPUT_NAMES,
     VARIABLES,
     VarSpec,
     enrich_model_description,
@@ -52,7 +54,7 @@ from .system import INPUT_NAMES, ReducedModel, load_model
 from .system import output_names as model_output_names
 
 STATE_FORMAT = "hsvcs.fmu.state"
-STATE_VERSION = 2
+STATE_VERSION = 3
 BUILD_INFO = "hsvcs_fmu.json"
 
 
@@ -186,14 +188,37 @@ def load_for_fmu(
 
 class LoadedModel:
     """A configuration ready to step: the reduced model, its stepper, the validity
-    monitor and the exposed outputs ``y = (OUT0 + sum_j s_j OUTj) [x; u]`` by name."""
+    monitor, the temperature field's model (``heat``: the aerodynamic mode's
+    :class:`AerodynamicHeating`, None when prescribed) and the exposed outputs
+    ``y = (OUT0 + sum_j s_j OUTj) [x; u]`` by name."""
 
-    def __init__(self, model: ReducedModel, out_names: list[str], inputs: list[VarSpec]) -> None:
+    def __init__(
+        self,
+        model: ReducedModel,
+        out_names: list[str],
+        inputs: list[VarSpec],
+        options: Mapping[str, Any] | None = None,
+    ) -> None:
+        opts = {k: SPEC_BY_NAME[k].start for k in FMU_OPTIONS} | dict(options or {})
         self.model, self.ss, self.n = model, model.affine, model.n
         self.ns = 2 * self.n
+        self.profile = ProfileTemperatures.of(model.config)
+        self.heat = (
+            AerodynamicHeating(model, opts["thermal_step"])
+            if opts["heating"] == "aerodynamic"
+            else None
+        )
         tb = model.buckling_t_ref
         s_ref = self.ss.scalars(MACH_START, Q_START, A_85KFT)
-        self.stepper = HeldInputStepper(self.ss, s_ref, t_checks=(0.0, 0.9 * tb) if tb else (0.0,))
+        if self.heat is None:
+            self._thermal = self.ss.ABT[None]
+            self.stepper = HeldInputStepper(
+                self.ss, s_ref, t_checks=(0.0, 0.9 * tb) if tb else (0.0,)
+            )
+        else:  # the field's KT_j; buckling is checked on the field, not on delta_T
+            self._thermal = self.heat.pieces
+            self.stepper = HeldInputStepper(self.ss, s_ref, thermal_pieces=self.heat.pieces)
+            tb = None
         self.monitor = ValidityMonitor(inputs, model.config.airfoil.thickness_ratio, tb)
         cd_row = {name: i for i, name in enumerate(model_output_names(self.n))}
         m, nc = self.ss.n_scalars, self.ns + len(INPUT_NAMES)
@@ -212,7 +237,7 @@ class LoadedModel:
         # one-entry caches: the last condition's values
         self._s: tuple[tuple[float, float, float], tuple[float, ...]] | None = None
         self._om: tuple[tuple[float, ...], np.ndarray] | None = None
-        self._margin: tuple[tuple[float, tuple[float, ...]], float] | None = None
+        self._margin: tuple[tuple[Any, tuple[float, ...]], float] | None = None
 
     def scalars(self, cond: tuple[float, float, float]) -> tuple[float, ...]:
         """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition)."""
@@ -227,11 +252,15 @@ class LoadedModel:
             self._om = (s, np.dot(w, self._out).reshape(self._out_shape))
         return self._om[1]
 
-    def stability_margin(self, T: float, s: tuple[float, ...]) -> float:
-        """-max Re eig(A) [1/s] at (T, s)."""
+    def stability_margin(self, T: float | tuple[float, ...], s: tuple[float, ...]) -> float:
+        """-max Re eig(A) [1/s] at (T, s): T the temperature rise [K], or the coefficients
+        c_j of the computed field (aerodynamic mode)."""
         if self._margin is None or self._margin[0] != (T, s):
             ss = self.ss
-            A = (ss.AB0 + T * ss.ABT + np.tensordot(np.array(s), ss.ABj, 1))[:, : self.ns]
+            c = np.atleast_1d(np.asarray(T, dtype=float))
+            A = (ss.AB0 + np.tensordot(c, self._thermal, 1) + np.tensordot(np.array(s), ss.ABj, 1))[
+                :, : self.ns
+            ]
             self._margin = ((T, s), float(-np.linalg.eigvals(A).real.max()))
         return self._margin[1]
 
@@ -255,6 +284,7 @@ class SlaveCore:
         self.input_index = {n: i for i, n in enumerate(self.input_names)}
         self._cond_idx = [self.input_index[k] for k in ("mach", "q_inf", "a_inf")]
         self._i_T = self.input_index["delta_T"]
+        self._i_alpha = self.input_index["alpha"]
         self.inp: list[float] = [float(s.start) for s in self.input_specs]
         self.params: dict[str, Any] = {
             s.name: s.start for s in self.specs if s.causality == "parameter"
@@ -351,11 +381,25 @@ class SlaveCore:
         L = self._ready()
         if L is None or not self._accept(L):
             return math.nan
-        return L.stability_margin(self.inp[self._i_T], self._s)
+        T = self.inp[self._i_T] if L.heat is None else L.heat.coefficients
+        return L.stability_margin(T, self._s)
 
     def buckled(self) -> bool:
-        tb = None if self.loaded is None else self.loaded.model.buckling_t_ref
+        L = self.loaded
+        if L is not None and L.heat is not None:
+            return L.heat.buckled()
+        tb = None if L is None else L.model.buckling_t_ref
         return tb is not None and self.inp[self._i_T] >= tb
+
+    def thermal_outputs(self) -> tuple[float, float, float, float]:
+        """The wall temperatures of :data:`THERMAL_OUTPUT_NAMES` [K] (NaN before the model
+        is loaded): of delta_T and the profile, or of the computed field."""
+        L = self._ready() if self._dirty else self.loaded
+        if L is None:
+            return (math.nan,) * 4
+        if L.heat is not None:
+            return L.heat.outputs()
+        return L.profile.outputs(self.inp[self._i_T])
 
     # -- initialization -------------------------------------------------------------
     def _ready(self) -> LoadedModel | None:
@@ -363,10 +407,10 @@ class SlaveCore:
         if self._dirty:
             self._dirty, self.loaded, self.init_error = False, None, None
             try:
-                model = load_for_fmu(
+                model, options = load_for_fmu(
                     self.params, self.overridden, self.spec_by_name, self.resources
                 )
-                self.loaded = LoadedModel(model, self.out_names, self.input_specs)
+                self.loaded = LoadedModel(model, self.out_names, self.input_specs, options)
             except Exception as e:
                 self.init_error = str(e)
                 return None
@@ -391,10 +435,17 @@ class SlaveCore:
                 Status.ERROR,
             )
             return Status.ERROR
-        if not L.monitor.valid(self.inp):
-            self.log("invalid start values: " + "; ".join(L.monitor.errors(self.inp)), Status.ERROR)
+        errors = L.monitor.errors(self.inp) if not L.monitor.valid(self.inp) else []
+        if not errors and L.heat is not None:
+            why = L.heat.check(self.inp[self._cond_idx[0]], self.inp[self._i_alpha])
+            errors = [why] if why else []
+        if errors:
+            self.log("invalid start values: " + "; ".join(errors), Status.ERROR)
             return Status.ERROR
-        return Status.WARNING if L.monitor.update(self.inp, self._warn) else Status.OK
+        warned = L.monitor.update(self.inp, self._warn)
+        if L.heat is not None:
+            warned = L.heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        return Status.WARNING if warned else Status.OK
 
     def _warn(self, msg: str) -> None:
         self.log(msg, Status.WARNING)
@@ -424,9 +475,22 @@ class SlaveCore:
                 return self._reject(t, h, f"the model is not initialized ({self.init_error})")
             if not self._accept(L):
                 return self._reject(t, h, "; ".join(L.monitor.errors(self.inp)))
+            heat, field = L.heat, None
+            if heat is None:
+                T: float | tuple[float, ...] = self.inp[self._i_T]
+            else:  # the field of the last update; the next one, if due, at these inputs
+                alpha = self.inp[self._i_alpha]
+                why = heat.check(self._cond[0], alpha)
+                if why is not None:
+                    return self._reject(t, h, why)
+                T = heat.coefficients
+                try:
+                    field, elapsed = heat.advance(h, *self._cond, alpha)
+                except limits.InputError as e:
+                    return self._reject(t, h, f"the temperature field cannot be advanced: {e}")
             warned_before = L.monitor.warned  # update() replaces it, never mutates it
             warned = self._warn_due and L.monitor.update(self.inp, self._warn)
-            cond, T = self._cond, self.inp[self._i_T]
+            cond = self._cond
             held = cond == self.held
             x = L.stepper.step(
                 self._z, h, T, self._s, held, out=self._xbuf, held_t=held and T == self.held_t
@@ -445,7 +509,14 @@ class SlaveCore:
             return self._reject(t, h, f"internal error {type(e).__name__}: {e}")
         self._z[: L.ns] = x
         self._warn_due = False
-        self.held, self.held_t, self.time, self._y_valid = cond, T, t + h, False
+        self.held, self.time, self._y_valid = cond, t + h, False
+        self.held_t = T if heat is None else None  # type: ignore[assignment]
+        if heat is not None:
+            if field is None:
+                heat.elapsed = elapsed
+            else:
+                heat.commit(field, elapsed)
+            warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
         return Status.WARNING if warned else Status.OK
 
     # -- FMU state ------------------------------------------------------------------
@@ -464,6 +535,9 @@ class SlaveCore:
             "overridden": sorted(self.overridden),
             "initialized": self.initialized,
             "warned": {} if self.loaded is None else dict(self.loaded.monitor.warned),
+            "heating": None
+            if self.loaded is None or self.loaded.heat is None
+            else self.loaded.heat.state(),
         }
 
     def set_state(self, s: Mapping[str, Any]) -> None:
@@ -489,6 +563,10 @@ class SlaveCore:
         self.held = None if s["held"] is None else tuple(float(v) for v in s["held"])  # type: ignore[assignment]
         held_t = s.get("held_delta_T")
         self.held_t = None if held_t is None else float(held_t)
+        if L.heat is not None:
+            if not isinstance(s.get("heating"), Mapping):
+                raise ValueError("the FMU state has no temperature field (heating = 'aerodynamic')")
+            L.heat.restore(s["heating"])
         L.monitor.restore(s["warned"])
         self.inputs_changed()
 

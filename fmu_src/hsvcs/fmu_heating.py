@@ -26,8 +26,6 @@ from typing import Any
 import numpy as np
 
 from .config import SurfaceConfig
-from .coupling import ThermalCoupling
-from .edgeflow import max_deflection
 from .system import ReducedModel
 
 __all__ = ["ProfileTemperatures", "AerodynamicHeating", "HEATING_WARNINGS"]
@@ -102,6 +100,12 @@ class AerodynamicHeating:
     """
 
     def __init__(self, model: ReducedModel, interval: float) -> None:
+        # imported here: the prescribed mode does not load the thermal model (and its
+        # scipy.optimize), which keeps the FMU's import and interpreter finalization lean
+        from .coupling import ThermalCoupling
+        from .edgeflow import max_deflection
+
+        self._max_deflection = max_deflection
         self.coupling = ThermalCoupling.of(model)
         self.interval = float(interval)
         self.theta = math.atan(model.config.airfoil.thickness_ratio)
@@ -149,7 +153,7 @@ class AerodynamicHeating:
         key = (mach, alpha)
         if self._detach is None or self._detach[0] != key:
             turn = self.theta + abs(alpha)
-            dmax = max_deflection(mach)
+            dmax = self._max_deflection(mach)
             why = None
             if turn > dmax:
                 why = (

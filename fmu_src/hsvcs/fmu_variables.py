@@ -460,26 +460,27 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
     ]
     # wall temperatures (docs/model.md §13): from delta_T and the profile (prescribed),
     # from the computed field, a state (aerodynamic)
+    field = " (prescribed: of T_0 + delta_T tau(eta); aerodynamic: of the computed field)"
     v += [
         VarSpec(
             name,
             "Real",
             "output",
-            text + " (prescribed: T_0 + delta_T tau(eta); aerodynamic: the computed field)",
+            text,
             type=kind,
             depends_on=("delta_T",),
             initial_depends_on=("delta_T",) + P,
         )
         for name, kind, text in (
-            ("T_wall_max", "Temperature", "Largest wall temperature over the chord"),
-            ("T_wall_mean", "Temperature", "Chordwise mean wall temperature"),
-            ("T_leading_edge", "Temperature", "Wall temperature at the leading edge"),
+            ("T_wall_max", "Temperature", "Largest wall temperature over the chord" + field),
+            ("T_wall_mean", "Temperature", "Chordwise mean wall temperature" + field),
+            ("T_leading_edge", "Temperature", "Wall temperature at the leading edge" + field),
             (
                 "delta_T_equivalent",
                 "TemperatureDifference",
-                "Projection of the temperature rise above the stress-free temperature T_0 on "
-                "the prescribed profile tau(eta), i.e. the delta_T of the same profile with "
-                "the closest field (equals delta_T when prescribed)",
+                "The delta_T of the prescribed profile closest to the field: the projection "
+                "of its rise above the stress-free temperature T_0 on tau(eta) (prescribed: "
+                "delta_T itself)",
             ),
         )
     ]

@@ -22,6 +22,10 @@ this step equals the one held over the previous step):
   (1e-12 of each row's largest entry), so the two ways agree to that level.
   A heating ramp at a held condition then costs two small products per step.
 
+With ``thermal_pieces`` (the FMU's aerodynamic heating, :mod:`hsvcs.fmu_heating`) the
+temperature term is ``sum_j c_j ABT_j`` over the coefficients c_j of a computed field
+instead of ``T ABT``: the steps are then exact, cached per (h, c, condition).
+
 Both are pure functions of their arguments (caches hold values, always computed
 the same way), so a restored FMU state continues bit for bit.
 
@@ -78,7 +82,9 @@ class HeldInputStepper:
     ``ss``: the model's affine state space; ``s_ref``: the scalars of a
     representative flight condition (balancing and calibration);
     ``t_checks`` [K]: temperatures at which the T grid is calibrated (e.g. 0 and
-    0.9 T_buckling); ``tol``: interpolation error budget per step.
+    0.9 T_buckling); ``tol``: interpolation error budget per step;
+    ``thermal_pieces`` (k, ns, nc): replaces ``ss.ABT``, and the temperature argument
+    ``T`` of the methods is then a tuple of k coefficients (exact steps only if k > 1).
     """
 
     def __init__(
@@ -91,6 +97,7 @@ class HeldInputStepper:
         dt0: float = 4.0,
         max_halvings: int = 6,
         max_nodes: int = 64,
+        thermal_pieces: np.ndarray | None = None,
     ) -> None:
         self.ss = ss
         self.ns, self.nc = ss.AB0.shape
@@ -106,12 +113,15 @@ class HeldInputStepper:
         self._S = np.concatenate([omega, np.ones(n), np.where(col > 0.0, col, 1.0)])
         # the affine pieces, balanced and stacked: rows (1, T, s_1 .. s_m)
         Si, Sj = self._S[: self.ns, None], self._S[None, :]
-        pieces = [ss.AB0, ss.ABT, *ss.ABj]
+        thermal = [ss.ABT] if thermal_pieces is None else list(thermal_pieces)
+        self.n_thermal = len(thermal)
+        pieces = [ss.AB0, *thermal, *ss.ABj]
         self._pieces = np.ascontiguousarray(
             np.stack([Si * p / Sj for p in pieces]).reshape(len(pieces), -1)
         )
         self._unscale = np.ascontiguousarray(Sj / Si)  # E = S^-1 Et S on the top rows
         self._coef = np.empty(len(pieces))
+        self._c_s = self._coef[1 + self.n_thermal :]  # the scalars' part
         self._M = np.zeros((self.nc, self.nc))
         self._dt: dict[float, float | None] = {}
         self._nodes: OrderedDict[tuple, np.ndarray] = OrderedDict()  # (h, s, k) -> (ns, nc)
@@ -124,12 +134,18 @@ class HeldInputStepper:
         self.n_expm = 0  # exact discretizations computed (tests and benchmarks)
 
     # -- exact step matrices ------------------------------------------------------
-    def exact(self, h: float, T: float, s: Sequence[float]) -> np.ndarray:
+    def exact(self, h: float, T: float | tuple[float, ...], s: Sequence[float]) -> np.ndarray:
         """Exact step matrix [Phi | Gamma] (ns, nc) at (T, s) for step h [s]."""
         c = self._coef
-        c[0], c[1] = h, h * T
-        c[2:] = s
-        c[2:] *= h
+        c[0] = h
+        if self.n_thermal == 1:
+            c[1] = h * T  # type: ignore[operator]
+        else:
+            c[1 : 1 + self.n_thermal] = T
+            c[1 : 1 + self.n_thermal] *= h
+        cs = self._c_s
+        cs[:] = s
+        cs *= h
         self._M[: self.ns] = np.dot(c, self._pieces).reshape(self.ns, self.nc)
         E = scipy.linalg.expm(self._M)[: self.ns] * self._unscale
         self.n_expm += 1
@@ -143,6 +159,9 @@ class HeldInputStepper:
         if h in self._dt:
             return self._dt[h]
         dt: float | None = None
+        if self.n_thermal > 1:  # a computed field: exact steps only
+            self._dt[h] = None
+            return None
         cand = self.dt0
         for _ in range(self.max_halvings + 1):
             err = 0.0
@@ -179,7 +198,9 @@ class HeldInputStepper:
         return st
 
     # -- the step -------------------------------------------------------------------
-    def _exact_last(self, h: float, T: float, s: tuple[float, ...]) -> np.ndarray:
+    def _exact_last(
+        self, h: float, T: float | tuple[float, ...], s: tuple[float, ...]
+    ) -> np.ndarray:
         key = (h, T, s)
         last = self._last
         if last is not None and last[0] == key:
@@ -192,7 +213,7 @@ class HeldInputStepper:
         self,
         z: np.ndarray,
         h: float,
-        T: float,
+        T: float | tuple[float, ...],
         s: tuple[float, ...],
         held: bool,
         out: np.ndarray | None = None,
@@ -203,7 +224,7 @@ class HeldInputStepper:
         s was also held over the previous step, ``held_t``: so was T (then the interpolated
         matrix is formed once and reused). ``out``: (ns,) result buffer."""
         dt = self._dt[h] if h in self._dt else self.grid_spacing(h)
-        if dt is None or not held:
+        if dt is None or not held or isinstance(T, tuple):  # a computed field: no T grid
             return np.dot(self._exact_last(h, T, s), z, out=out)
         if held_t:
             key = (h, T, s, True)

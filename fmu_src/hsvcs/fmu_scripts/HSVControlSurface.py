@@ -44,6 +44,8 @@ class HSVControlSurface(Fmi2Slave):
             self._log, n_exposed=info["n_exposed"], resources=self.resources
         )
         outputs = {"stability_margin": core.stability_margin, "buckled": core.buckled}
+        for k, name in enumerate(hf.THERMAL_OUTPUT_NAMES):
+            outputs[name] = lambda k=k: core.thermal_outputs()[k]
         for s in core.specs:
             if s.causality == "input":
                 get = lambda i=core.input_index[s.name]: core.inp[i]
