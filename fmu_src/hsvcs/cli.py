@@ -328,18 +328,36 @@ def cmd_statespace(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    """The thesis study: Table 3, Figs. 10-13 and 15 (CSV + PNG) and report.md."""
+    """The thesis study (Table 3, Figs. 10-13 and 15) or the computed-heating study
+    (Fig. 15 scenario and the SSP ascent): CSV + PNG and report.md."""
     from . import studies
-    from .studies import run_thesis_study
 
+    if args.name == "heating":
+        for opt, v in (
+            ("--n-temps", args.n_temps),
+            ("--fmu", args.fmu),
+            ("--altitude", args.altitude),
+        ):
+            if v is not None:
+                raise InputError(f"{opt} is an option of 'hsvcs study thesis' only")
+        res = studies.run_heating_study(
+            args.out, n_modes=args.n_modes, progress=not args.no_progress
+        )
+        for c in res.cases:
+            print(
+                f"{c.scenario.name} {c.plate}: prescribed {c.prescribed_onset.describe()}; "
+                f"computed {c.computed_onset.describe()}"
+            )
+        print(f"wrote {len(res.files)} files and {res.report}")
+        return 0
     fmu = args.fmu
     if studies.fig15 in studies.FIGURES:  # find (or build) the FMU before the long steps
         from .fig15 import ensure_fmu
 
         fmu = ensure_fmu(fmu)
-    ctx = run_thesis_study(
+    ctx = studies.run_thesis_study(
         args.out,
-        n_temps=args.n_temps,
+        n_temps=31 if args.n_temps is None else args.n_temps,
         altitude_m=_altitude(args),
         n_modes=args.n_modes,
         progress=not args.no_progress,
@@ -616,14 +634,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("study", help="reproduce the thesis studies")
-    p.add_argument("name", choices=["thesis"], help="study (thesis: Table 3, Figs. 10-13, 15)")
+    p = sub.add_parser("study", help="reproduce the thesis studies, or the computed-heating study")
+    p.add_argument(
+        "name",
+        choices=["thesis", "heating"],
+        help="study (thesis: Table 3, Figs. 10-13, 15; heating: Fig. 15 scenario and the SSP "
+        "ascent with computed heating beside the prescribed ramp)",
+    )
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument(
         "--n-temps",
         type=N_POINTS.argtype(),
-        default=31,
-        help="temperatures over 0-300 degF, >= 2 (default 31)",
+        default=None,
+        help="thesis: temperatures over 0-300 degF, >= 2 (default 31)",
     )
     _add_altitude(p)
     _add_n_modes(p)

@@ -1,4 +1,5 @@
-"""The thesis study with one command: Table 3 and Figs. 10-13 as CSV + PNG, and a report.
+"""The studies with one command: the thesis (Table 3, Figs. 10-13 and 15) and computed
+heating, as CSV + PNG and a report.
 
 ``run_thesis_study(out)`` (CLI ``hsvcs study thesis --out DIR``) runs every
 step of :data:`FIGURES` in order; each writes its files into ``ctx.out`` and
@@ -7,6 +8,12 @@ runs the FMU (:mod:`hsvcs.fig15`).
 
 Temperatures are T_ref [K] inside; the CSVs carry a degF column and the plots
 a degF axis (0-300 degF = 0-166.67 K, like the thesis).
+
+``run_heating_study(out)`` (CLI ``hsvcs study heating --out DIR``) flies the Fig. 15
+scenario and the SSP vehicle ascent with the temperature computed from the flight
+(:mod:`hsvcs.coupling`, docs/model.md §13) beside the prescribed T_ref ramp, for both
+Fig. 15 plates: temperatures reached and the first loss of stability (flutter,
+divergence or buckling) in both cases; kelvin throughout.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from .aero import MACH_THICKNESS_MAX, PistonTheoryWarning
 from .atmosphere import FT_TO_M, THESIS_ALTITUDE_M
 from .boundary import FlutterBoundary, FlutterPoint, flutter_boundary, flutter_point
 from .config import SurfaceConfig
+from .manoeuvre import Manoeuvre
 from .plots import plot_flutter_mach, plot_frequencies
 from .system import ReducedModel, load_model
 from .units import K_TO_DEGF
@@ -41,6 +49,16 @@ __all__ = [
     "FigureFn",
     "FIGURES",
     "run_thesis_study",
+    "HEATING_PLATES",
+    "HeatingScenario",
+    "heating_scenarios",
+    "Onset",
+    "first_unstable",
+    "prescribed_onset",
+    "HeatingCase",
+    "heating_case",
+    "HeatingStudy",
+    "run_heating_study",
 ]
 
 THESIS_T_MAX_K = 300.0 / K_TO_DEGF
@@ -580,3 +598,554 @@ def run_thesis_study(
             ctx.artifacts.append(fn(ctx))
     _report(ctx)
     return ctx
+
+
+# -- computed (aerodynamic) heating study: `hsvcs study heating` ---------------------------
+
+HEATING_ROW_STEP = 0.1
+"""Row spacing [s] of the heating study's trajectories: the flutter margin is evaluated at
+every row (0.1 s resolves the 0.5 Hz pitch of the manoeuvres with 20 rows a period)."""
+
+
+@dataclass(frozen=True)
+class HeatingScenario:
+    """A manoeuvre flown with computed heating beside its prescribed T_ref ramp.
+
+    ``rows()`` samples it every ``row_step`` [s]: the trajectory that ``hsvcs margin``
+    (prescribed T_ref: ``t_ref_k``) and ``hsvcs margin --heating aerodynamic`` (Mach,
+    altitude, ``alpha_rad``) read."""
+
+    name: str
+    title: str
+    manoeuvre: Manoeuvre
+    row_step: float = HEATING_ROW_STEP
+
+    def at(self, t: np.ndarray | float) -> dict[str, np.ndarray]:
+        """time_s, mach, altitude_m, t_ref_k (the prescribed ramp), alpha_rad at t [s]."""
+        m = self.manoeuvre
+        t = np.asarray(t, dtype=float)
+        s = m.inputs(t)
+        frac = np.clip(t / m.duration, 0.0, 1.0)
+        return {
+            "time_s": t,
+            "mach": np.asarray(s["mach"], dtype=float),
+            "altitude_m": m.altitude_start + (m.altitude_end - m.altitude_start) * frac,
+            "t_ref_k": np.asarray(s["delta_T"], dtype=float),
+            "alpha_rad": np.asarray(s["alpha"], dtype=float),
+        }
+
+    def rows(self) -> dict[str, np.ndarray]:
+        n = max(1, int(round(self.manoeuvre.duration / self.row_step)))
+        return self.at(np.linspace(0.0, self.manoeuvre.duration, n + 1))
+
+
+def heating_scenarios(row_step: float = HEATING_ROW_STEP) -> tuple[HeatingScenario, ...]:
+    """The study's scenarios: thesis Fig. 15 (:func:`hsvcs.manoeuvre.thesis_fig15`) and
+    the SSP example's vehicle ascent (:func:`hsvcs.manoeuvre.ascent`, what
+    VehicleTrajectory.fmu plays; ``examples/trajectory_ascent.csv`` is its Mach, altitude
+    and T_ref every 2 s without the pitch)."""
+    from .manoeuvre import ascent, thesis_fig15
+
+    return (
+        HeatingScenario(
+            "fig15", "Fig. 15 scenario (Mach 12, 85,000 ft, 20 s)", thesis_fig15(), row_step
+        ),
+        HeatingScenario(
+            "ascent",
+            "SSP vehicle ascent (Mach 8 -> 12, 22 km -> 85,000 ft, 20 s)",
+            ascent(),
+            row_step,
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class Onset:
+    """First loss of stability along a trajectory: ``time_s`` [s] (None: none within it),
+    ``kind`` (flutter, divergence, buckled, or none) and the first unstable ``row``."""
+
+    time_s: float | None
+    kind: str
+    row: int | None
+
+    def describe(self) -> str:
+        if self.time_s is None:
+            return "none within the trajectory"
+        return f"{self.kind} from {self.time_s:.2f} s"
+
+
+def first_unstable(time_s: np.ndarray, margin: np.ndarray, kind: Sequence[str]) -> Onset:
+    """The first row with margin < 0 (flutter or divergence below the flight Mach, or
+    buckled: margin -1), as ``hsvcs margin`` / ``hsvcs heating`` report it."""
+    bad = np.flatnonzero(np.asarray(margin) < 0.0)
+    if not bad.size:
+        return Onset(None, "none", None)
+    j = int(bad[0])
+    return Onset(float(time_s[j]), kind[j], j)
+
+
+def prescribed_onset(model: ReducedModel, scenario: HeatingScenario, margin) -> Onset:
+    """Time [s] at which the prescribed ramp first makes the plate unstable at the flight
+    point: the first row with margin < 0 (``margin``: :class:`hsvcs.boundary.TrajectoryMargin`
+    on ``scenario.rows()``), refined between it and the row before by brentq on
+    ``M_flutter(T_ref(t), h(t)) / M(t) - 1`` (to 1e-4 s)."""
+    from .boundary import flutter_margin
+
+    first = first_unstable(margin.time_s, margin.margin, margin.kind)
+    if first.row is None or first.row == 0:
+        return first
+
+    def g(t: float) -> float:
+        s = scenario.at(t)
+        pt = flutter_point(
+            model, float(s["t_ref_k"]), float(s["altitude_m"]), mach_max=margin.mach_max
+        )
+        return min(flutter_margin(pt.kind, pt.mach, float(s["mach"])), 1e3)  # +inf: stable
+
+    j = first.row
+    tc = float(brentq(g, float(margin.time_s[j - 1]), float(margin.time_s[j]), xtol=1e-4))
+    return Onset(tc, first.kind, j)
+
+
+@dataclass(frozen=True)
+class HeatingCase:
+    """One plate along one scenario: the computed field's history (``computed``,
+    :class:`hsvcs.coupling.HeatingHistory`) and the prescribed ramp's margin
+    (``prescribed``, :class:`hsvcs.boundary.TrajectoryMargin`) on the same rows."""
+
+    scenario: HeatingScenario
+    plate: str
+    rows: dict[str, np.ndarray]
+    coupling: Any
+    computed: Any
+    prescribed: Any
+    computed_onset: Onset
+    prescribed_onset: Onset
+
+    @property
+    def t0(self) -> float:
+        return float(self.coupling.thermal.initial_temperature)
+
+    def prescribed_temperatures(self) -> dict[str, float]:
+        """Wall temperatures [K] of the prescribed profile T_0 + T_ref tau(eta) at the
+        largest T_ref of the ramp: max, leading edge, chord mean, and T_ref itself."""
+        h = self.coupling.model.config.heating
+        eta = np.linspace(0.0, 1.0, 2001)
+        t_ref = float(np.max(self.rows["t_ref_k"]))
+        tau = h.tau_of_eta(eta)
+        x, w = np.polynomial.legendre.leggauss(8)  # exact for the polynomial profiles
+        mean = 0.5 * float(w @ h.tau_of_eta(0.5 * (x + 1.0)))
+        return {
+            "t_wall_max_k": self.t0 + t_ref * float(tau.max()),
+            "t_leading_edge_k": self.t0 + t_ref * float(tau[0]),
+            "t_wall_mean_k": self.t0 + t_ref * mean,
+            "t_ref_k": t_ref,
+        }
+
+    def computed_temperatures(self) -> dict[str, float]:
+        """The computed field's largest max wall, leading-edge and chord-mean temperatures
+        [K] and t_ref_equivalent [K] over the trajectory."""
+        o = self.computed.outputs
+        return {
+            "t_wall_max_k": float(np.max(o["t_wall_max_k"])),
+            "t_leading_edge_k": float(np.max(o["t_leading_edge_k"])),
+            "t_wall_mean_k": float(np.max(o["t_wall_mean_k"])),
+            "t_ref_k": float(np.max(o["t_ref_equivalent_k"])),
+        }
+
+
+def heating_case(
+    scenario: HeatingScenario,
+    plate: str,
+    n_modes: int | None = None,
+    n_cells: int | None = None,
+    max_substep: float | None = None,
+) -> HeatingCase:
+    """Run one plate along one scenario with computed heating (:func:`hsvcs.coupling.
+    heating_history`, as ``hsvcs heating``) and with the prescribed ramp
+    (:func:`hsvcs.boundary.trajectory_margin`, as ``hsvcs margin``), on ``scenario.rows()``;
+    ``n_cells`` and ``max_substep`` default to the CLI's."""
+    from .boundary import MACH_MAX, trajectory_margin
+    from .coupling import ThermalCoupling, heating_history
+    from .heating import DEFAULT_CELLS, MAX_SUBSTEP
+
+    model = load_model(plate, n_modes=n_modes)
+    rows = scenario.rows()
+    coupling = ThermalCoupling.of(model, n_cells=DEFAULT_CELLS if n_cells is None else n_cells)
+    computed = heating_history(
+        coupling,
+        rows["time_s"],
+        rows["mach"],
+        rows["altitude_m"],
+        rows["alpha_rad"],
+        max_substep=MAX_SUBSTEP if max_substep is None else max_substep,
+        mach_max=MACH_MAX,
+    )
+    prescribed = trajectory_margin(
+        model, rows["time_s"], rows["mach"], rows["altitude_m"], rows["t_ref_k"], MACH_MAX
+    )
+    return HeatingCase(
+        scenario,
+        plate,
+        rows,
+        coupling,
+        computed,
+        prescribed,
+        first_unstable(computed.time_s, computed.margin, computed.kind),
+        prescribed_onset(model, scenario, prescribed),
+    )
+
+
+TRAJECTORY_COLUMNS = ("time_s", "mach", "altitude_m", "t_ref_k", "alpha_rad")
+"""Columns of the study's ``heating_trajectory_<scenario>.csv`` (``hsvcs margin`` input)."""
+
+
+def write_trajectory(scenario: HeatingScenario, path: Path) -> Path:
+    """The scenario's rows as a trajectory CSV, values written to round-trip exactly."""
+    rows = scenario.rows()
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(TRAJECTORY_COLUMNS)
+        for i in range(rows["time_s"].size):
+            w.writerow([repr(float(rows[c][i])) for c in TRAJECTORY_COLUMNS])
+    return path
+
+
+CASE_COLUMNS = (
+    "time_s",
+    "mach",
+    "altitude_m",
+    "alpha_rad",
+    "t_ref_prescribed_k",
+    "kind_prescribed",
+    "flutter_mach_prescribed",
+    "margin_prescribed",
+    "t_wall_max_k",
+    "t_wall_mean_k",
+    "t_leading_edge_k",
+    "t_ref_equivalent_k",
+    "buckled",
+    "kind_computed",
+    "flutter_mach_computed",
+    "margin_computed",
+)
+"""Columns of ``heating_<scenario>_<plate>.csv``: the flight, the prescribed case (its
+T_ref, stability kind, flutter Mach: 0 buckled, NaN stable; margin M_f / M - 1) and the
+computed field (temperatures [K], buckled 0/1, kind, flutter Mach, margin)."""
+
+
+def write_case(case: HeatingCase, path: Path) -> Path:
+    r, p, c = case.rows, case.prescribed, case.computed
+    o = c.outputs
+    rows = [
+        [
+            r["time_s"][i],
+            r["mach"][i],
+            r["altitude_m"][i],
+            r["alpha_rad"][i],
+            r["t_ref_k"][i],
+            p.kind[i],
+            p.mach_flutter[i],
+            p.margin[i],
+            o["t_wall_max_k"][i],
+            o["t_wall_mean_k"][i],
+            o["t_leading_edge_k"][i],
+            o["t_ref_equivalent_k"][i],
+            int(c.buckled[i]),
+            c.kind[i],
+            c.flutter_mach[i],
+            c.margin[i],
+        ]
+        for i in range(r["time_s"].size)
+    ]
+    return _write_csv(path, CASE_COLUMNS, rows)
+
+
+SUMMARY_COLUMNS = (
+    "scenario",
+    "plate",
+    "heating",
+    "t_wall_max_k",
+    "t_leading_edge_k",
+    "t_wall_mean_k",
+    "t_ref_k",
+    "flutter_mach_start",
+    "flutter_mach_end",
+    "min_margin",
+    "onset_time_s",
+    "onset_kind",
+)
+"""``heating_summary.csv``: per scenario, plate and heating (prescribed / computed) the
+largest temperatures reached [K] (prescribed: of T_0 + T_ref tau; t_ref_k: the ramp's top,
+computed: the largest t_ref_equivalent), the flutter Mach at the first and last row (0:
+buckled, NaN: stable), the smallest margin and the first loss of stability (time [s],
+empty when none within the trajectory; kind)."""
+
+
+def summary_rows(cases: Sequence[HeatingCase]) -> list[list]:
+    out: list[list] = []
+    for c in cases:
+        for heating, temps, mf, mg, onset in (
+            (
+                "prescribed",
+                c.prescribed_temperatures(),
+                c.prescribed.mach_flutter,
+                c.prescribed.margin,
+                c.prescribed_onset,
+            ),
+            (
+                "computed",
+                c.computed_temperatures(),
+                c.computed.flutter_mach,
+                c.computed.margin,
+                c.computed_onset,
+            ),
+        ):
+            out.append(
+                [
+                    c.scenario.name,
+                    c.plate,
+                    heating,
+                    temps["t_wall_max_k"],
+                    temps["t_leading_edge_k"],
+                    temps["t_wall_mean_k"],
+                    temps["t_ref_k"],
+                    float(mf[0]),
+                    float(mf[-1]),
+                    float(np.min(mg)),
+                    "" if onset.time_s is None else onset.time_s,
+                    onset.kind,
+                ]
+            )
+    return out
+
+
+def heating_study_figure(scenario: HeatingScenario, cases: Sequence[HeatingCase]):
+    """Three panels: temperature rise against time (computed leading edge, chord mean and
+    t_ref_equivalent; the prescribed T_ref), flutter margin against time (both cases, the
+    onsets marked), and the rise along the chord at the end (computed field and the
+    prescribed T_ref tau(eta))."""
+    from .plots import new_figure
+
+    fig = new_figure((15.0, 4.6))
+    ax1, ax2, ax3 = fig.subplots(1, 3)
+    colors = ("C0", "C1", "C2", "C3")
+    eta = np.linspace(0.0, 1.0, 201)
+    for k, c in enumerate(cases):
+        col = colors[k % len(colors)]
+        lab = THESIS_GEOMETRIES[c.plate][0] if c.plate in THESIS_GEOMETRIES else c.plate
+        h, o, t0 = c.computed, c.computed.outputs, c.t0
+        ax1.plot(h.time_s, o["t_leading_edge_k"] - t0, color=col, label=f"{lab}: leading edge")
+        ax1.plot(h.time_s, o["t_wall_mean_k"] - t0, color=col, ls="--", label=f"{lab}: chord mean")
+        ax1.plot(
+            h.time_s, o["t_ref_equivalent_k"], color=col, ls=":", label=f"{lab}: t_ref_equivalent"
+        )
+        for margin, ls, onset, name in (
+            (c.prescribed.margin, "--", c.prescribed_onset, "prescribed"),
+            (h.margin, "-", c.computed_onset, "computed"),
+        ):
+            ax2.plot(h.time_s, np.clip(margin, -1.0, 5.0), color=col, ls=ls, label=f"{lab}, {name}")
+            if onset.time_s is not None:
+                ax2.axvline(onset.time_s, color=col, ls=":", lw=1.0)
+        ax3.plot(
+            eta,
+            c.coupling.thermal.at_eta(h.fields[-1], eta) - t0,
+            color=col,
+            label=f"{lab}: computed",
+        )
+    c0 = cases[0]
+    ax1.plot(c0.rows["time_s"], c0.rows["t_ref_k"], "k-", lw=2, label="prescribed T_ref")
+    tau = c0.coupling.model.config.heating.tau_of_eta(eta)
+    ax3.plot(eta, c0.rows["t_ref_k"][-1] * tau, "k-", lw=2, label="prescribed T_ref tau(eta)")
+    ax2.axhline(0.0, color="k", lw=0.8)
+    ax1.set(xlabel="time [s]", ylabel="temperature rise above T_0 [K]")
+    ax2.set(xlabel="time [s]", ylabel="flutter margin M_f / M - 1 [-] (clipped to [-1, 5])")
+    ax3.set(xlabel="chord fraction eta [-]", ylabel=f"rise at t = {c0.rows['time_s'][-1]:g} s [K]")
+    for ax in (ax1, ax2, ax3):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(
+        f"{scenario.title}: computed aerodynamic heating vs the prescribed T_ref ramp "
+        f"(T_0 = {c0.t0:g} K; margin < 0: unstable)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _margin_cell(margin: np.ndarray, time_s: np.ndarray) -> str:
+    i = int(np.argmin(margin))
+    return f"{margin[i]:.3g} at {time_s[i]:g} s"
+
+
+def _onset_cell(o: Onset) -> str:
+    return "none within the trajectory" if o.time_s is None else f"{o.time_s:.2f} s ({o.kind})"
+
+
+def _heating_report(
+    out: Path, cases: Sequence[HeatingCase], files: Sequence[Path], n_modes
+) -> Path:
+    from .heating import DEFAULT_CELLS, MAX_SUBSTEP
+
+    c0 = cases[0]
+    cfg = c0.coupling.model.config
+    th = cfg.thermal
+    lines = [
+        "# Computed-heating study (hsvcs)",
+        "",
+        "Thesis Fig. 15 scenario and the SSP vehicle ascent flown with the temperature "
+        "computed from the flight (docs/model.md §13) beside the prescribed T_ref ramp. "
+        "Command: `hsvcs study heating --out DIR`.",
+        "",
+        "## Assumptions",
+        "",
+        f"- Trajectory rows every {c0.scenario.row_step:g} s (the manoeuvre's Mach, altitude "
+        "and pitch alpha, linear in time between rows); files `heating_trajectory_*.csv`, "
+        "which `hsvcs margin CONFIG FILE --heating aerodynamic` (computed) and `hsvcs margin "
+        "CONFIG FILE` (prescribed, column t_ref_k) read.",
+        f"- Computed field: {DEFAULT_CELLS} chordwise cells, ROS2 steps of at most "
+        f"{MAX_SUBSTEP:g} s (the CLI defaults); c = {th.specific_heat:g} J/(kg K), k = "
+        f"{th.conductivity:g} W/(m K), eps = {th.emissivity:g}, T_0 = "
+        f"{th.initial_wall_temperature:g} K (also stress free), transition Re "
+        f"{th.transition_reynolds:g}.",
+        f"- Prescribed: dT = T_ref tau(eta), {cfg.heating.describe()}, T_ref ramping "
+        "linearly as the manoeuvre says.",
+        f"- Flutter: p-method at every row, n_modes = {c0.coupling.model.n}"
+        f"{'' if n_modes is None else ' (set)'}; margin = M_f / M - 1 (-1 buckled). "
+        "Computed case: the first row with margin < 0 (the row resolution); prescribed: "
+        "that row refined by brentq in time (1e-4 s).",
+        "- Temperature-independent properties and no material limits: the computed "
+        "temperatures are far beyond an aluminium structure.",
+        "",
+        "## Results",
+        "",
+    ]
+    for scen in dict.fromkeys(c.scenario.name for c in cases):
+        sc = [c for c in cases if c.scenario.name == scen]
+        lines += [f"### {sc[0].scenario.title}", ""]
+        rows = []
+        for c in sc:
+            lab = THESIS_GEOMETRIES[c.plate][0] if c.plate in THESIS_GEOMETRIES else c.plate
+            for heating, temps, onset, mf, mg in (
+                (
+                    "prescribed",
+                    c.prescribed_temperatures(),
+                    c.prescribed_onset,
+                    c.prescribed.mach_flutter,
+                    c.prescribed.margin,
+                ),
+                (
+                    "computed",
+                    c.computed_temperatures(),
+                    c.computed_onset,
+                    c.computed.flutter_mach,
+                    c.computed.margin,
+                ),
+            ):
+                rows.append(
+                    [
+                        f"{c.plate} ({lab})",
+                        heating,
+                        temps["t_wall_max_k"],
+                        temps["t_leading_edge_k"],
+                        temps["t_wall_mean_k"],
+                        temps["t_ref_k"],
+                        float(mf[0]),
+                        float(mf[-1]),
+                        _margin_cell(mg, c.rows["time_s"]),
+                        _onset_cell(onset),
+                    ]
+                )
+        lines += _md_table(
+            [
+                "plate",
+                "heating",
+                "max wall [K]",
+                "leading edge [K]",
+                "chord mean [K]",
+                "T_ref / t_ref_equivalent [K]",
+                "M_f first row",
+                "M_f last row",
+                "smallest margin",
+                "first unstable",
+            ],
+            rows,
+        )
+        lines += [
+            "",
+            "Temperatures: the largest over the trajectory (prescribed: of T_0 + T_ref tau at "
+            "the ramp's top). M_f 0: buckled; nan: stable up to the search's top.",
+            "",
+        ]
+    lines += [
+        "The computed field is hot in front and cool behind, mostly a uniform rise plus a "
+        "chordwise gradient, which the free plate takes up with little stress; the prescribed "
+        "profile is self-equilibrated edge heating. So the computed field, though far hotter "
+        "(its t_ref_equivalent several times the prescribed T_ref), lowers the flutter Mach "
+        "much less (docs/model.md §13).",
+        "",
+        "## Files",
+        "",
+        *(f"- `{p.name}`" for p in files),
+        "",
+        *(f"![{p.stem}]({p.name})" for p in files if p.suffix == ".png"),
+        "",
+    ]
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+@dataclass
+class HeatingStudy:
+    """What ``run_heating_study`` computed and wrote."""
+
+    out: Path
+    cases: list[HeatingCase]
+    files: list[Path]
+    report: Path
+
+    def case(self, scenario: str, plate: str) -> HeatingCase:
+        return next(c for c in self.cases if c.scenario.name == scenario and c.plate == plate)
+
+
+HEATING_PLATES = ("square", "taper_075_sweep_5")
+"""The plates of the thesis' Fig. 15 (:data:`hsvcs.fig15.PLATES`)."""
+
+
+def run_heating_study(
+    out: str | Path,
+    scenarios: Sequence[HeatingScenario] | None = None,
+    plates: Sequence[str] = HEATING_PLATES,
+    n_modes: int | None = None,
+    progress: bool = True,
+    n_cells: int | None = None,
+    max_substep: float | None = None,
+) -> HeatingStudy:
+    """``hsvcs study heating``: every plate along every scenario (default
+    :func:`heating_scenarios`) with computed and prescribed heating; writes per scenario
+    ``heating_trajectory_<s>.csv``, ``heating_<s>_<plate>.csv`` and ``heating_<s>.png``, then
+    ``heating_summary.csv`` and ``report.md`` into ``out``."""
+    from .plots import save
+    from .progress import progress_bar
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    scens = tuple(heating_scenarios() if scenarios is None else scenarios)
+    jobs = [(s, p) for s in scens for p in plates]
+    bar = progress_bar(jobs, desc="heating study", unit="case", disable=not progress)
+    cases: list[HeatingCase] = []
+    files: list[Path] = []
+    with warnings.catch_warnings():
+        # the cold flutter points lie beyond M tau_w = 1 (as in the thesis study)
+        warnings.simplefilter("ignore", PistonTheoryWarning)
+        for s, p in bar:
+            bar.set_postfix_str(f"{s.name} {p}")
+            cases.append(heating_case(s, p, n_modes, n_cells, max_substep))
+    for s in scens:
+        sc = [c for c in cases if c.scenario is s]
+        files.append(write_trajectory(s, out / f"heating_trajectory_{s.name}.csv"))
+        files += [write_case(c, out / f"heating_{s.name}_{c.plate}.csv") for c in sc]
+        files.append(save(heating_study_figure(s, sc), out / f"heating_{s.name}.png"))
+    files.append(_write_csv(out / "heating_summary.csv", SUMMARY_COLUMNS, summary_rows(cases)))
+    return HeatingStudy(out, cases, files, _heating_report(out, cases, files, n_modes))
