@@ -124,7 +124,8 @@ class Thermal:
     - ``conductivity`` k [W/(m K)]: 23.9, the chordwise conductivity of the smeared
       section, 121 W/(m K) x 550 / 2780 (the metal fraction conducts, the voids do not);
     - ``emissivity`` eps [-]: 0.8, a high-emittance coated hot structure (as in the
-      coupled panel studies of Culler & McNamara, AIAA J. 48(8), 2010);
+      coupled panel studies of Culler & McNamara, AIAA J. 48(8), 2010); bare aluminium
+      is 0.1-0.3, anodised 0.83-0.86, so it assumes such a coating (docs/model.md §13);
     - ``initial_wall_temperature`` [K]: 293.15, the standard reference temperature
       of ISO 1 (20 degC), taken as the stress-free assembly temperature;
     - ``transition_reynolds`` [-]: 5e5, the classical critical flat-plate Reynolds
