@@ -96,3 +96,62 @@ def test_surface_responds_to_the_coupled_inputs(cosim):
     assert np.abs(d["surface.tip_displacement"]).max() > 0
     # stable at the start of the ascent (Mach 8, cold): positive stability margin
     assert np.all(d["surface.stability_margin"] > 0)
+
+
+def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, root):
+    """build_ssp.py --heating aerodynamic binds the surface's String parameter in the SSD;
+    libcosim applies it: the surface's wall temperatures are the computed field of its
+    inputs (equal to SlaveCore stepping the inputs the surface received), not the
+    prescribed T_0 + 1.35 delta_T of the vehicle's delta_T."""
+    from hsvcs.fmu import SlaveCore, Status
+    from hsvcs.manoeuvre import SIGNALS
+
+    ex = root / "examples" / "ssp"
+    subprocess.run(
+        [
+            sys.executable,
+            str(ex / "build_ssp.py"),
+            "--out",
+            str(tmp_path),
+            "--heating",
+            "aerodynamic",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ex / "run_ssp.py"),
+            "--ssp",
+            str(tmp_path / "ascent.ssp"),
+            "--stop",
+            str(STOP),
+            "--step",
+            str(STEP),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    with (tmp_path / "ascent_cosim.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    d = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
+    core = SlaveCore(lambda msg, status: None, n_exposed=15)
+    core.set_param("heating", "aerodynamic")
+    assert core.initialize() == Status.OK
+    t_max = []
+    for k in range(d["time"].size):
+        for s in SIGNALS:
+            core.set_input(s, float(d[f"surface.{s}"][k]))
+        assert core.step(k * STEP, STEP) != Status.ERROR
+        t_max.append(core.thermal_outputs()[0])
+    np.testing.assert_allclose(d["surface.T_wall_max"], t_max, rtol=1e-12)
+    assert d["surface.T_wall_max"][-1] > 293.15 + 10.0  # the leading edge heats
+    prescribed = 293.15 + 1.35 * d["surface.delta_T"]
+    assert np.abs(d["surface.T_wall_max"] - prescribed).max() > 10.0

@@ -1,11 +1,13 @@
 """Build the vehicle-level co-simulation: VehicleTrajectory.fmu -> HSVControlSurface.fmu
 as an SSP 1.0 package (System Structure and Parameterization).
 
-    python examples/ssp/build_ssp.py [--out out/ssp]
+    python examples/ssp/build_ssp.py [--out out/ssp] [--heating aerodynamic]
 
 Writes OUT/VehicleTrajectory.fmu, OUT/HSVControlSurface.fmu and OUT/ascent.ssp
 (SystemStructure.ssd + resources/*.fmu). The nine vehicle outputs drive the
-nine control-surface inputs of the same names.
+nine control-surface inputs of the same names. ``--heating aerodynamic`` binds the
+surface's ``heating`` parameter (an inline SSP parameter set): the surface then
+computes its temperature from the flight and ignores the vehicle's delta_T.
 """
 
 from __future__ import annotations
@@ -23,14 +25,33 @@ DEFAULT_OUT = Path("out") / "ssp"
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SURFACE_OUTPUTS = ("tip_displacement", "lift", "pivot_moment", "stability_margin")
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SURFACE_OUTPUTS = (
+    "tip_displacement",
+    "lift",
+    "pivot_moment",
+    "stability_margin",
+    "T_wall_max",
+    "T_leading_edge",
+    "delta_T_equivalent",
+)
+HEATING = ("prescribed", "aerodynamic")
 
 
-def system_structure(step_size: float = 1e-3, stop_time: float = 20.0) -> bytes:
-    """SystemStructure.ssd: two components and nine connections."""
+def system_structure(
+    step_size: float = 1e-3, stop_time: float = 20.0, heating: str = "prescribed"
+) -> bytes:
+    """SystemStructure.ssd: two components and nine connections (and, for
+    ``heating = 'aerodynamic'``, the surface's parameter binding)."""
     root = Element(
         "ssd:SystemStructureDescription",
-        {"xmlns:ssd": SSD, "xmlns:ssc": SSC, "version": "1.0", "name": "HypersonicVehicleAscent"},
+        {
+            "xmlns:ssd": SSD,
+            "xmlns:ssc": SSC,
+            "xmlns:ssv": SSV,
+            "version": "1.0",
+            "name": "HypersonicVehicleAscent",
+        },
     )
     system = SubElement(root, "ssd:System", name="AscentWithControlSurface")
     elements = SubElement(system, "ssd:Elements")
@@ -53,6 +74,16 @@ def system_structure(step_size: float = 1e-3, stop_time: float = 20.0) -> bytes:
         for cname, kind in conns:
             c = SubElement(connectors, "ssd:Connector", name=cname, kind=kind)
             SubElement(c, "ssc:Real")
+        if name == "surface" and heating != "prescribed":
+            binding = SubElement(SubElement(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding")
+            pset = SubElement(
+                SubElement(binding, "ssd:ParameterValues"),
+                "ssv:ParameterSet",
+                version="1.0",
+                name="surface_heating",
+            )
+            par = SubElement(SubElement(pset, "ssv:Parameters"), "ssv:Parameter", name="heating")
+            SubElement(par, "ssv:String", value=heating)
     connections = SubElement(system, "ssd:Connections")
     for s in SIGNALS:
         SubElement(
@@ -68,7 +99,7 @@ def system_structure(step_size: float = 1e-3, stop_time: float = 20.0) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root)
 
 
-def build(out: str | Path = DEFAULT_OUT) -> Path:
+def build(out: str | Path = DEFAULT_OUT, heating: str = "prescribed") -> Path:
     """Build both FMUs and the SSP package; returns the .ssp path."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -76,7 +107,7 @@ def build(out: str | Path = DEFAULT_OUT) -> Path:
     surface = build_surface_fmu(out / "HSVControlSurface.fmu")
     ssp = out / "ascent.ssp"
     with zipfile.ZipFile(ssp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", system_structure())
+        z.writestr("SystemStructure.ssd", system_structure(heating=heating))
         z.write(vehicle, "resources/VehicleTrajectory.fmu")
         z.write(surface, "resources/HSVControlSurface.fmu")
     return ssp
@@ -89,7 +120,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})"
     )
-    print(f"wrote {build(ap.parse_args(argv).out)}")
+    ap.add_argument(
+        "--heating",
+        choices=HEATING,
+        default="prescribed",
+        help="the surface's heating parameter (default prescribed: the vehicle's delta_T)",
+    )
+    args = ap.parse_args(argv)
+    print(f"wrote {build(args.out, args.heating)}")
     return 0
 
 

@@ -29,7 +29,15 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
-SURFACE_OUTPUTS = ("tip_displacement", "lift", "pivot_moment", "stability_margin")
+SURFACE_OUTPUTS = (
+    "tip_displacement",
+    "lift",
+    "pivot_moment",
+    "stability_margin",
+    "T_wall_max",
+    "T_leading_edge",
+    "delta_T_equivalent",
+)
 NS = 1_000_000_000  # libcosim time unit: nanoseconds
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 
