@@ -343,6 +343,66 @@ def test_stability_margin_and_buckled(native, models):
         )
 
 
+# ------------------------------------------------ wall temperatures (heating)
+
+WALL = ["T_wall_max", "T_wall_mean", "T_leading_edge", "delta_T_equivalent"]
+T_0 = 293.15  # K, [thermal] initial_wall_temperature (default)
+
+
+def _wall_closed_form(dT: float) -> list[float]:
+    """The shipped 'edge' profile tau = 1.35 (2 eta - 1)^2: largest 1.35 (the edges),
+    smallest 0 (mid-chord), mean 1.35 / 3 = 0.45, leading edge 1.35."""
+    return [T_0 + dT * (1.35 if dT >= 0 else 0.0), T_0 + 0.45 * dT, T_0 + 1.35 * dT, dT]
+
+
+@pytest.mark.parametrize("config", CONFIGS)
+def test_wall_temperatures_are_the_closed_forms_of_the_edge_profile(native, pyfmu, models, config):
+    cfg = models[config].config
+    assert (cfg.heating.profile, cfg.heating.amplitude) == ("edge", 1.35)
+    assert cfg.thermal.initial_wall_temperature == T_0
+    nat = Inst(native, params={"config": config})
+    py = Inst(pyfmu, params={"config": config})
+    # the explicit defaults are accepted and change nothing (thermal_step: no effect)
+    nat2 = Inst(native, params={"config": config, "heating": "prescribed", "thermal_step": 0.5})
+    assert nat.init_status == py.init_status == nat2.init_status == OK
+    for dT in (0.0, 100.0, -40.0, 183.7, -1e-3):
+        for i in (nat, py, nat2):
+            i.set(delta_T=dT)
+        got = nat.get(WALL)
+        assert got == pytest.approx(_wall_closed_form(dT), rel=1e-14, abs=1e-12), (dT, got)
+        assert nat2.get(WALL) == got
+        assert got == pytest.approx(py.get(WALL), rel=1e-15, abs=0.0)  # the pythonfmu FMU
+        assert nat.step() == nat2.step() == OK  # (states do not enter them)
+        assert nat.get(WALL) == got
+
+
+def test_wall_temperatures_hold_their_last_valid_values_on_bad_inputs(native):
+    nat = Inst(native, inputs={"delta_T": 50.0})
+    good = nat.get(WALL)
+    nat.set(delta_T=float("nan"))
+    assert nat.get(WALL) == good
+    assert nat.step() == ERROR
+    nat.set(delta_T=-20.0)
+    assert nat.get(WALL) == pytest.approx(_wall_closed_form(-20.0), rel=1e-14)
+
+
+@pytest.mark.parametrize("dT", [40.0, -40.0, 0.0])
+def test_wall_temperature_directional_derivatives(native, dT):
+    """d/d delta_T is the profile number (T_wall_max: 1.35 at delta_T >= 0, the
+    side its value uses, 0 below); nothing else enters them."""
+    inst = Inst(native, inputs={"delta_T": dT, "mach": 9.0}, me=True)
+    inst.fmu.enterContinuousTimeMode()
+    vr = native["vr"]
+    vu = [vr[k].valueReference for k in WALL]
+    d_dT = inst.fmu.getDirectionalDerivative(vu, [vr["delta_T"].valueReference], [2.0])
+    assert d_dT == pytest.approx([2 * (1.35 if dT >= 0 else 0.0), 0.9, 2.7, 2.0], rel=1e-14)
+    others = [n for n in SIGNALS if n != "delta_T"] + ["x[1]", "x[2]"]
+    for k in others:
+        assert (
+            list(inst.fmu.getDirectionalDerivative(vu, [vr[k].valueReference], [1.0])) == [0.0] * 4
+        ), k
+
+
 # ---------------------------------------------------- Model Exchange
 
 
@@ -544,6 +604,15 @@ def test_invalid_start_values_are_an_initialization_error(native, pyfmu, inputs)
         {"temperature_profile": "hot"},
         {"temperature_profile": "it's"},
         {"taper": 0.0, "piston_order": 0},
+        {"heating": "hot"},
+        {"heating": " it's "},
+        {"heating": ""},
+        {"thermal_step": 0.0},
+        {"thermal_step": 1.5},
+        {"thermal_step": float("nan")},
+        {"heating": "hot", "thermal_step": 2.0},
+        {"thermal_step": 2.0, "piston_order": 0},
+        {"thermal_step": -1.0, "temperature_profile": "hot"},
     ],
     ids=lambda d: ",".join(f"{k}={v!r}" for k, v in d.items()),
 )
@@ -559,10 +628,16 @@ def test_parameter_errors_same_text_as_the_pythonfmu_fmu(native, pyfmu, params):
 
 def test_messages_are_generated_from_the_python_runtime(monkeypatch):
     """A change of wording in the pythonfmu runtime changes the native formats."""
-    from hsvcs import fmu_monitor, limits
+    from hsvcs import fmu, fmu_monitor, limits
     from hsvcs.native import spec
 
     before = spec.messages()
+    with pytest.raises(ValueError) as e:
+        fmu.check_parameters({"heating": "X"}, {"heating"})
+    assert before["heating"] == spec.Message(str(e.value).replace("'X'", "%s"), (("heating", "q"),))
+    monkeypatch.setitem(fmu.STRING_VALUES, "heating", ("prescribed", "aerodynamic", "sun"))
+    assert spec.messages()["heating"].fmt.endswith("allowed 'prescribed' or 'aerodynamic' or 'sun'")
+    monkeypatch.undo()
     assert before["warn_mach_alpha"].args == (
         ("mach", "r"),
         ("alpha", "r"),
@@ -607,6 +682,32 @@ def test_fixed_and_bad_parameters_are_errors(native, params, fragment):
     if "differs" in fragment or "no_such" in fragment:
         assert "--config" in errs[0]
     assert nat.step() == ERROR
+
+
+HEATING_NATIVE = (
+    "parameter 'heating' = {!r} is not supported by the native FMU: "
+    "HSVControlSurfaceNative.fmu supports only heating = 'prescribed' (the profile scaled "
+    "by the input delta_T); HSVControlSurface.fmu (pythonfmu) computes aerodynamic heating. "
+    "Call fmi2Reset and set valid parameters (docs/fmu.md)."
+)
+
+
+@pytest.mark.parametrize("value", ["aerodynamic", " aerodynamic\n"])
+@pytest.mark.parametrize("config", ["square", "taper_075"])
+def test_aerodynamic_heating_is_an_initialization_error(native, value, config):
+    nat = Inst(native, params={"config": config, "heating": value}, logging_on=False)
+    assert nat.init_status == ERROR
+    errs = [m for s, m in nat.messages if s == ERROR]
+    assert errs == [HEATING_NATIVE.format(value)], errs
+    assert nat.step() == ERROR
+    # fmi2Reset, then 'prescribed' (the check strips, as check_parameters does)
+    nat.fmu.reset()
+    nat.fmu.setupExperiment(startTime=0.0)
+    nat.fmu.enterInitializationMode()
+    nat.set(config=config, heating=" prescribed ")
+    assert nat.fmu.exitInitializationMode() == OK
+    assert nat.step() == OK
+    assert nat.fmu.getString([native["vr"]["heating"].valueReference]) == [b" prescribed "]
 
 
 def test_baked_values_and_piston_order_are_accepted(native, models):

@@ -10,7 +10,9 @@ The FMU's C code has three parts, all written by this module into the FMU's
 - the generated tables: ``model_config.h`` (value references, sizes, stepper
   settings, message formats and their arguments, GUID), ``model_data.c`` (per
   configuration the modal operators of :class:`hsvcs.system.ReducedModel`, the fixed
-  parameter values, the buckling temperature; the input and parameter ranges),
+  parameter values, the buckling temperature, the profile numbers of the wall
+  temperatures (:class:`hsvcs.fmu_heating.ProfileTemperatures`); the input and
+  parameter ranges),
   ``linalg_pade.h``
   (Pade coefficients computed exactly with fractions).
 
@@ -45,6 +47,9 @@ MODEL_FILES = ("hsvcs_model.h", "hsvcs_model.c", "linalg.h", "linalg.c")
 #: compiled source files, in the order listed in modelDescription.xml
 SOURCE_FILES = ("fmi2_layer.c", "hsvcs_model.c", "linalg.c", "model_data.c")
 NU = 5  # rigid inputs alpha, alpha_dot, alpha_ddot, h_dot, h_ddot
+#: the Real parameters (RPAR_* tables, hsvcs_model.c's rpar): the four baked ones, then
+#: thermal_step (range-checked only)
+REAL_PARAMETERS = ("taper", "sweep", "plate_thickness", "pivot", "thermal_step")
 
 
 @dataclass(frozen=True)
@@ -209,6 +214,10 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
         range(vr["taper"], vr["taper"] + 4)
     )
     assert vr["piston_order"] == vr["n_modes"] + 1
+    # the wall temperatures: consecutive, in ProfileTemperatures.outputs' order
+    tw = [vr[k] for k in S.THERMAL_OUTPUT_NAMES]
+    assert tw == list(range(tw[0], tw[0] + 4)), tw
+    assert S.HEATING_MODES[0] == S.HEATING_NATIVE, S.HEATING_MODES
     d = {
         "MODEL_GUID": _cstr(guid),
         "NMAX": lay.nmax,
@@ -236,6 +245,11 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
         "VR_NMODES": vr["n_modes"],
         "VR_ORDER": vr["piston_order"],
         "VR_PROFILE": vr["temperature_profile"],
+        "VR_TWALL": vr[S.THERMAL_OUTPUT_NAMES[0]],
+        "VR_HEATING": vr["heating"],
+        "VR_TSTEP": vr["thermal_step"],
+        "NTWALL": len(S.THERMAL_OUTPUT_NAMES),
+        "NRPAR": len(REAL_PARAMETERS),
         "VR_X1": lay.vr_x1,
         "VR_DX1": lay.vr_dx1,
         "MACH_MIN_VALUE": _f(S.MACH_MIN),
@@ -251,6 +265,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
             "GRID_T_CHECK_FRACTION": _f(g["t_check_fraction"]),
             "NWARN": len(S.WARNING_KINDS),
             "NPROFILES": len(S.PROFILES),
+            "NHEATING": len(S.HEATING_MODES),
         }
     )
     kinds = [k.upper() for k in S.WARNING_KINDS]
@@ -315,6 +330,7 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
         ]
         tb = m.buckling_t_ref
         d = cfg.discretization
+        pt = S.ProfileTemperatures.of(cfg)
         entries.append(
             "    {"
             + ", ".join(
@@ -333,6 +349,8 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
                     str(n),
                     str(int(d.n_modes if d.n_modes is not None else 0)),
                     _cstr(str(cfg.heating.profile)),
+                    *(_f(v) for v in (pt.t0, pt.tau_max, pt.tau_min, pt.tau_mean)),
+                    _f(pt.tau_leading_edge),
                     *(
                         pre + k
                         for k in ("K", "KT1", "damping", "stiffness", "forcing", "inertial", "tip")
@@ -361,7 +379,7 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
         _list("char *const", "IN_MSG_OUTSIDE", [fmt(m[0]) for m in imsg]),
         _list("char *const", "IN_MSG_NOT_FINITE", [fmt(m[1]) for m in imsg]),
     ]
-    rp = [by[k] for k in ("taper", "sweep", "plate_thickness", "pivot")]
+    rp = [by[k] for k in REAL_PARAMETERS]
     rr = [_range(s) for s in rp]
     out += [
         _list("char *const", "RPAR_NAME", [_cstr(s.name) for s in rp]),
@@ -386,6 +404,8 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
         f"const char *const CONFIG_START = {_cstr(str(by['config'].start))};",
         f"const char *const PROFILE_START = {_cstr(str(by['temperature_profile'].start))};",
         _list("char *const", "PROFILE_ALLOWED", [_cstr(p) for p in S.PROFILES]),
+        f"const char *const HEATING_START = {_cstr(str(by['heating'].start))};",
+        _list("char *const", "HEATING_ALLOWED", [_cstr(p) for p in S.HEATING_MODES]),
     ]
     return "\n".join(out) + "\n"
 

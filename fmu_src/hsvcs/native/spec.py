@@ -5,9 +5,10 @@ Imported: ``variable_specs`` / ``VarSpec`` (names, units, ranges, causalities,
 dependencies, start values), ``enrich_model_description`` (UnitDefinitions,
 TypeDefinitions, attributes, ModelStructure), ``DEFAULT_EXPERIMENT``,
 ``PARAMETER_NAMES``, the validity thresholds, the allowed temperature
-profiles, the warning kinds and the T-grid settings of the stepper
-(:func:`grid_settings`). Nothing else in :mod:`hsvcs.native` imports the
-pythonfmu runtime.
+profiles and heating modes, the wall-temperature outputs and their profile
+numbers (:class:`hsvcs.fmu_heating.ProfileTemperatures`), the warning kinds and
+the T-grid settings of the stepper (:func:`grid_settings`). Nothing else in
+:mod:`hsvcs.native` imports the pythonfmu runtime.
 
 Messages (:func:`messages`) are not copied: they are *generated* from the very
 Python objects that write the pythonfmu FMU's messages, by running them on
@@ -22,14 +23,16 @@ symbolic values that print as markers:
 - step errors, initialization errors, invalid start values, the overflow and
   the "more modes than exposed" warning: :class:`hsvcs.fmu.SlaveCore` driven
   through its public methods with a logger that records;
-- parameter errors: :func:`hsvcs.fmu.check_parameters`.
+- parameter errors: :func:`hsvcs.fmu.check_parameters` (ranges directly; the
+  String parameters ``temperature_profile`` and ``heating`` through SlaveCore).
 
 Each marker becomes a printf conversion (``!r`` -> ``%s`` of a Python repr
 computed in C by ``fmu_repr``, ``:g`` -> ``%g``, ``:.6g`` -> ``%.6g``), and the
 arguments are kept in order with the format, so a change of wording (or of the
 order of the values) in the Python runtime changes the native FMU's messages
 at the next build. The few messages only the native FMU has (parameters fixed
-at build time, embedded configurations, FMI misuse) are written here.
+at build time, embedded configurations, heating = 'aerodynamic', FMI misuse)
+are written here.
 """
 
 from __future__ import annotations
@@ -38,9 +41,12 @@ import math
 import re
 from dataclasses import dataclass
 
+from ..fmu_heating import ProfileTemperatures
 from ..fmu_variables import (
     DEFAULT_EXPERIMENT,
+    HEATING_MODES,
     PARAMETER_NAMES,
+    THERMAL_OUTPUT_NAMES,
     VarSpec,
     enrich_model_description,
     variable_specs,
@@ -53,6 +59,10 @@ __all__ = [
     "MACH_MIN",
     "MACH_THICKNESS_MAX",
     "PARAMETER_NAMES",
+    "HEATING_MODES",
+    "HEATING_NATIVE",
+    "THERMAL_OUTPUT_NAMES",
+    "ProfileTemperatures",
     "VarSpec",
     "enrich_model_description",
     "variable_specs",
@@ -76,9 +86,17 @@ FIXED_PARAMETERS: tuple[str, ...] = (
     "n_modes",
     "temperature_profile",
 )
-#: parameters that the native FMU applies at run time
-RUNTIME_PARAMETERS: tuple[str, ...] = ("config", "piston_order")
+#: parameters that the native FMU applies at run time. ``heating`` and
+#: ``thermal_step`` are options of the FMU, not of the model (hsvcs.fmu.FMU_OPTIONS):
+#: nothing of them is baked. Both are checked as check_parameters checks them; the
+#: native FMU implements heating = HEATING_NATIVE only (another allowed value is an
+#: initialization error), and thermal_step has no effect there.
+RUNTIME_PARAMETERS: tuple[str, ...] = ("config", "piston_order", "heating", "thermal_step")
 assert set(FIXED_PARAMETERS) | set(RUNTIME_PARAMETERS) == set(PARAMETER_NAMES)
+assert not set(FIXED_PARAMETERS) & set(RUNTIME_PARAMETERS)
+#: the one heating mode of the native FMU: the profile scaled by the input delta_T
+HEATING_NATIVE = "prescribed"
+assert HEATING_NATIVE in HEATING_MODES
 
 from ..fmu import PROFILES  # noqa: E402  (allowed temperature_profile values)
 from ..fmu_monitor import WARNING_KINDS  # noqa: E402
@@ -372,6 +390,14 @@ def _core_messages() -> dict[str, Message]:
         "not initialized",
     )
 
+    # a bad heating (check_parameters' STRING_VALUES message, as for the profile)
+    bad_h = SlaveCore(lambda m, s: log.append((m, s)))
+    bad_h.set_param("heating", _SymStr("heating"))
+    assert bad_h.initialize() == Status.ERROR
+    err_h = bad_h.init_error
+    assert err_h and _mark("heating", "q") in err_h, err_h
+    out["heating"] = _expect(_to_c(err_h), ("heating",), "heating")
+
     # invalid start values (two of them: the separator), the modes warning
     start = SlaveCore(lambda m, s: log.append((m, s)), n_exposed=3)
     start.set_input("mach", 0.5)
@@ -460,6 +486,13 @@ def messages() -> dict[str, Message]:
         "write a configuration TOML with it and rebuild: python build_fmu.py --native "
         "--config FILE",
         (("name", "s"), ("v", "s"), ("baked", "s"), ("config", "q")),
+    )
+    out["heating_native"] = Message(
+        "parameter 'heating' = %s is not supported by the native FMU: "
+        f"HSVControlSurfaceNative.fmu supports only heating = {HEATING_NATIVE!r} (the "
+        "profile scaled by the input delta_T); HSVControlSurface.fmu (pythonfmu) "
+        "computes aerodynamic heating",
+        (("heating", "q"),),
     )
     out["bad_config"] = Message(
         "parameter 'config' = %s is not one of the configurations embedded in this "

@@ -30,7 +30,12 @@
  * Every cached value (systems, T grid spacing, grid nodes, step matrices,
  * stability margin) lives in the instance's cache area under the full key it
  * is a function of, so results depend only on (FMU state, inputs, h).
- * Outputs y = C x + D u with the current inputs. */
+ * Outputs y = C x + D u with the current inputs.
+ *
+ * Heating: only heating = 'prescribed' (the baked profile scaled by the input
+ * delta_T); the wall temperatures are T_0 + delta_T times the profile numbers
+ * baked per configuration (hsvcs.fmu_heating.ProfileTemperatures). heating =
+ * 'aerodynamic' is an initialization error; thermal_step has no effect. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -51,15 +56,17 @@
 #define TAYLOR_TOL 5.551115123125783e-17   /* 2^-54: tail bound / |sum| */
 #define DBL_BIG 1.7976931348623157e308
 
-enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE };
+enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE, P_HEATING,
+       P_TSTEP };
 
 /* the FMU state besides the time: plain data, copied byte-wise */
 typedef struct {
     double inp[NIN];
     char config[256];
-    double rpar[4];
+    double rpar[NRPAR];         /* taper, sweep, plate_thickness, pivot, thermal_step */
     int ipar[2];
     char profile[64];
+    char heating[64];
     unsigned set_mask;          /* bit P_*: parameter set by the host */
     int cfg;                    /* selected configuration, -1 before initialization */
     int n, order;
@@ -69,6 +76,7 @@ typedef struct {
     double held[3];             /* (mach, q_inf, a_inf) held over the last step */
     int warned[NWARN];          /* active warning episodes (W_*) */
     int y_ok; double y[NY + NMAX];  /* held outputs: tip, Q[1..N], lift, moment, q_modal */
+    double yt[NTWALL];          /* held T_wall_max, T_wall_mean, T_leading_edge, delta_T_equivalent */
     int out_error_logged;
 } Model;
 
@@ -127,9 +135,10 @@ void model_reset(Instance *I) {
     memset(m, 0, sizeof *m);
     for (i = 0; i < NIN; i++) m->inp[i] = IN_START[i];
     snprintf(m->config, sizeof m->config, "%s", CONFIG_START);
-    for (i = 0; i < 4; i++) m->rpar[i] = RPAR_START[i];
+    for (i = 0; i < NRPAR; i++) m->rpar[i] = RPAR_START[i];
     for (i = 0; i < 2; i++) m->ipar[i] = IPAR_START[i];
     snprintf(m->profile, sizeof m->profile, "%s", PROFILE_START);
+    snprintf(m->heating, sizeof m->heating, "%s", HEATING_START);
     m->cfg = -1;
 }
 
@@ -368,22 +377,27 @@ static const char *strip(const char *s, char *buf, size_t len) {
 
 /* the checks of hsvcs.fmu.check_parameters (ranges, in PARAMETER_NAMES order),
  * then the configuration, then the values fixed at build time; "" if fine */
+/* the range check of Real parameter i (set bit: bit); 1 and the message if it fails */
+static int real_param_error(const Model *m, int i, unsigned bit, char *err, size_t len) {
+    const double v = m->rpar[i];
+    char r1[40];
+    if (!(m->set_mask & (1u << bit))) return 0;
+    if (!is_finite(v)) { snprintf(err, len, RPAR_MSG_NOT_FINITE[i], fmu_repr(v, r1)); return 1; }
+    if (RPAR_MSG_OUTSIDE[i] && outside(v, RPAR_HAS_LO[i], RPAR_HAS_HI[i], RPAR_LO_OPEN[i], RPAR_HI_OPEN[i],
+                                       RPAR_LO[i], RPAR_HI[i])) {
+        snprintf(err, len, RPAR_MSG_OUTSIDE[i], fmu_repr(v, r1));
+        return 1;
+    }
+    return 0;
+}
+
 static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len) {
-    char name[256], r1[40], r2[40], q1[300], q2[300], pv[64];
+    char name[256], r1[40], r2[40], q1[300], q2[300], pv[64], hv[64];
     int i, cfg = -1;
     const HsvConfig *c;
     err[0] = '\0';
     *cfg_out = -1;
-    for (i = 0; i < 4; i++) {
-        const double v = m->rpar[i];
-        if (!(m->set_mask & (1u << (P_TAPER + i)))) continue;
-        if (!is_finite(v)) { snprintf(err, len, RPAR_MSG_NOT_FINITE[i], fmu_repr(v, r1)); return; }
-        if (RPAR_MSG_OUTSIDE[i] && outside(v, RPAR_HAS_LO[i], RPAR_HAS_HI[i], RPAR_LO_OPEN[i], RPAR_HI_OPEN[i],
-                                           RPAR_LO[i], RPAR_HI[i])) {
-            snprintf(err, len, RPAR_MSG_OUTSIDE[i], fmu_repr(v, r1));
-            return;
-        }
-    }
+    for (i = 0; i < 4; i++) if (real_param_error(m, i, P_TAPER + i, err, len)) return;
     for (i = 0; i < 2; i++) {
         const int v = m->ipar[i];
         if (!(m->set_mask & (1u << (P_NMODES + i)))) continue;
@@ -394,6 +408,18 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
         int ok = 0;
         for (i = 0; i < NPROFILES; i++) ok |= strcmp(pv, PROFILE_ALLOWED[i]) == 0;
         if (!ok) { snprintf(err, len, MSG_PROFILE, fmu_str_repr(m->profile, q1, sizeof q1)); return; }
+    }
+    strip(m->heating, hv, sizeof hv);
+    if (m->set_mask & (1u << P_HEATING)) {
+        int ok = 0;
+        for (i = 0; i < NHEATING; i++) ok |= strcmp(hv, HEATING_ALLOWED[i]) == 0;
+        if (!ok) { snprintf(err, len, MSG_HEATING, fmu_str_repr(m->heating, q1, sizeof q1)); return; }
+    }
+    if (real_param_error(m, RPAR_TSTEP, P_TSTEP, err, len)) return;
+    /* allowed, but not implemented here (native only) */
+    if ((m->set_mask & (1u << P_HEATING)) && strcmp(hv, HEATING_ALLOWED[0]) != 0) {
+        snprintf(err, len, MSG_HEATING_NATIVE, fmu_str_repr(m->heating, q1, sizeof q1));
+        return;
     }
     strip(m->config, name, sizeof name);
     if (name[0] == '\0') cfg = CFG_DEFAULT;
@@ -482,6 +508,14 @@ static void evaluate_outputs(Instance *I) {
     m->y[1 + N_EXPOSED] = y[n + 1];
     m->y[2 + N_EXPOSED] = y[n + 2];
     for (i = 0; i < k; i++) m->y[3 + N_EXPOSED + i] = m->x[i];
+    {   /* ProfileTemperatures.outputs */
+        const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+        const double T = m->inp[IN_T];
+        m->yt[0] = c->t0 + T * (T >= 0.0 ? c->tau_max : c->tau_min);
+        m->yt[1] = c->t0 + T * c->tau_mean;
+        m->yt[2] = c->t0 + T * c->tau_leading_edge;
+        m->yt[3] = T;
+    }
     m->y_ok = 1;
 }
 
@@ -535,7 +569,13 @@ fmi2Status model_get_real(Instance *I, fmi2ValueReference vr, fmi2Real *v) {
         return fmi2OK;
     }
     if (vr == VR_MARGIN) { *v = stability_margin(I); return fmi2OK; }
+    if (vr >= VR_TWALL && vr < VR_TWALL + NTWALL) {
+        evaluate_outputs(I);
+        *v = m->yt[vr - VR_TWALL];
+        return fmi2OK;
+    }
     if (vr >= VR_TAPER && vr <= VR_PIVOT) { *v = m->rpar[vr - VR_TAPER]; return fmi2OK; }
+    if (vr == VR_TSTEP) { *v = m->rpar[RPAR_TSTEP]; return fmi2OK; }
     if (vr >= VR_X1 && vr < VR_X1 + NX) { *v = m->x[vr - VR_X1]; return fmi2OK; }
     if (vr >= VR_DX1 && vr < VR_DX1 + NX) {      /* quiet: 0 before initialization or on bad inputs */
         const int i = (int)(vr - VR_DX1), n2 = 2 * m->n;
@@ -560,6 +600,13 @@ fmi2Status model_set_real(Instance *I, fmi2ValueReference vr, fmi2Real v) {
         if (s != fmi2OK) return s;
         m->rpar[vr - VR_TAPER] = v;
         m->set_mask |= 1u << (P_TAPER + (vr - VR_TAPER));
+        return fmi2OK;
+    }
+    if (vr == VR_TSTEP) {
+        fmi2Status s = param_locked(I, RPAR_NAME[RPAR_TSTEP]);
+        if (s != fmi2OK) return s;
+        m->rpar[RPAR_TSTEP] = v;
+        m->set_mask |= 1u << P_TSTEP;
         return fmi2OK;
     }
     if (vr >= VR_X1 && vr < VR_X1 + NX) {
@@ -601,27 +648,33 @@ fmi2Status model_get_string(Instance *I, fmi2ValueReference vr, fmi2String *v) {
     Model *m = M_(I);
     if (vr == VR_CONFIG) { *v = m->config; return fmi2OK; }
     if (vr == VR_PROFILE) { *v = m->profile; return fmi2OK; }
+    if (vr == VR_HEATING) { *v = m->heating; return fmi2OK; }
     return bad_vr(I, "fmi2GetString", vr);
 }
 
 fmi2Status model_set_string(Instance *I, fmi2ValueReference vr, fmi2String v) {
     Model *m = M_(I);
     char *dst;
+    const char *name;
     size_t len;
+    unsigned bit;
     fmi2Status s;
-    if (vr != VR_CONFIG && vr != VR_PROFILE) return bad_vr(I, "fmi2SetString", vr);
-    s = param_locked(I, vr == VR_CONFIG ? "config" : "temperature_profile");
+    if (vr == VR_CONFIG) { dst = m->config; len = sizeof m->config; name = "config"; bit = P_CONFIG; }
+    else if (vr == VR_PROFILE) {
+        dst = m->profile; len = sizeof m->profile; name = "temperature_profile"; bit = P_PROFILE;
+    } else if (vr == VR_HEATING) {
+        dst = m->heating; len = sizeof m->heating; name = "heating"; bit = P_HEATING;
+    } else return bad_vr(I, "fmi2SetString", vr);
+    s = param_locked(I, name);
     if (s != fmi2OK) return s;
-    dst = vr == VR_CONFIG ? m->config : m->profile;
-    len = vr == VR_CONFIG ? sizeof m->config : sizeof m->profile;
     if (!v) v = "";
     if (strlen(v) >= len) {
         fmu_log(I, fmi2Error, "logStatusError", "parameter '%s': the value is longer than %u characters",
-                vr == VR_CONFIG ? "config" : "temperature_profile", (unsigned)(len - 1));
+                name, (unsigned)(len - 1));
         return fmi2Error;
     }
     strcpy(dst, v);
-    m->set_mask |= 1u << (vr == VR_CONFIG ? P_CONFIG : P_PROFILE);
+    m->set_mask |= 1u << bit;
     return fmi2OK;
 }
 
@@ -1013,6 +1066,9 @@ fmi2Status model_nominals(Instance *I, double *x, size_t nx) {
  * inputs: exact A, B, C, D columns for the states and the rigid inputs, and
  * the analytic partials dA/dp x + dB/dp u, dC/dp x + dD/dp u for p = mach,
  * q_inf, a_inf, delta_T (the piston-theory coefficients differentiated).
+ * The wall temperatures are T_0 + delta_T tau_*: their derivative is the
+ * profile number times the delta_T seed (T_wall_max: tau_max for delta_T >= 0,
+ * tau_min below, the side its value uses; delta_T_equivalent: 1).
  * stability_margin and buckled are not differentiable unknowns here. */
 fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], size_t nu,
                              const fmi2ValueReference known[], size_t nk, const double dv_known[],
@@ -1086,11 +1142,16 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
         else if (u == VR_LIFT) dv_unknown[a] = dy[n + 1];
         else if (u == VR_MOMENT) dv_unknown[a] = dy[n + 2];
         else if (u >= VR_QM1 && u < VR_QM1 + N_EXPOSED) dv_unknown[a] = (int)(u - VR_QM1) < k ? vx[u - VR_QM1] : 0.0;
-        else {
+        else if (u >= VR_TWALL && u < VR_TWALL + NTWALL) {
+            const double T = m->inp[IN_T];
+            const double f[NTWALL] = {T >= 0.0 ? c->tau_max : c->tau_min, c->tau_mean, c->tau_leading_edge, 1.0};
+            dv_unknown[a] = f[u - VR_TWALL] * vp[3];
+        } else {
             fmu_log(I, fmi2Error, "logStatusError",
                     "fmi2GetDirectionalDerivative: value reference %u is not a differentiable unknown "
-                    "(der(x[k]), tip_displacement, Q[k], lift, pivot_moment, q_modal[k]; "
-                    "stability_margin is not provided)", (unsigned)u);
+                    "(der(x[k]), tip_displacement, Q[k], lift, pivot_moment, q_modal[k], T_wall_max, "
+                    "T_wall_mean, T_leading_edge, delta_T_equivalent; stability_margin is not provided)",
+                    (unsigned)u);
             return fmi2Error;
         }
     }

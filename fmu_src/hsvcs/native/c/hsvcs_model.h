@@ -19,6 +19,9 @@ typedef struct {
     double taper, sweep, plate_thickness, pivot;
     int n_modes, n_modes_config;
     const char *temperature_profile;
+    /* wall temperatures of heating = 'prescribed' (hsvcs.fmu_heating.ProfileTemperatures):
+     * T_0 [K] and tau's largest, smallest, mean and leading-edge values */
+    double t0, tau_max, tau_min, tau_mean, tau_leading_edge;
     const double *K, *KT1;      /* n x n [1/s^2], [1/(s^2 K)] */
     const double *damping;      /* 3 x (n+2) x n: powers p = 0, 1, 2 of the thickness slope */
     const double *stiffness;    /* 3 x (n+2) x n */
@@ -38,18 +41,23 @@ extern const double IN_LO[NIN], IN_HI[NIN];
 extern const char *const IN_MSG_OUTSIDE[NIN];     /* NULL: unbounded */
 extern const char *const IN_MSG_NOT_FINITE[NIN];
 
-/* Real parameters taper, sweep, plate_thickness, pivot (index 0..3) */
-extern const char *const RPAR_NAME[4];
-extern const double RPAR_START[4];
-extern const int RPAR_HAS_LO[4], RPAR_HAS_HI[4], RPAR_LO_OPEN[4], RPAR_HI_OPEN[4];
-extern const double RPAR_LO[4], RPAR_HI[4];
-extern const char *const RPAR_MSG_OUTSIDE[4];     /* NULL: unbounded */
-extern const char *const RPAR_MSG_NOT_FINITE[4];
+/* Real parameters taper, sweep, plate_thickness, pivot (index 0..3, baked),
+ * thermal_step (RPAR_TSTEP: range-checked, no effect with heating = 'prescribed') */
+#define RPAR_TSTEP 4
+extern const char *const RPAR_NAME[NRPAR];
+extern const double RPAR_START[NRPAR];
+extern const int RPAR_HAS_LO[NRPAR], RPAR_HAS_HI[NRPAR], RPAR_LO_OPEN[NRPAR], RPAR_HI_OPEN[NRPAR];
+extern const double RPAR_LO[NRPAR], RPAR_HI[NRPAR];
+extern const char *const RPAR_MSG_OUTSIDE[NRPAR];     /* NULL: unbounded */
+extern const char *const RPAR_MSG_NOT_FINITE[NRPAR];
 /* Integer parameters n_modes, piston_order (index 0, 1) */
 extern const char *const IPAR_NAME[2];
 extern const int IPAR_START[2], IPAR_LO[2], IPAR_HI[2];
 extern const char *const IPAR_MSG_OUTSIDE[2];
 extern const char *const CONFIG_START, *const PROFILE_START;
 extern const char *const PROFILE_ALLOWED[NPROFILES];
+/* heating: HEATING_ALLOWED[0] ('prescribed') is the one the native FMU implements */
+extern const char *const HEATING_START;
+extern const char *const HEATING_ALLOWED[NHEATING];
 
 #endif
