@@ -134,3 +134,25 @@ def test_double_wedge_faces():
     # nose up beyond theta: the upper front face expands
     uf, *_ = face_states(mach, 1e5, a, 2 * theta, tau)
     assert uf.mach > mach and uf.pressure < inf.pressure
+
+
+@pytest.mark.parametrize("mach", [1.05, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 30.0])
+def test_weak_shock_angle_is_the_root_to_rounding(mach):
+    # the weak root satisfies the theta-beta-M relation, written independently as
+    # tan(delta) = 2 cot(beta) (M^2 sin^2 beta - 1) / (M^2 (gamma + cos 2 beta) + 2),
+    # from a tiny deflection to close to detachment
+    dmax = max_deflection(mach)
+    for frac in (1e-6, 1e-3, 0.1, 0.5, 0.9, 0.999):
+        delta = frac * dmax
+        beta = oblique_shock(mach, delta)[0]
+        assert math.asin(1 / mach) < beta < math.pi / 2
+        m2 = (mach * math.sin(beta)) ** 2
+        tan_delta = 2 / math.tan(beta) * (m2 - 1) / (mach**2 * (G + math.cos(2 * beta)) + 2)
+        assert math.atan(tan_delta) == pytest.approx(delta, rel=1e-12 if frac < 0.99 else 1e-9)
+
+
+def test_inverse_prandtl_meyer_is_the_root_to_rounding():
+    nu_max = 0.5 * math.pi * (math.sqrt((G + 1) / (G - 1)) - 1)
+    for nu in np.r_[1e-9, 1e-6, 1e-3, np.linspace(0.01, 0.95, 30) * nu_max]:
+        mach = inverse_prandtl_meyer(nu)
+        assert prandtl_meyer(mach) == pytest.approx(nu, rel=1e-13)

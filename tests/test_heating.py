@@ -14,11 +14,13 @@ import scipy.integrate
 import scipy.optimize
 import scipy.sparse
 
+from hsvcs import heating
 from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from hsvcs.config import ConfigError, SurfaceConfig, from_mapping
 from hsvcs.edgeflow import FACES, GasState, face_states
 from hsvcs.heating import (
     SIGMA,
+    HeatingCondition,
     PlateThermal,
     eckert_heat_flux,
     recovery_temperature,
@@ -227,3 +229,41 @@ def test_radiative_cooling_without_flow_against_closed_form():
     exact = scipy.optimize.brentq(lambda x: F(x) - target, a + 1e-6, 1200.0, xtol=1e-12)
     assert np.ptp(T) < 1e-9 and exact < 1100.0
     assert T[0] == pytest.approx(exact, rel=1e-6)
+
+
+@pytest.mark.parametrize("n_cells", [2, 3, 7, 400, 401])
+@pytest.mark.parametrize("transition_reynolds", [1e3, 5e5, 2e6, 1e12])
+def test_flat_flux_terms_are_the_faces_fluxes(n_cells, transition_reynolds):
+    # condition() builds the flat (face, regime, cell) terms on the half-chord rows of
+    # the faces; they are those of the faces' weights, and their flux and analytic
+    # slope are the sum of the faces' own (per-regime) evaluations
+    th = _thermal(n_cells=n_cells, transition_reynolds=transition_reynolds)
+    wall = np.linspace(250.0, 2500.0, n_cells)
+    for alpha in (-0.05, 0.0, 0.02, math.atan(th.thickness_ratio)):
+        cond = th.condition(*FIG15, alpha)
+        rebuilt = HeatingCondition(cond.faces, cond.t_inf)
+        for a, b in zip(cond.terms, rebuilt.terms, strict=True):
+            assert np.array_equal(a, b)
+        per_face = sum(f.flux(wall, slope=True) for f in cond.faces)
+        assert cond.convective(wall, slope=True) == pytest.approx(per_face, rel=1e-13, abs=0)
+        assert cond.convective(wall) == pytest.approx(per_face[0], rel=1e-13, abs=0)
+
+
+def test_step_without_positive_definite_system_takes_the_banded_solve(monkeypatch):
+    # the stage matrix is factored by LAPACK dptsv; a matrix that is not positive
+    # definite (info > 0) goes to scipy's general banded solve, with the same result
+    th = _thermal(n_cells=40)
+    cond = th.condition(*FIG15, 0.02)
+    field = th.advance(th.initial_state(), 5.0, *FIG15, 0.02)
+    fast = th.step(field, 0.1, cond)
+    monkeypatch.setattr(heating, "dptsv", lambda d, e, b, **_: (d, e, b, 1))
+    assert th.step(field, 0.1, cond) == pytest.approx(fast, rel=1e-13, abs=0)
+
+
+def test_step_rejects_a_field_that_is_not_finite():
+    th = _thermal(n_cells=8)
+    cond = th.condition(*FIG15, 0.0)
+    field = th.initial_state()
+    field[3] = math.nan
+    with pytest.raises(ValueError, match="not finite"):
+        th.step(field, 0.1, cond)

@@ -109,6 +109,58 @@ def _deflection(mach: float, beta: float, gamma: float = GAMMA) -> float:
     )
 
 
+def _deflection_slope(mach: float, beta: float, gamma: float = GAMMA) -> tuple[float, float]:
+    """(theta, d theta / d beta) of :func:`_deflection` [rad, -]."""
+    m2 = mach * mach
+    s, c = math.sin(beta), math.cos(beta)
+    t, c2 = s / c, c * c - s * s
+    num = 2.0 * (m2 * s * s - 1.0)
+    g = m2 * (gamma + c2) + 2.0
+    den = t * g
+    dnum = 4.0 * m2 * s * c
+    dden = g / (c * c) - 4.0 * m2 * t * s * c
+    return math.atan2(num, den), (dnum * den - num * dden) / (num * num + den * den)
+
+
+def _weak_shock_angle(mach: float, deflection: float, lo: float, hi: float, gamma: float) -> float:
+    """The weak root beta [rad] in [lo, hi] = [mu, beta_max] of theta(beta) = deflection:
+    Newton's method on :func:`_deflection`, bracketed by [lo, hi], from the trigonometric
+    (closed-form) weak root of the cubic in tan(beta) that the theta-beta-M relation is,
+    which alone loses digits to cancellation at small deflections; brentq if Newton does
+    not converge."""
+    m2, t = mach * mach, math.tan(deflection)
+    a = 1.0 + 0.5 * (gamma - 1.0) * m2
+    lam2 = (m2 - 1.0) ** 2 - 3.0 * a * (1.0 + 0.5 * (gamma + 1.0) * m2) * t * t
+    beta = 0.5 * (lo + hi)
+    if lam2 > 0.0:
+        lam = math.sqrt(lam2)
+        chi = ((m2 - 1.0) ** 3 - 9.0 * a * (a + 0.25 * (gamma + 1.0) * m2 * m2) * t * t) / lam**3
+        chi = min(1.0, max(-1.0, chi))
+        tb = (m2 - 1.0 + 2.0 * lam * math.cos((4.0 * math.pi + math.acos(chi)) / 3.0)) / (
+            3.0 * a * t
+        )
+        if tb > 0.0:
+            beta = min(hi, max(lo, math.atan(tb)))
+    for _ in range(30):
+        theta, slope = _deflection_slope(mach, beta, gamma)
+        if theta < deflection:
+            lo = beta
+        else:
+            hi = beta
+        step = (theta - deflection) / slope if slope > 0.0 else math.inf
+        new = beta - step
+        if not lo <= new <= hi:  # outside the bracket: bisect
+            new = 0.5 * (lo + hi)
+        elif abs(step) <= 1e-12 * beta:  # quadratic convergence: new is at rounding level
+            return new
+        beta = new
+    return float(
+        scipy.optimize.brentq(
+            lambda b: _deflection(mach, b, gamma) - deflection, lo, hi, xtol=1e-15, rtol=1e-15
+        )
+    )
+
+
 def _beta_max(mach: float, gamma: float = GAMMA) -> float:
     """Shock angle [rad] of the maximum deflection (where d theta / d beta = 0)."""
     m2 = mach * mach
@@ -146,9 +198,7 @@ def oblique_shock(
             f"Mach {mach:.4g} exceeds the attached-shock maximum {math.degrees(dmax):.4g} deg "
             "(thickness_ratio and |alpha| too large for this Mach number)"
         )
-    beta = scipy.optimize.brentq(
-        lambda b: _deflection(mach, b, gamma) - deflection, mu, bmax, xtol=1e-15, rtol=1e-15
-    )
+    beta = _weak_shock_angle(mach, deflection, mu, bmax, gamma)
     mn2 = (mach * math.sin(beta)) ** 2
     p = 1.0 + 2.0 * gamma / (gamma + 1.0) * (mn2 - 1.0)
     rho = (gamma + 1.0) * mn2 / ((gamma - 1.0) * mn2 + 2.0)
@@ -174,12 +224,35 @@ def inverse_prandtl_meyer(nu: float, gamma: float = GAMMA) -> float:
         )
     if nu == 0.0:
         return 1.0
-    hi = 2.0
-    while prandtl_meyer(hi, gamma) < nu:
-        hi *= 2.0
+    # Newton's method on nu(M) - nu from I. M. Hall's rational approximation (Aeronaut.
+    # J. 79, 1975; 0.05 % for gamma = 1.4), bracketed by [1, hi]; brentq if it does not
+    # converge
+    y = (nu / nu_max) ** (2.0 / 3.0)
+    lo, hi = 1.0, math.inf
+    mach = (1.0 + y * (1.3604 + y * (0.0962 - 0.5127 * y))) / (1.0 - y * (0.6722 + 0.3278 * y))
+    if not mach > 1.0:
+        mach = 2.0
+    for _ in range(30):
+        b = math.sqrt(mach * mach - 1.0)
+        f = prandtl_meyer(mach, gamma) - nu
+        if f < 0.0:
+            lo = mach
+        else:
+            hi = mach
+        step = f * mach * (1.0 + 0.5 * (gamma - 1.0) * mach * mach) / b
+        new = mach - step
+        if not lo < new < hi:  # outside the bracket: bisect (double while unbounded)
+            new = 2.0 * lo if hi == math.inf else 0.5 * (lo + hi)
+        elif abs(step) <= 1e-12 * mach:  # quadratic convergence: new is at rounding level
+            return new
+        mach = new
+    if hi == math.inf:
+        hi = 2.0 * lo
+        while prandtl_meyer(hi, gamma) < nu:
+            hi *= 2.0
     return float(
         scipy.optimize.brentq(
-            lambda m: prandtl_meyer(m, gamma) - nu, 1.0, hi, xtol=1e-14, rtol=1e-15
+            lambda m: prandtl_meyer(m, gamma) - nu, lo, hi, xtol=1e-14, rtol=1e-15
         )
     )
 
