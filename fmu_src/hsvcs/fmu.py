@@ -495,7 +495,7 @@ class SlaveCore:
             x = L.stepper.step(
                 self._z, h, T, self._s, held, out=self._xbuf, held_t=held and T == self.held_t
             )
-            if not x.dot(x) < math.inf:  # NaN fails this test too
+            if not max(x.max(), -x.min()) < 1e154:  # NaN fails too; no overflow warning
                 L.monitor.restore(warned_before)  # a rejected step changes nothing
                 return self._reject(
                     t,
