@@ -256,3 +256,21 @@ def test_a_state_taken_in_initialization_mode_can_be_restored():
     assert b.initialize() == Status.OK
     a.set_state(saved)
     assert np.array_equal(a.x, np.zeros_like(a.x)) and a.time == 0.0
+
+
+def test_an_overflowing_response_is_rejected_and_the_state_kept():
+    """Past buckling the linearization diverges: once |x| would pass 1e154 the step is an
+    error naming the cause, the state stays at the last finite one (and numpy warns
+    nothing: warnings are errors in this suite)."""
+    core, log = core_for()
+    core.set_input("delta_T", 2.0 * core.loaded.model.buckling_t_ref)
+    core.set_input("alpha", 0.01)
+    status, k = Status.OK, 0
+    while status != Status.ERROR and k < 5000:
+        before = core.x.copy()
+        status = core.step(core.time, 0.05)
+        k += 1
+    assert status == Status.ERROR, k
+    assert "the modal state is overflowing" in log.take()[-1][1]
+    assert np.array_equal(core.x, before) and np.isfinite(before).all()
+    assert np.abs(before).max() > 1e100
