@@ -19,7 +19,7 @@ import scipy.linalg
 
 import hsvcs.system as system
 from hsvcs.coupling import ThermalCoupling, heating_history
-from hsvcs.fmu import SlaveCore, Status
+from hsvcs.fmu import MessageLog, SlaveCore, Status
 from hsvcs.fmu_variables import THERMAL_OUTPUT_NAMES
 from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.system import load_model
@@ -27,19 +27,7 @@ from hsvcs.system import load_model
 T0 = 293.15  # K, default initial_wall_temperature of the [thermal] section (docs/model.md §13)
 
 
-class FakeLog:
-    def __init__(self) -> None:
-        self.messages: list[tuple[Status, str]] = []
-
-    def __call__(self, msg: str, status: Status) -> None:
-        self.messages.append((status, msg))
-
-    def take(self) -> list[tuple[Status, str]]:
-        m, self.messages = self.messages, []
-        return m
-
-
-def core_for(log: FakeLog, **params) -> SlaveCore:
+def core_for(log: MessageLog, **params) -> SlaveCore:
     core = SlaveCore(log, n_exposed=15)
     for k, v in params.items():
         core.set_param(k, v)
@@ -74,7 +62,7 @@ def run(core: SlaveCore, man, t: np.ndarray, h: float, every: int = 1) -> dict[s
 def test_prescribed_wall_temperatures_are_the_profile(profile, tau_max, tau_mean, tau_le, delta_T):
     """tau = 1.35 (2 eta - 1)^2: max 1.35 at both edges, mean 1.35/3, min 0 at mid-chord
     (a cooling delta_T < 0 leaves mid-chord the warmest); uniform: 1.35 everywhere."""
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, temperature_profile=profile)
     assert core.initialize() == Status.OK
     core.set_input("delta_T", delta_T)
@@ -97,7 +85,7 @@ def test_field_matches_the_cli_history_along_the_ascent():
     man = ascent()
     h, T = 1e-3, 10.0
     t = h * np.arange(round(T / h))
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, heating="aerodynamic")
     assert core.initialize() == Status.OK
     fmu = run(core, man, t, h, every=50)
@@ -122,7 +110,7 @@ def test_structure_steps_with_the_field_stiffness():
     """A step in the aerodynamic mode is the exact held-input step of
     ReducedModel.state_space with KT of the field of the last update (t_ref = 1 K on
     ThermalCoupling.model_at): one scipy expm of the unbalanced augmented system."""
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, heating="aerodynamic", thermal_step=0.005)
     assert core.initialize() == Status.OK
     heat = core.loaded.heat
@@ -154,7 +142,7 @@ def test_field_buckling_matches_the_profile_buckling_temperature():
     """A computed field equal to the prescribed profile at T_ref buckles the plate from
     the prescribed buckling temperature on (ReducedModel.buckling_t_ref, an eigenvalue
     problem of K and KT1), up to the field's cell resolution; stability_margin too."""
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, heating="aerodynamic")
     assert core.initialize() == Status.OK
     heat, model = core.loaded.heat, core.loaded.model
@@ -167,7 +155,7 @@ def test_field_buckling_matches_the_profile_buckling_temperature():
         assert eq == pytest.approx(factor * tb, rel=1e-4)
     # the margin of the field = profile at 100 K is the prescribed mode's at 100 K
     heat.commit(T0 + 100.0 * tau, 0.0)
-    other = core_for(FakeLog())
+    other = core_for(MessageLog())
     assert other.initialize() == Status.OK
     other.set_input("delta_T", 100.0)
     assert core.stability_margin() == pytest.approx(other.stability_margin(), rel=1e-4)
@@ -177,7 +165,7 @@ def test_delta_T_is_ignored_with_a_warning():
     man = thesis_fig15()
     h = 1e-3
     t = h * np.arange(100)
-    a, b = FakeLog(), FakeLog()
+    a, b = MessageLog(), MessageLog()
     ca, cb = core_for(a, heating="aerodynamic"), core_for(b, heating="aerodynamic")
     assert ca.initialize() == Status.OK and cb.initialize() == Status.OK
     ra = run(ca, man, t, h)
@@ -195,7 +183,7 @@ def test_delta_T_is_ignored_with_a_warning():
 
 
 def test_detached_shock_rejects_the_step_and_keeps_the_state():
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, heating="aerodynamic")
     assert core.initialize() == Status.OK
     for i in range(20):
@@ -223,7 +211,7 @@ def test_detached_shock_rejects_the_step_and_keeps_the_state():
     ],
 )
 def test_bad_heating_parameters(params, fragment):
-    log = FakeLog()
+    log = MessageLog()
     core = core_for(log, **params)
     assert core.initialize() == Status.ERROR
     assert fragment in log.take()[0][1]
@@ -233,7 +221,7 @@ def test_state_with_the_field_continues_bit_for_bit():
     man = ascent()
     h = 1e-3
     t = h * np.arange(120)
-    log = FakeLog()
+    log = MessageLog()
     a = core_for(log, heating="aerodynamic", thermal_step=0.007)
     assert a.initialize() == Status.OK
     run(a, man, t[:55], h)  # mid-interval: 55 ms = 7 updates + 6 ms elapsed

@@ -18,25 +18,13 @@ import pytest
 import scipy.linalg
 
 import hsvcs.system as system
-from hsvcs.fmu import A_85KFT, Q_START, SlaveCore, Status
+from hsvcs.fmu import A_85KFT, Q_START, MessageLog, SlaveCore, Status
 from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.system import load_model
 
 
-class FakeLog:
-    def __init__(self) -> None:
-        self.messages: list[tuple[Status, str]] = []
-
-    def __call__(self, msg: str, status: Status) -> None:
-        self.messages.append((status, msg))
-
-    def take(self) -> list[tuple[Status, str]]:
-        m, self.messages = self.messages, []
-        return m
-
-
-def core_for(config: str | None = None) -> tuple[SlaveCore, FakeLog]:
-    log = FakeLog()
+def core_for(config: str | None = None) -> tuple[SlaveCore, MessageLog]:
+    log = MessageLog()
     core = SlaveCore(log, n_exposed=15)
     if config:
         core.set_param("config", config)  # a shipped configuration's name
@@ -213,7 +201,7 @@ def test_warnings_once_per_episode():
 
 
 def test_parameter_errors_name_the_parameter():
-    log = FakeLog()
+    log = MessageLog()
     core = SlaveCore(log, n_exposed=15)
     core.set_param("n_modes", 400)
     assert core.initialize() == Status.ERROR
@@ -244,7 +232,7 @@ def test_fixed_parameters_after_initialization_are_an_error_and_change_nothing()
 
 
 def test_a_state_taken_in_initialization_mode_can_be_restored():
-    log = FakeLog()
+    log = MessageLog()
     a = SlaveCore(log, n_exposed=15)
     a.set_param("config", "taper_075")
     saved = a.get_state()  # before fmi2ExitInitializationMode

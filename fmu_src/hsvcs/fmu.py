@@ -71,6 +71,22 @@ class Status(IntEnum):
 LogFn = Callable[[str, Status], None]
 
 
+class MessageLog:
+    """A :data:`LogFn` that keeps the messages as (status, text): :class:`SlaveCore`
+    without an FMI host (scripts, tests)."""
+
+    def __init__(self) -> None:
+        self.messages: list[tuple[Status, str]] = []
+
+    def __call__(self, msg: str, status: Status) -> None:
+        self.messages.append((status, msg))
+
+    def take(self) -> list[tuple[Status, str]]:
+        """The messages since the last call, oldest first."""
+        m, self.messages = self.messages, []
+        return m
+
+
 # -- build info, configuration and parameters --------------------------------------------
 
 
