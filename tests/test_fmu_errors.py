@@ -133,6 +133,32 @@ CASES: dict[str, dict] = {
         "warns": [f"buckling temperature {T_BUCKLING:.6g} K"],
     },
     "valid run": {"start": {"alpha": 0.01}, "warns": []},
+    "heating value": {
+        "start": {"heating": "computed"},
+        "raise": "fmi2ExitInitializationMode",
+        "says": [
+            "parameter 'heating' = 'computed' is not allowed: allowed 'prescribed' or 'aerodynamic'"
+        ],
+    },
+    "thermal_step 0": {
+        "start": {"thermal_step": 0.0},
+        "raise": "fmi2ExitInitializationMode",
+        "says": ["parameter 'thermal_step' = 0.0 is outside the allowed range (0, 1] s"],
+    },
+    "detached shock mid-run": {
+        "start": {"heating": "aerodynamic"},
+        "input": {"time": T_STEP, "mach": [12.0, 12.0, 2.0, 2.0], "alpha": [0.0, 0.0, 0.5, 0.5]},
+        "raise": "fmi2DoStep",
+        "says": [
+            "inputs 'mach' = 2.0, 'alpha' = 0.5 rad: the shock on the lower front face detaches",
+            "returns fmi2Error",
+        ],
+    },
+    "delta_T with aerodynamic heating": {
+        "start": {"heating": "aerodynamic", "delta_T": 50.0},
+        "warns": ["input 'delta_T' = 50.0 K is ignored: parameter 'heating' = 'aerodynamic'"],
+    },
+    "aerodynamic valid run": {"start": {"heating": "aerodynamic", "alpha": 0.01}, "warns": []},
 }
 
 
