@@ -109,7 +109,11 @@ class ThermalCoupling:
     def buckled(self, field: np.ndarray) -> bool:
         """True when K + KT(field) of the reduced model is not positive definite."""
         K = self.model.ops.K + self.stiffness(field)
-        return bool(np.linalg.eigvalsh(0.5 * (K + K.T)).min() < 0.0)
+        try:  # a Cholesky factor exists iff positive definite (5x cheaper than eigvalsh)
+            np.linalg.cholesky(0.5 * (K + K.T))
+        except np.linalg.LinAlgError:
+            return True
+        return False
 
     def model_at(self, field: np.ndarray) -> ReducedModel:
         """The reduced model whose KT1 is KT(field): at T_ref = 1 K it is the heated plate

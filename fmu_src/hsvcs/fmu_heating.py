@@ -117,6 +117,7 @@ class AerodynamicHeating:
         #: the state-space pieces of the KT_j: [A | B] gets sum_j c_j pieces[j]
         self.pieces = pieces
         self._detach: tuple[tuple[float, float], str | None] | None = None
+        self._condition: tuple[tuple[float, ...], Any] | None = None  # the last edge flow
         self.warned: dict[str, bool] = dict.fromkeys(HEATING_WARNINGS, False)
         self.reset()
 
@@ -175,7 +176,11 @@ class AerodynamicHeating:
         elapsed = self.elapsed + h
         if elapsed < self.interval * (1.0 - 1e-12):
             return None, elapsed
-        return self.coupling.thermal.advance(self.field, elapsed, mach, q_inf, a_inf, alpha), 0.0
+        key = (mach, q_inf, a_inf, alpha)
+        th = self.coupling.thermal
+        if self._condition is None or self._condition[0] != key:  # a pure function of key
+            self._condition = (key, th.condition(mach, q_inf, a_inf, alpha))
+        return th.advance_at(self.field, elapsed, self._condition[1]), 0.0
 
     # -- outputs --------------------------------------------------------------------
     def outputs(self) -> tuple[float, float, float, float]:

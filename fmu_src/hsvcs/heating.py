@@ -575,7 +575,17 @@ class PlateThermal:
         a_inf [m/s], alpha [rad]), in ceil(dt / max_substep) equal ROS2 steps."""
         if dt <= 0.0:
             return np.array(field, dtype=float)
-        cond = self.condition(mach, q_inf, a_inf, alpha)
+        return self.advance_at(field, dt, self.condition(mach, q_inf, a_inf, alpha), max_substep)
+
+    def advance_at(
+        self,
+        field: np.ndarray,
+        dt: float,
+        cond: HeatingCondition,
+        max_substep: float = MAX_SUBSTEP,
+    ) -> np.ndarray:
+        """:meth:`advance` at a condition of :meth:`condition` (which a caller holding the
+        flight condition can keep)."""
         n = max(1, math.ceil(dt / max_substep - 1e-12))
         out = np.array(field, dtype=float)
         for _ in range(n):
