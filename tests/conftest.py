@@ -1,4 +1,5 @@
-"""Shared fixtures: the checkout root, built surfaces (cached per session), the FMU.
+"""Shared fixtures: the checkout root, built surfaces (cached per session), the FMU,
+the SSP ascent in libcosim; and the freeing of FMU instances (tests/fmu_instance.py).
 
 Tests name the shipped configurations ("square", "taper_075", ...), so they run
 against the package data, not a path into the checkout. OPENBLAS_NUM_THREADS=1
@@ -14,15 +15,19 @@ import os
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import csv
 import subprocess
 import sys
+import zipfile
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
+import fmu_instance
 from hsvcs.config import SurfaceConfig, load_config
 from hsvcs.surface import SurfaceMatrices, build_surface
 
@@ -82,3 +87,66 @@ def fig15_result(fmu_path):
     from hsvcs import fig15
 
     return fig15.run(fmu=fmu_path)
+
+
+@pytest.fixture(autouse=True)
+def _free_fmu_instances():
+    """Free every FMU instance a test created (the FMU holds pointers to its callbacks)."""
+    yield
+    fmu_instance.free_live()
+
+
+def _ascent_cosim(
+    out: Path, *build_args: str, stop: float, step: float, surface: Path | None = None
+) -> dict[str, np.ndarray]:
+    out.mkdir(parents=True, exist_ok=True)
+    ex = _ROOT / "examples" / "ssp"
+    subprocess.run(
+        [sys.executable, str(ex / "build_ssp.py"), "--out", str(out), *build_args],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    ssp = out / "ascent.ssp"
+    if surface is not None:
+        ssp = out / "swapped.ssp"
+        with (
+            zipfile.ZipFile(out / "ascent.ssp") as zin,
+            zipfile.ZipFile(ssp, "w", zipfile.ZIP_DEFLATED) as zout,
+        ):
+            for item in zin.namelist():
+                if item == "resources/HSVControlSurface.fmu":
+                    zout.write(surface, item)
+                else:
+                    zout.writestr(item, zin.read(item))
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ex / "run_ssp.py"),
+            "--ssp",
+            str(ssp),
+            "--stop",
+            str(stop),
+            "--step",
+            str(step),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    with (out / "ascent_cosim.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    return {k: np.array([float(row[i]) for row in rows[1:]]) for i, k in enumerate(rows[0])}
+
+
+@pytest.fixture(scope="session")
+def ascent_cosim() -> Callable[..., dict[str, np.ndarray]]:
+    """``ascent_cosim(out, *build_args, stop=, step=, surface=None)``: the SSP ascent of
+    examples/ssp built into ``out`` (build_ssp.py with ``build_args``; with ``surface``,
+    that FMU in place of HSVControlSurface.fmu), run by libcosim (run_ssp.py) to ``stop``
+    in steps of ``step``, and its ascent_cosim.csv as {column: array}."""
+    return _ascent_cosim

@@ -1,7 +1,8 @@
 """FMI infrastructure of the HSVControlSurface FMU, exercised through fmpy.
 
 The FMU is built once per session by ``build_fmu.py`` in a subprocess (the
-``fmu_path`` fixture of conftest.py). Low-level calls use fmpy.fmi2.FMU2Slave.
+``fmu_path`` fixture of conftest.py). Low-level calls use fmpy.fmi2.FMU2Slave
+(``Inst``, tests/fmu_instance.py).
 """
 
 from __future__ import annotations
@@ -17,17 +18,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
 from fmpy.validation import validate_fmu
 
+import fmu_instance
+from fmu_instance import DISCARD, ERROR, FATAL, OK, WARNING
 from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from hsvcs.boundary import flutter_point
 from hsvcs.fmu import A_85KFT, Q_START
@@ -36,7 +32,6 @@ from hsvcs.system import load_model
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 RIGID = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot")
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 
 
 @pytest.fixture(scope="session")
@@ -58,97 +53,11 @@ def model():
     return load_model(None)
 
 
-_LIVE: list[Inst] = []
+class Inst(fmu_instance.Inst):
+    """A Co-Simulation instance that must initialize: exitInitializationMode's fmi2Error
+    raises FMICallException (as in fmpy)."""
 
-
-@pytest.fixture(autouse=True)
-def _free_instances():
-    """Free every instance a test created (the FMU holds pointers to its callbacks)."""
-    yield
-    while _LIVE:
-        _LIVE.pop().free()
-
-
-class Inst:
-    """One FMU instance with captured log messages (loggingOn = true)."""
-
-    def __init__(
-        self,
-        built: dict[str, Any],
-        name: str = "i1",
-        params: dict | None = None,
-        inputs: dict | None = None,
-        init: bool = True,
-    ) -> None:
-        self.b = built
-        self.vr = built["vr"]
-        self.messages: list[tuple[int, str]] = []
-        md = built["md"]
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=built["dir"],
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # no fmpy.logging.addLoggerProxy: it keeps ONE global Python logger for all
-        # instances (messages go to the last instance, a freed one crashes the process);
-        # the FMU's messages contain no printf conversions, so the plain callback is exact.
-        self._callbacks = cb  # the FMU keeps a pointer: keep alive
-        self.fmu.instantiate(callbacks=cb, loggingOn=True)
-        self._freed = False
-        _LIVE.append(self)
-        self.t = 0.0
-        if init:
-            self.initialize(params, inputs)
-
-    def _logger(self, env, instance, status, category, message):
-        self.messages.append((status, message.decode("utf-8", "replace")))
-
-    def initialize(self, params: dict | None = None, inputs: dict | None = None) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        self.set(**(params or {}))
-        self.set(**(inputs or {}))
-        self.fmu.exitInitializationMode()
-
-    def set(self, **values: Any) -> None:
-        for name, val in values.items():
-            v = self.vr[name]
-            setter = {
-                "Real": self.fmu.setReal,
-                "Integer": self.fmu.setInteger,
-                "Boolean": self.fmu.setBoolean,
-                "String": self.fmu.setString,
-            }[v.type]
-            setter([v.valueReference], [val])
-
-    def get(self, names: list[str]) -> list[float]:
-        return self.fmu.getReal([self.vr[n].valueReference for n in names])
-
-    def get_bool(self, name: str) -> bool:
-        return bool(self.fmu.getBoolean([self.vr[name].valueReference])[0])
-
-    def step(self, h: float = 1e-3) -> int:
-        try:
-            self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        except FMICallException as e:
-            return e.status
-        self.t += h
-        return OK
-
-    def free(self) -> None:
-        if not self._freed:
-            self._freed = True
-            self.fmu.terminate()
-            self.fmu.freeInstance()
-
-    def new_messages(self) -> list[tuple[int, str]]:
-        m, self.messages = self.messages, []
-        return m
+    raise_init_errors = True
 
 
 def real_outputs(built) -> list[str]:
@@ -298,7 +207,7 @@ def test_piston_theory_accuracy_warning(built, inputs, fragment):
     run(inst, 5)
     assert not inst.new_messages()
     inst.set(**inputs)
-    assert inst.step() == OK
+    assert inst.step() == WARNING
     msgs = inst.new_messages()
     assert [s for s, m in msgs] == [WARNING] and fragment in msgs[0][1], msgs
     assert "reported once until the condition clears" in msgs[0][1]
@@ -311,7 +220,7 @@ def test_piston_theory_accuracy_warning(built, inputs, fragment):
     run(inst, 5)  # back in range: steps go on
     assert not inst.new_messages()
     inst.set(**inputs)  # a new episode: warned again
-    assert inst.step() == OK
+    assert inst.step() == WARNING
     assert [s for s, m in inst.new_messages()] == [WARNING]
     inst.free()
 
@@ -539,7 +448,7 @@ BAD = [
     ),
     ({}, 0.0, ERROR, "communication step size h = 0.0 s is not allowed"),
     ({}, -1e-3, ERROR, "communication step size h = -0.001 s is not allowed"),
-    ({"mach": 1.5}, 1e-3, OK, "input 'mach' = 1.5 is below 2: piston theory is not valid"),
+    ({"mach": 1.5}, 1e-3, WARNING, "input 'mach' = 1.5 is below 2: piston theory is not valid"),
 ]
 
 
@@ -557,8 +466,7 @@ def test_bad_input(built, bad, h, status, fragment):
     msgs = inst.new_messages()
     assert st == status
     assert any(fragment in m for _, m in msgs), msgs
-    level = WARNING if status == OK else ERROR
-    assert any(s == level for s, _ in msgs), msgs
+    assert any(s == status for s, _ in msgs), msgs
     if status == ERROR:
         assert "returns fmi2Error, the state is kept" in " ".join(m for _, m in msgs)
         assert inst.get(["tip_displacement", "q_modal[1]"]) == [
@@ -591,7 +499,7 @@ def test_buckling_warning_and_flag(built, model):
     inst.new_messages()
     inst.set(delta_T=1.01 * tb)
     assert inst.get_bool("buckled")
-    assert inst.step() == OK
+    assert inst.step() == WARNING
     msgs = inst.new_messages()
     assert any(
         s == WARNING and "buckling temperature" in m and "'delta_T'" in m for s, m in msgs

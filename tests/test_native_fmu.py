@@ -20,19 +20,11 @@ from typing import Any
 import numpy as np
 import pytest
 import scipy.linalg
-from fmpy import calloc, extract, free, read_model_description, simulate_fmu
+from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Model,
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2True,
-)
 from fmpy.validation import validate_fmu
 
+from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs import manoeuvre as man
 from hsvcs.system import load_model
 
@@ -43,7 +35,6 @@ CONFIGS = sorted(p.stem for p in MODELS.glob("*.toml"))
 H = 1e-3
 WINDOW = 2.0  # s, per scenario and configuration
 SIGNALS = man.SIGNALS  # the nine inputs, FMU order
-OK, WARNING, DISCARD, ERROR = range(4)
 
 
 def _toolchain_or_fail() -> None:
@@ -90,87 +81,6 @@ def pyfmu(fmu_path, tmp_path_factory) -> dict[str, Any]:
 @pytest.fixture(scope="session")
 def models() -> dict[str, Any]:
     return {c: load_model(MODELS / f"{c}.toml") for c in CONFIGS}
-
-
-_LIVE: list[Inst] = []
-
-
-@pytest.fixture(autouse=True)
-def _free_instances():
-    yield
-    while _LIVE:
-        _LIVE.pop().free()
-
-
-class Inst:
-    """One Co-Simulation (or Model Exchange) instance with captured log messages."""
-
-    def __init__(
-        self,
-        b: dict[str, Any],
-        params: dict | None = None,
-        inputs: dict | None = None,
-        logging_on: bool = True,
-        me: bool = False,
-        name: str = "i",
-    ) -> None:
-        self.b, self.vr, self.messages = b, b["vr"], []
-        md = b["md"]
-        cls, ident = (FMU2Model, md.modelExchange) if me else (FMU2Slave, md.coSimulation)
-        self.fmu = cls(
-            guid=md.guid,
-            unzipDirectory=b["dir"],
-            modelIdentifier=ident.modelIdentifier,
-            instanceName=name,
-        )
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._cb = cb
-        self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
-        self._freed = False
-        _LIVE.append(self)
-        self.t = 0.0
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        self.set(**(params or {}))
-        self.set(**(inputs or {}))
-        try:
-            self.init_status = self.fmu.exitInitializationMode()
-        except FMICallException as e:
-            self.init_status = e.status
-
-    def _logger(self, env, instance, status, category, message):
-        self.messages.append((status, message.decode("utf-8", "replace")))
-
-    def set(self, **values: Any) -> None:
-        for name, val in values.items():
-            v = self.vr[name]
-            {
-                "Real": self.fmu.setReal,
-                "Integer": self.fmu.setInteger,
-                "Boolean": self.fmu.setBoolean,
-                "String": self.fmu.setString,
-            }[v.type]([v.valueReference], [val])
-
-    def get(self, names: list[str]) -> list[float]:
-        return self.fmu.getReal([self.vr[n].valueReference for n in names])
-
-    def step(self, h: float = H) -> int:
-        """fmi2DoStep(t, h): its status (fmpy's doStep hides fmi2Warning)."""
-        try:
-            status = self.fmu.fmi2DoStep(self.fmu.component, self.t, h, fmi2True)
-        except FMICallException as e:
-            return e.status
-        self.t += h
-        return status
-
-    def free(self) -> None:
-        if not self._freed:
-            self._freed = True
-            self.fmu.terminate()
-            self.fmu.freeInstance()
 
 
 def real_outputs(b: dict[str, Any]) -> list[str]:
@@ -338,9 +248,7 @@ def test_stability_margin_and_buckled(native, models):
         A = mdl.state_space(9.0, inst.get(["q_inf"])[0], inst.get(["a_inf"])[0], dT)[0]
         ref = -np.linalg.eigvals(A).real.max()
         assert inst.get(["stability_margin"])[0] == pytest.approx(ref, rel=1e-9, abs=1e-9)
-        assert bool(inst.fmu.getBoolean([native["vr"]["buckled"].valueReference])[0]) == (
-            dT >= mdl.buckling_t_ref
-        )
+        assert inst.get_bool("buckled") == (dT >= mdl.buckling_t_ref)
 
 
 # ------------------------------------------------ wall temperatures (heating)
@@ -950,56 +858,12 @@ def test_libcosim_runs_the_native_fmu(native, tmp_path):
     assert rel_peak_error(got, ref).max() < 1e-12
 
 
-def test_ssp_ascent_in_libcosim_with_the_native_surface(native, tmp_path):
+def test_ssp_ascent_in_libcosim_with_the_native_surface(native, tmp_path, ascent_cosim):
     """The SSP ascent (examples/ssp) with HSVControlSurfaceNative in place of the
     pythonfmu surface, run by libcosim: equal to the pythonfmu surface's run."""
     pytest.importorskip("libcosimpy")
-    import csv
-
-    ex = ROOT / "examples" / "ssp"
-    subprocess.run(
-        [sys.executable, str(ex / "build_ssp.py"), "--out", str(tmp_path)],
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    with (
-        zipfile.ZipFile(tmp_path / "ascent.ssp") as zin,
-        zipfile.ZipFile(tmp_path / "native.ssp", "w", zipfile.ZIP_DEFLATED) as zout,
-    ):
-        for item in zin.namelist():
-            if item == "resources/HSVControlSurface.fmu":
-                zout.write(native["fmu"], item)
-            else:
-                zout.writestr(item, zin.read(item))
-    res = {}
-    for name in ("ascent", "native"):
-        out = tmp_path / name
-        r = subprocess.run(
-            [
-                sys.executable,
-                str(ex / "run_ssp.py"),
-                "--ssp",
-                str(tmp_path / f"{name}.ssp"),
-                "--stop",
-                "0.3",
-                "--step",
-                str(H),
-                "--out",
-                str(out),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert r.returncode == 0, r.stderr[-3000:]
-        with (out / "ascent_cosim.csv").open() as fh:
-            rows = list(csv.reader(fh))
-        res[name] = {
-            k: np.array([float(row[i]) for row in rows[1:]]) for i, k in enumerate(rows[0])
-        }
-    a, b = res["native"], res["ascent"]
+    b = ascent_cosim(tmp_path / "ascent", stop=0.3, step=H)
+    a = ascent_cosim(tmp_path / "native", stop=0.3, step=H, surface=native["fmu"])
     for s in SIGNALS:  # the same coupling in both runs
         assert np.array_equal(a[f"surface.{s}"], b[f"surface.{s}"]), s
     for o in ("tip_displacement", "lift", "pivot_moment", "stability_margin"):

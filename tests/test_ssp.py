@@ -4,9 +4,6 @@ must not share this test process' interpreter state."""
 
 from __future__ import annotations
 
-import csv
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
@@ -17,38 +14,9 @@ STEP, STOP = 1e-3, 0.3
 
 
 @pytest.fixture(scope="module")
-def cosim(tmp_path_factory, root):
+def cosim(tmp_path_factory, ascent_cosim):
     out = tmp_path_factory.mktemp("ssp")
-    ex = root / "examples" / "ssp"
-    subprocess.run(
-        [sys.executable, str(ex / "build_ssp.py"), "--out", str(out)],
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    r = subprocess.run(
-        [
-            sys.executable,
-            str(ex / "run_ssp.py"),
-            "--ssp",
-            str(out / "ascent.ssp"),
-            "--stop",
-            str(STOP),
-            "--step",
-            str(STEP),
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr[-3000:]
-    with (out / "ascent_cosim.csv").open() as fh:
-        rows = list(csv.reader(fh))
-    data = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
-    return out, data
+    return out, ascent_cosim(out, stop=STOP, step=STEP)
 
 
 def test_package_layout(cosim):
@@ -98,7 +66,7 @@ def test_surface_responds_to_the_coupled_inputs(cosim):
     assert np.all(d["surface.stability_margin"] > 0)
 
 
-def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, root):
+def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, ascent_cosim):
     """build_ssp.py --heating aerodynamic binds the surface's String parameter in the SSD;
     libcosim applies it: the surface's wall temperatures are the computed field of its
     inputs (equal to SlaveCore stepping the inputs the surface received), not the
@@ -106,42 +74,7 @@ def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, root):
     from hsvcs.fmu import SlaveCore, Status
     from hsvcs.manoeuvre import SIGNALS
 
-    ex = root / "examples" / "ssp"
-    subprocess.run(
-        [
-            sys.executable,
-            str(ex / "build_ssp.py"),
-            "--out",
-            str(tmp_path),
-            "--heating",
-            "aerodynamic",
-        ],
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    r = subprocess.run(
-        [
-            sys.executable,
-            str(ex / "run_ssp.py"),
-            "--ssp",
-            str(tmp_path / "ascent.ssp"),
-            "--stop",
-            str(STOP),
-            "--step",
-            str(STEP),
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr[-3000:]
-    with (tmp_path / "ascent_cosim.csv").open() as fh:
-        rows = list(csv.reader(fh))
-    d = {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
+    d = ascent_cosim(tmp_path, "--heating", "aerodynamic", stop=STOP, step=STEP)
     core = SlaveCore(lambda msg, status: None, n_exposed=15)
     core.set_param("heating", "aerodynamic")
     assert core.initialize() == Status.OK
