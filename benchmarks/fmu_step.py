@@ -11,8 +11,9 @@ HSVControlSurface (all nine inputs set every step): the vehicle ascent of
 hsvcs.manoeuvre.ascent (every input changes every step), the manoeuvre of
 examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
 0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
-the ascent with heating = 'aerodynamic' (the field computed from the flight, updated
-every thermal_step = 0.01 s; issue target: at most 2x the prescribed ascent).
+the ascent and the manoeuvre with heating = 'aerodynamic' (the field computed from the
+flight, updated every thermal_step = 0.01 s; issue target for the ascent: at most 2x the
+prescribed ascent).
 Prints the step times and their ratio to
 the trivial FMU's.
 """
@@ -94,6 +95,7 @@ CASES = {
     "ascent, aerodynamic heating": "ascent_heating",
     "manoeuvre + heating ramp": "ramp",
     "manoeuvre, constant delta_T": "constant",
+    "manoeuvre, aerodynamic heating": "manoeuvre_heating",
 }
 
 
