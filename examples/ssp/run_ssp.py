@@ -29,15 +29,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
-SURFACE_OUTPUTS = (
-    "tip_displacement",
-    "lift",
-    "pivot_moment",
-    "stability_margin",
-    "T_wall_max",
-    "T_leading_edge",
-    "delta_T_equivalent",
-)
 NS = 1_000_000_000  # libcosim time unit: nanoseconds
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 
@@ -53,6 +44,20 @@ def coupled_signals(ssp: str | Path) -> list[str]:
         c.get("endConnector")
         for c in root.iter(f"{_SSD}Connection")
         if c.get("startElement") == "vehicle" and c.get("endElement") == "surface"
+    ]
+
+
+def surface_outputs(ssp: str | Path) -> list[str]:
+    """Names of the surface's output connectors in the package's SystemStructure.ssd
+    (the outputs build_ssp.py exposes)."""
+    with zipfile.ZipFile(ssp) as z:
+        root = fromstring(z.read("SystemStructure.ssd"))
+    return [
+        c.get("name", "")
+        for comp in root.iter(f"{_SSD}Component")
+        if comp.get("name") == "surface"
+        for c in comp.iter(f"{_SSD}Connector")
+        if c.get("kind") == "output"
     ]
 
 
@@ -77,7 +82,7 @@ def run(ssp: str | Path, stop_time: float = 20.0, step: float = 1e-3) -> dict[st
     wanted = (
         [("vehicle", s) for s in signals]
         + [("surface", s) for s in signals]
-        + [("surface", s) for s in SURFACE_OUTPUTS]
+        + [("surface", s) for s in surface_outputs(ssp)]
     )
     n = int(round(stop_time / step))
     out = {f"{slave}.{name}": np.empty(n) for slave, name in wanted}

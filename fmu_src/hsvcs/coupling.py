@@ -27,6 +27,7 @@ from .aero import PistonTheoryWarning
 from .edgeflow import DetachedShockError
 from .heating import DEFAULT_CELLS, MAX_SUBSTEP, PlateThermal
 from .limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
+from .quadrature import cell_integrals
 from .surface import chordwise_stiffness
 from .system import ReducedModel
 from .thermal import assemble_stiffness, cell_projection
@@ -61,13 +62,9 @@ class ThermalCoupling:
         ``degree`` default N_F + 3, exact)."""
         thermal = PlateThermal.from_config(model.config, n_cells)
         cs = chordwise_stiffness(model.surface, degree)
-        edges = thermal.edges_eta
-        t, w = np.polynomial.legendre.leggauss(8)
-        a, b = edges[:-1, None], edges[1:, None]
-        eta = a + 0.5 * (t + 1.0) * (b - a)
-        tau = model.config.heating.tau_of_eta(eta)
-        weights = 0.5 * (b - a)[:, 0] * (tau @ w)
-        norm = float(np.sum(0.5 * (b - a)[:, 0] * (tau**2 @ w)))
+        edges, tau = thermal.edges_eta, model.config.heating.tau_of_eta
+        weights = cell_integrals(edges, tau)
+        norm = float(cell_integrals(edges, lambda e: tau(e) ** 2).sum())
         return cls(
             model,
             thermal,

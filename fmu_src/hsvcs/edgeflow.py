@@ -35,6 +35,7 @@ __all__ = [
     "GasState",
     "free_stream",
     "max_deflection",
+    "detachment",
     "oblique_shock",
     "prandtl_meyer",
     "inverse_prandtl_meyer",
@@ -271,6 +272,24 @@ def turn(state: GasState, deflection: float, gamma: float = GAMMA) -> GasState:
     )
 
 
+def detachment(
+    mach: float, alpha: float, thickness_ratio: float, gamma: float = GAMMA
+) -> str | None:
+    """Why the shock on a front face of the double wedge detaches at Mach ``mach`` (> 1)
+    and pitch ``alpha`` [rad], or None: the larger front-face deflection
+    ``atan(thickness_ratio) + |alpha|`` exceeds :func:`max_deflection` (closed form, cheap)."""
+    turn_ = math.atan(thickness_ratio) + abs(alpha)
+    dmax = max_deflection(mach, gamma)
+    if turn_ <= dmax:
+        return None
+    return (
+        f"the shock on the {'lower' if alpha >= 0 else 'upper'} front face detaches: a flow "
+        f"deflection of {math.degrees(turn_):.4g} deg at Mach {mach:.4g} exceeds the "
+        f"attached-shock maximum {math.degrees(dmax):.4g} deg (thickness_ratio and |alpha| "
+        "too large for this Mach number)"
+    )
+
+
 def face_states(
     mach: float, q_inf: float, a_inf: float, alpha: float, thickness_ratio: float
 ) -> tuple[GasState, GasState, GasState, GasState]:
@@ -278,6 +297,9 @@ def face_states(
     lower rear) of the double wedge of ``thickness_ratio`` at pitch ``alpha`` [rad],
     nose up, in the free stream of :func:`free_stream`."""
     inf = free_stream(mach, q_inf, a_inf)
+    why = detachment(mach, alpha, thickness_ratio)
+    if why is not None:
+        raise DetachedShockError(why)
     theta = math.atan(thickness_ratio)
     uf = turn(inf, theta - alpha)
     lf = turn(inf, theta + alpha)

@@ -213,15 +213,15 @@ class LoadedModel:
         model: ReducedModel,
         out_names: list[str],
         inputs: list[VarSpec],
-        options: Mapping[str, Any] | None = None,
+        options: Mapping[str, Any],
     ) -> None:
-        opts = {k: SPEC_BY_NAME[k].start for k in FMU_OPTIONS} | dict(options or {})
+        """``options``: the :data:`FMU_OPTIONS` by name (:func:`load_for_fmu`)."""
         self.model, self.ss, self.n = model, model.affine, model.n
         self.ns = 2 * self.n
         self.profile = ProfileTemperatures.of(model.config)
         self.heat = (
-            AerodynamicHeating(model, opts["thermal_step"])
-            if opts["heating"] == "aerodynamic"
+            AerodynamicHeating(model, options["thermal_step"])
+            if options["heating"] == "aerodynamic"
             else None
         )
         tb = model.buckling_t_ref

@@ -18,7 +18,6 @@ Independent of FMI.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -26,13 +25,14 @@ from typing import Any
 import numpy as np
 
 from .config import SurfaceConfig
-from .system import ReducedModel
+from .quadrature import cell_integrals
+from .system import ReducedModel, thermal_pieces
 
 __all__ = ["ProfileTemperatures", "AerodynamicHeating", "HEATING_WARNINGS"]
 
-#: cells and Gauss points per cell of the profile statistics (exact for a polynomial
-#: profile of degree <= 15, and for a piecewise linear one to 1e-6 of its range)
-_CELLS, _GAUSS = 400, 8
+#: cells of the profile's mean (8 Gauss points each: exact for a polynomial profile of
+#: degree <= 15, and for a piecewise linear one to 1e-6 of its range)
+_CELLS = 400
 
 #: warnings of the aerodynamic mode, once per episode like the validity monitor's
 HEATING_WARNINGS: dict[str, str] = {
@@ -65,11 +65,7 @@ class ProfileTemperatures:
     @classmethod
     def of(cls, config: SurfaceConfig) -> ProfileTemperatures:
         prof = config.heating
-        edges = np.linspace(0.0, 1.0, _CELLS + 1)
-        t, w = np.polynomial.legendre.leggauss(_GAUSS)
-        a, b = edges[:-1, None], edges[1:, None]
-        eta = a + 0.5 * (t + 1.0) * (b - a)
-        mean = float(np.sum(0.5 * (b - a) * (prof.tau_of_eta(eta) @ w[:, None])))
+        mean = float(cell_integrals(np.linspace(0.0, 1.0, _CELLS + 1), prof.tau_of_eta).sum())
         # extremes: the edges, the profile's own nodes (piecewise linear) and a fine grid
         pts = np.unique(np.concatenate([np.linspace(0.0, 1.0, 4001), np.asarray(prof.eta)]))
         tau = prof.tau_of_eta(pts)
@@ -103,19 +99,14 @@ class AerodynamicHeating:
         # imported here: the prescribed mode does not load the thermal model (and its
         # scipy.optimize), which keeps the FMU's import and interpreter finalization lean
         from .coupling import ThermalCoupling
-        from .edgeflow import max_deflection
+        from .edgeflow import detachment
 
-        self._max_deflection = max_deflection
+        self._detachment = detachment
         self.coupling = ThermalCoupling.of(model)
         self.interval = float(interval)
-        self.theta = math.atan(model.config.airfoil.thickness_ratio)
-        n = model.n
-        kt = self.coupling.modal_kt  # (k, n, n) [1/s^2 per K]
-        ns, nc = model.affine.AB0.shape
-        pieces = np.zeros((kt.shape[0], ns, nc))
-        pieces[:, n:, :n] = -kt
+        self.thickness_ratio = model.config.airfoil.thickness_ratio
         #: the state-space pieces of the KT_j: [A | B] gets sum_j c_j pieces[j]
-        self.pieces = pieces
+        self.pieces = thermal_pieces(self.coupling.modal_kt, model.affine.AB0.shape[1])
         self._detach: tuple[tuple[float, float], str | None] | None = None
         self._condition: tuple[tuple[float, ...], Any] | None = None  # the last edge flow
         self.warned: dict[str, bool] = dict.fromkeys(HEATING_WARNINGS, False)
@@ -153,16 +144,11 @@ class AerodynamicHeating:
         on a front face), or None; cheap, cached for a held condition."""
         key = (mach, alpha)
         if self._detach is None or self._detach[0] != key:
-            turn = self.theta + abs(alpha)
-            dmax = self._max_deflection(mach)
-            why = None
-            if turn > dmax:
+            why = self._detachment(mach, alpha, self.thickness_ratio)
+            if why is not None:
                 why = (
-                    f"inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: the shock on the "
-                    f"{'lower' if alpha >= 0 else 'upper'} front face detaches (deflection "
-                    f"{math.degrees(turn):.4g} deg > the attached-shock maximum "
-                    f"{math.degrees(dmax):.4g} deg at this Mach); heating = 'aerodynamic' "
-                    f"needs attached shocks (docs/model.md §13)"
+                    f"inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: {why}; heating = "
+                    f"'aerodynamic' needs attached shocks (docs/model.md §13)"
                 )
             self._detach = (key, why)
         return self._detach[1]

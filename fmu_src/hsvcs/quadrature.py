@@ -8,6 +8,7 @@ temperature profile fall on an element boundary.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,16 @@ def gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
     """n-point Gauss-Legendre nodes and weights on [0, 1]."""
     t, w = np.polynomial.legendre.leggauss(n)
     return 0.5 * (t + 1.0), 0.5 * w
+
+
+def cell_integrals(
+    edges: np.ndarray, f: Callable[[np.ndarray], np.ndarray], n: int = 8
+) -> np.ndarray:
+    """Integral of ``f`` over each cell [edges[i], edges[i+1]] by an n-point Gauss rule
+    (exact for polynomials of degree 2n - 1 inside each cell), shape (n_cells,)."""
+    t, w = gauss_01(n)
+    a, b = edges[:-1, None], edges[1:, None]
+    return (b - a)[:, 0] * (f(a + t * (b - a)) @ w)
 
 
 def trapezoid_rule(planform: Planform, n_span: int, n_chord_half: int) -> QuadratureRule:

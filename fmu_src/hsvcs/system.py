@@ -128,10 +128,7 @@ class ReducedModel:
         """dA/dT_ref [1/(s^2 K)]: A(T_ref) = A(0) + T_ref * this (KT is linear in T_ref, and
         B, C, D of :meth:`state_space` do not depend on T_ref). Only the lower-left block,
         -KT1 (M = I), is non-zero."""
-        n = self.n
-        A1 = np.zeros((2 * n, 2 * n))
-        A1[n:, :n] = -self.ops.KT1
-        return A1
+        return thermal_pieces(self.ops.KT1, 2 * self.n)
 
     def state_space(
         self, mach: float, q_inf: float, a_inf: float, t_ref: float, order: int | None = None
@@ -215,8 +212,7 @@ class AffineStateSpace:
         AB0[n:, :n] = -ops.K
         AB0[n:, ns + U_ALPHA_DDOT] = ops.inertial[:, 1]
         AB0[n:, ns + U_H_DDOT] = ops.inertial[:, 0]
-        ABT = np.zeros((ns, nc))
-        ABT[n:, :n] = -ops.KT1
+        ABT = thermal_pieces(ops.KT1, nc)
         CD0 = np.zeros((n + 3, nc))
         CD0[tip, :n] = ops.tip
         CD0[Q, ns + U_ALPHA_DDOT] = ops.inertial[:, 1]
@@ -241,6 +237,17 @@ class AffineStateSpace:
             powers,
             tuple(float(k_all[p]) for p in powers),
         )
+
+
+def thermal_pieces(kt: np.ndarray, n_columns: int) -> np.ndarray:
+    """The rows of [A | B] (or A, ``n_columns`` = 2n) per unit of a modal thermal stiffness
+    ``kt`` (..., n, n) [1/s^2 per K]: -kt in the lower-left block (M = I), zero elsewhere
+    (B, C and D do not depend on the temperature). ``ABT`` is that of KT1."""
+    kt = np.asarray(kt, dtype=float)
+    n = kt.shape[-1]
+    out = np.zeros((*kt.shape[:-2], 2 * n, n_columns))
+    out[..., n:, :n] = -kt
+    return out
 
 
 def _per_scalar(op: PistonOperators, p: int, scalar: str) -> np.ndarray:
