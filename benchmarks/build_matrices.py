@@ -10,9 +10,9 @@ import sys
 import time
 from pathlib import Path
 
-from hsvcs.config import load_config
-from hsvcs.surface import build_surface
-from hsvcs.system import reduce
+from hsvcs.model.config import load_config
+from hsvcs.model.surface import build_surface
+from hsvcs.model.system import reduce
 
 ROOT = Path(__file__).resolve().parents[1]
 

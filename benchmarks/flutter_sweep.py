@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from hsvcs.boundary import PlateFlutterSystem, flutter_boundary
-from hsvcs.flutter import find_instability
-from hsvcs.studies import THESIS_T_MAX_K, thesis_config
-from hsvcs.system import load_model
+from hsvcs.analysis.boundary import PlateFlutterSystem, flutter_boundary
+from hsvcs.analysis.flutter import find_instability
+from hsvcs.analysis.studies import THESIS_T_MAX_K, thesis_config
+from hsvcs.model.system import load_model
 
 GEOMETRIES = ("square", "taper_085", "taper_075", "taper_075_sweep_5")
 

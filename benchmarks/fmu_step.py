@@ -8,7 +8,7 @@ getReal of one output. Input rows are precomputed so the loop measures the FMU
 calls only; the FMUs run interleaved in chunks and the fastest chunk counts,
 which makes the ratio robust against other load on the machine. Scenarios for
 HSVControlSurface (all nine inputs set every step): the vehicle ascent of
-hsvcs.manoeuvre.ascent (every input changes every step), the manoeuvre of
+hsvcs.analysis.manoeuvre.ascent (every input changes every step), the manoeuvre of
 examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
 0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
 the ascent and the manoeuvre with heating = 'aerodynamic' (the field computed from the
@@ -38,7 +38,7 @@ from pathlib import Path
 
 from harness import interleaved, open_fmu
 
-from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -100,7 +100,7 @@ CASES = {
 
 
 def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
-    """The nine inputs (SIGNALS order) at t = k h: the ascent of hsvcs.manoeuvre.ascent
+    """The nine inputs (SIGNALS order) at t = k h: the ascent of hsvcs.analysis.manoeuvre.ascent
     (Mach 8 -> 12, q_inf and a_inf falling, delta_T 0 -> 150 K, pitch and plunge: every
     input changes every step), or the Fig. 15 manoeuvre with its 0-300 degF heating ramp,
     or at a constant delta_T = 100 K."""

@@ -8,7 +8,7 @@ generated FMI layer, then in fmpy runs FMU2Slave loops side by side (setReal
 of the inputs, doStep(h = 1e-3 s), getReal of one output; interleaved chunks,
 the fastest chunk counts) and prints the ratios of the step times:
 
-- moving: the ascent (hsvcs.manoeuvre.ascent), Mach, q_inf, a_inf and delta_T
+- moving: the ascent (hsvcs.analysis.manoeuvre.ascent), Mach, q_inf, a_inf and delta_T
   change every step (Taylor series of the action of the step on the state);
 - constant: the Fig. 15 pitch/plunge manoeuvre at a constant flight condition
   and delta_T = 100 K (a cached step matrix: one small matrix-vector product);
@@ -35,9 +35,9 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from harness import interleaved, open_fmu
 
-from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.fmu.shim import compile_c
 from hsvcs.native.build import build_native, build_trivial
-from hsvcs.pythonfmu_shim import compile_c
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hsvcs.sweep import load_sweep, run_dask, run_serial
+from hsvcs.analysis.sweep import load_sweep, run_dask, run_serial
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = f"""

@@ -1,4 +1,5 @@
-"""Cost of the chordwise thermal model (hsvcs.heating) per call, as the FMU's step loop uses it.
+"""Cost of the chordwise thermal model (hsvcs.model.heating) per call, as the FMU's step loop
+uses it.
 
     python benchmarks/thermal_step.py [--cells 400] [--repeats 200] [--chunk 50]
 
@@ -21,8 +22,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import time
 from collections.abc import Callable
 
-from hsvcs.config import SurfaceConfig
-from hsvcs.heating import DEFAULT_CELLS, PlateThermal
+from hsvcs.model.config import SurfaceConfig
+from hsvcs.model.heating import DEFAULT_CELLS, PlateThermal
 
 MACH, Q_INF, A_INF, ALPHA = 12.0, 223700.04, 298.995, 0.02  # [-], [Pa], [m/s], [rad]
 H = 0.01  # ROS2 step [s]

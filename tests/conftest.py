@@ -28,8 +28,8 @@ import numpy as np
 import pytest
 
 import fmu_instance
-from hsvcs.config import SurfaceConfig, load_config
-from hsvcs.surface import SurfaceMatrices, build_surface
+from hsvcs.model.config import SurfaceConfig, load_config
+from hsvcs.model.surface import SurfaceMatrices, build_surface
 
 _ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,8 +83,9 @@ def fmu_path(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def fig15_result(fmu_path):
-    """Thesis Fig. 15 simulated through the session's FMU (hsvcs.fig15.run), once per session."""
-    from hsvcs import fig15
+    """Thesis Fig. 15 simulated through the session's FMU (hsvcs.analysis.fig15.run), once per
+    session."""
+    from hsvcs.analysis import fig15
 
     return fig15.run(fmu=fmu_path)
 

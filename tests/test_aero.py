@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.aero import (
+from hsvcs.model.aero import (
     PistonOperators,
     PistonTheoryWarning,
     check_validity,
@@ -13,10 +13,10 @@ from hsvcs.aero import (
     validity_issues,
     warn_validity,
 )
-from hsvcs.basis import Field
-from hsvcs.config import SurfaceConfig
-from hsvcs.surface import build_surface
-from hsvcs.system import INPUT_NAMES, reduce
+from hsvcs.model.basis import Field
+from hsvcs.model.config import SurfaceConfig
+from hsvcs.model.surface import build_surface
+from hsvcs.model.system import INPUT_NAMES, reduce
 
 GAMMA, TAU = 1.4, 0.0336
 MACH, A_INF, Q_INF = 10.0, 301.7, 1.2e5

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.atmosphere import (
+from hsvcs.model.atmosphere import (
     FT_TO_M,
     THESIS_ALTITUDE_M,
     FlightCondition,
@@ -65,11 +65,11 @@ def test_thesis_altitude_in_metres():
 
 
 def test_altitude_limits_are_the_standard_atmosphere_range():
-    """hsvcs.limits.ALTITUDE (which the FMU copy carries without ambiance) is the range
+    """hsvcs.model.limits.ALTITUDE (which the FMU copy carries without ambiance) is the range
     ambiance implements (ISO 2533 up to 81 km)."""
     from ambiance import CONST
 
-    from hsvcs.limits import ALTITUDE
+    from hsvcs.model.limits import ALTITUDE
 
     assert (ALTITUDE.lo, ALTITUDE.hi) == (CONST.h_min, CONST.h_max)
     with pytest.raises(ValueError, match=r"altitude_m = 90000\.0 is outside"):

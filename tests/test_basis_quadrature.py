@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.basis import deflection_basis, stress_basis, stress_envelope
-from hsvcs.geometry import Planform
-from hsvcs.quadrature import trapezoid_rule
+from hsvcs.model.basis import deflection_basis, stress_basis, stress_envelope
+from hsvcs.model.geometry import Planform
+from hsvcs.model.quadrature import trapezoid_rule
 
 PLANFORMS = [
     Planform(3.15, 3.15, 1.0, 0.0, 0.25),

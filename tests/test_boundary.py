@@ -14,7 +14,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from hsvcs.boundary import (
+from hsvcs.analysis.boundary import (
     PlateFlutterSystem,
     PoorlyResolvedInstabilityWarning,
     critical_t_ref,
@@ -23,10 +23,10 @@ from hsvcs.boundary import (
     plate_loci,
     trajectory_margin,
 )
+from hsvcs.analysis.flutter import find_instability, growth_rate
+from hsvcs.analysis.trajectory import margin_csv
 from hsvcs.cli import main
-from hsvcs.flutter import find_instability, growth_rate
-from hsvcs.system import ReducedModel, load_model
-from hsvcs.trajectory import margin_csv
+from hsvcs.model.system import ReducedModel, load_model
 
 T_HOT = 300 / 1.8  # 300 degF of T_ref [K], the top of the thesis' figures
 GEOMETRIES = ("square", "taper_085", "taper_075", "taper_075_sweep_5")
@@ -307,7 +307,7 @@ def test_cli_margin_loci_statespace_critical(tmp_path, capsys):
 
 def test_piston_theory_range_is_flagged():
     # docs/model.md §10: warn where M tau_w is not small; the flag follows M_f tau_w > 1
-    from hsvcs.aero import MACH_THICKNESS_MAX, PistonTheoryWarning
+    from hsvcs.model.aero import MACH_THICKNESS_MAX, PistonTheoryWarning
 
     m = model("square")
     tau = m.config.airfoil.thickness_ratio

@@ -1,4 +1,4 @@
-"""The pythonfmu FMU in a C host (hsvcs-cdriver, ``hsvcs/cdriver.c``: a dlopen master
+"""The pythonfmu FMU in a C host (hsvcs-cdriver, ``hsvcs/validation/cdriver.c``: a dlopen master
 like the FMU Compliance Checker, fmusim or a libcosim C++ master), as docs/fmu.md
 describes it:
 
@@ -22,7 +22,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from hsvcs.hostrun import build_cdriver
+from hsvcs.validation.hostrun import build_cdriver
 
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR") or "") / (
     sysconfig.get_config_var("LDLIBRARY") or ""

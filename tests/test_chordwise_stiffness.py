@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
-from hsvcs.basis import stress_basis
-from hsvcs.config import SurfaceConfig
-from hsvcs.coupling import ThermalCoupling
-from hsvcs.quadrature import trapezoid_rule
-from hsvcs.surface import build_surface, chordwise_stiffness
-from hsvcs.system import load_model, reduce
-from hsvcs.thermal import (
+from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.model.basis import stress_basis
+from hsvcs.model.config import SurfaceConfig
+from hsvcs.model.coupling import ThermalCoupling
+from hsvcs.model.quadrature import trapezoid_rule
+from hsvcs.model.surface import build_surface, chordwise_stiffness
+from hsvcs.model.system import load_model, reduce
+from hsvcs.model.thermal import (
     assemble_stiffness,
     geometric_stiffness,
     legendre_coefficients,
@@ -73,7 +73,7 @@ def test_polynomial_field_kt_equals_direct_assembly(surface_of):
     kt = assemble_stiffness(legendre_coefficients(POLY, cs.degree), cs.KT)
     m, d = s.config.material, s.config.discretization
     rule = trapezoid_rule(s.planform, 24, 16)
-    from hsvcs.basis import deflection_basis
+    from hsvcs.model.basis import deflection_basis
 
     phi = deflection_basis(s.planform, d.terms, rule.x, rule.y)
     F = stress_basis(s.planform, d.stress_terms, rule.x, rule.y)
@@ -109,7 +109,7 @@ def test_truncation_error_of_the_basis_for_a_computed_field():
     # and the basis agrees with brute-force quadrature of the cell field on a fine rule
     s, d, m = model.surface, model.config.discretization, model.config.material
     rule = trapezoid_rule(s.planform, 24, 1600)
-    from hsvcs.basis import deflection_basis
+    from hsvcs.model.basis import deflection_basis
 
     phi = deflection_basis(s.planform, d.terms, rule.x, rule.y)
     F = stress_basis(s.planform, d.stress_terms, rule.x, rule.y)

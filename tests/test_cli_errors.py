@@ -1,5 +1,5 @@
 """Every user mistake is one line on stderr naming the option / key / column and line,
-the value and the allowed range, with exit status 2 and no traceback (hsvcs.limits)."""
+the value and the allowed range, with exit status 2 and no traceback (hsvcs.model.limits)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from hsvcs.cli import main
-from hsvcs.config import ConfigError, SurfaceConfig
-from hsvcs.limits import RangeError
+from hsvcs.model.config import ConfigError, SurfaceConfig
+from hsvcs.model.limits import RangeError
 
 
 def _run(capsys, argv):
@@ -162,7 +162,7 @@ def test_sample_trajectory_runs(tmp_path, capsys):
 
 def test_unreachable_scheduler_fails_fast_in_one_line(tmp_path, capsys, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("hsvcs.sweep.SCHEDULER_TIMEOUT_S", 1.0)  # default 5 s
+    monkeypatch.setattr("hsvcs.analysis.sweep.SCHEDULER_TIMEOUT_S", 1.0)  # default 5 s
     sweep = tmp_path / "s.toml"
     sweep.write_text('config = "square"\n[grid]\nt_ref = [0.0]\nmach = [12.0]\n')
     t0 = time.perf_counter()
@@ -205,8 +205,8 @@ def test_piston_theory_validity_is_one_summary_line(capsys):
 
 
 def test_python_api_uses_the_same_rules():
-    from hsvcs.boundary import critical_t_ref, flutter_boundary
-    from hsvcs.system import load_model
+    from hsvcs.analysis.boundary import critical_t_ref, flutter_boundary
+    from hsvcs.model.system import load_model
 
     m = load_model("square")
     with pytest.raises(RangeError, match=r"mach = 0\.5 is outside the allowed range \[1, inf\)"):
@@ -215,7 +215,7 @@ def test_python_api_uses_the_same_rules():
         flutter_boundary(m, [0.0, float("nan")])
     with pytest.raises(RangeError, match=r"mach_min = 0\.0 is outside"):
         flutter_boundary(m, 0.0, mach_min=0.0)
-    from hsvcs.statespace import linearize
+    from hsvcs.analysis.statespace import linearize
 
     with pytest.raises(
         RangeError, match=r"q_inf = -1\.0 is outside the allowed range \[0, inf\) Pa"

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.analysis.trajectory import MARGIN_COLUMNS
 from hsvcs.cli import main
-from hsvcs.coupling import ThermalCoupling
-from hsvcs.system import load_model
-from hsvcs.trajectory import MARGIN_COLUMNS
+from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.model.coupling import ThermalCoupling
+from hsvcs.model.system import load_model
 
 HEADER = "time_s,mach,altitude_m,t_ref_k,alpha_rad\n"
 FIG15_ROWS = "".join(f"{t},12,{THESIS_ALTITUDE_M},0,0.02\n" for t in (0, 5, 10, 20))

@@ -6,11 +6,11 @@ import math
 
 import pytest
 
-from hsvcs.config import ConfigError, SurfaceConfig, from_mapping, load_config
+from hsvcs.model.config import ConfigError, SurfaceConfig, from_mapping, load_config
 
 
 def test_shipped_configs_load_and_square_is_the_default():
-    from hsvcs.config import shipped_configs
+    from hsvcs.model.config import shipped_configs
 
     for name in shipped_configs():
         assert load_config(name).name == name
@@ -21,7 +21,7 @@ def test_shipped_configs_load_and_square_is_the_default():
 
 
 def test_shipped_names_and_paths_give_the_same_configuration(tmp_path, root):
-    from hsvcs.config import resolve_config_name, shipped_configs
+    from hsvcs.model.config import resolve_config_name, shipped_configs
 
     assert set(shipped_configs()) == {
         "square",
@@ -121,7 +121,7 @@ def test_unreadable_files(tmp_path):
 def test_temperature_profiles():
     import numpy as np
 
-    from hsvcs.config import Heating
+    from hsvcs.model.config import Heating
 
     eta = np.array([0.0, 0.25, 0.5, 1.0])
     np.testing.assert_allclose(Heating().tau_of_eta(eta), [1.35, 1.35 / 4, 0.0, 1.35])

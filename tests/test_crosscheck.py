@@ -24,11 +24,11 @@ from fmpy import read_model_description  # noqa: E402
 from fmpy.cross_check.validate_vendor_repo import validate_repo  # noqa: E402
 from fmpy.util import read_ref_opt_file  # noqa: E402
 
-from hsvcs import crosscheck as xc  # noqa: E402
-from hsvcs import scenarios as sc  # noqa: E402
+from hsvcs.analysis.manoeuvre import SIGNALS  # noqa: E402
 from hsvcs.cli import main as cli_main  # noqa: E402
-from hsvcs.manoeuvre import SIGNALS  # noqa: E402
-from hsvcs.system import load_model  # noqa: E402
+from hsvcs.model.system import load_model  # noqa: E402
+from hsvcs.validation import crosscheck as xc  # noqa: E402
+from hsvcs.validation import scenarios as sc  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 

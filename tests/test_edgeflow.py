@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
-from hsvcs.edgeflow import (
+from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.model.edgeflow import (
     GAMMA,
     DetachedShockError,
     face_states,

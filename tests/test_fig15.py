@@ -1,4 +1,5 @@
-"""Thesis Fig. 15 (hsvcs.fig15, examples/thesis_fig15.py): the time response through the FMU.
+"""Thesis Fig. 15 (hsvcs.analysis.fig15, examples/thesis_fig15.py): the time response through
+the FMU.
 
 Physics asserted, no copied numbers: in the thesis' scenario (Mach 12 at 85,000 ft,
 pitch/plunge manoeuvre, heating 0-300 degF over 20 s) the square plate flutters at the
@@ -16,9 +17,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from hsvcs import fig15
-from hsvcs.manoeuvre import SIGNALS
-from hsvcs.system import load_model
+from hsvcs.analysis import fig15
+from hsvcs.analysis.manoeuvre import SIGNALS
+from hsvcs.model.system import load_model
 
 pytest.importorskip("fmpy")
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.flutter import (
+from hsvcs.analysis.flutter import (
     CallableSystem,
     StateSpaceFamily,
     critical_parameter,
@@ -171,7 +171,7 @@ def test_loci_tracks_branches_through_frequency_crossing(tmp_path):
     assert reals == pytest.approx([-0.3, -0.1])
     jb = [j for j in up if abs(L.real[0, j] + 0.3) < 1e-9][0]
     np.testing.assert_allclose(L.frequency_hz[:, jb], (0.5 + machs / 4) / (2 * math.pi), rtol=1e-9)
-    from hsvcs.plots import plot_loci
+    from hsvcs.analysis.plots import plot_loci
 
     png = plot_loci(L, tmp_path / "loci.png", title="test")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from hsvcs.system import load_model
+from hsvcs.model.system import load_model
 
 #: the default plate's buckling T_ref, from the model (the warning must report it)
 T_BUCKLING = load_model(None).buckling_t_ref
@@ -202,7 +202,7 @@ def test_plain_simulate_fmu_reports(results, name):
 
 
 def test_build_info_missing_or_inconsistent_is_an_error(tmp_path):
-    from hsvcs.fmu import read_build_info
+    from hsvcs.fmu.slave import read_build_info
 
     with pytest.raises(ValueError, match="build info .* cannot be read"):
         read_build_info(tmp_path)

@@ -1,9 +1,10 @@
-"""The FMU's heating modes (hsvcs.fmu_heating through hsvcs.fmu.SlaveCore and the built
+"""The FMU's heating modes (hsvcs.fmu.heating through hsvcs.fmu.slave.SlaveCore and the built
 FMU) against independent references:
 
 - prescribed: the wall temperatures T_0 + delta_T tau(eta) of the profile in closed form;
 - aerodynamic: the field against the CLI's integration of the same trajectory
-  (hsvcs.coupling.heating_history: other time steps, conditions at the row midpoints),
+  (hsvcs.analysis.heating_history.heating_history: other time steps, conditions at the row
+  midpoints),
   the structural step against one scipy expm of ReducedModel.state_space with the
   field's KT, buckling against the prescribed profile's buckling temperature;
 - the FMU state (field included) continues bit for bit; bad inputs keep the state.
@@ -17,12 +18,13 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import hsvcs.system as system
-from hsvcs.coupling import ThermalCoupling, heating_history
-from hsvcs.fmu import MessageLog, SlaveCore, Status
-from hsvcs.fmu_variables import THERMAL_OUTPUT_NAMES
-from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
-from hsvcs.system import load_model
+import hsvcs.model.system as system
+from hsvcs.analysis.heating_history import heating_history
+from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
+from hsvcs.fmu.variables import THERMAL_OUTPUT_NAMES
+from hsvcs.model.coupling import ThermalCoupling
+from hsvcs.model.system import load_model
 
 T0 = 293.15  # K, default initial_wall_temperature of the [thermal] section (docs/model.md §13)
 
@@ -79,8 +81,9 @@ def test_prescribed_wall_temperatures_are_the_profile(profile, tau_max, tau_mean
 
 def test_field_matches_the_cli_history_along_the_ascent():
     """The FMU's field (1 ms steps, updates every 10 ms at the inputs of the step that
-    completes it) against hsvcs.coupling.heating_history (one ROS2 step per 50 ms row at
-    the interpolated mid-row condition): two discretizations of the same problem agree
+    completes it) against hsvcs.analysis.heating_history.heating_history (one ROS2 step per
+    50 ms row at the interpolated mid-row condition): two discretizations of the same problem
+    agree
     to 0.5% of the temperature rise (the issue's tolerance) on all four outputs."""
     man = ascent()
     h, T = 1e-3, 10.0

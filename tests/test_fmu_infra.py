@@ -24,10 +24,10 @@ from fmpy.validation import validate_fmu
 
 import fmu_instance
 from fmu_instance import DISCARD, ERROR, FATAL, OK, WARNING
-from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
-from hsvcs.boundary import flutter_point
-from hsvcs.fmu import A_85KFT, Q_START
-from hsvcs.system import load_model
+from hsvcs.analysis.boundary import flutter_point
+from hsvcs.fmu.slave import A_85KFT, Q_START
+from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.model.system import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -321,7 +321,9 @@ def test_simulates_in_a_fresh_process(built, tmp_path):
 
 def test_fmu_contents(built):
     names = zipfile.ZipFile(built["fmu"]).namelist()
-    assert "resources/_hsvcs_fmu/fmu.py" in names and "resources/_hsvcs_fmu/response.py" in names
+    assert "resources/_hsvcs_fmu/fmu/slave.py" in names
+    assert "resources/_hsvcs_fmu/analysis/response.py" in names
+    assert not any(n.startswith("resources/_hsvcs_fmu/fmu/scripts") for n in names)
     assert (
         "resources/HSVControlSurface.py" in names
         and "binaries/linux64/HSVControlSurface.so" in names
@@ -768,12 +770,12 @@ def test_readme_table_rows_have_seven_cells_and_pipes_are_escaped():
 COEXIST = r"""
 import json, sys
 from fmpy import simulate_fmu
-import hsvcs.system                                     # the host's own package first
+import hsvcs.model.system                                     # the host's own package first
 res = simulate_fmu(sys.argv[1], stop_time=0.05, output=['tip_displacement'])
-from hsvcs.boundary import flutter_point               # still the host's, after the FMU ran
+from hsvcs.analysis.boundary import flutter_point      # still the host's, after the FMU ran
 import hsvcs, _hsvcs_fmu
 print(json.dumps({'host': hsvcs.__file__, 'fmu': _hsvcs_fmu.__file__,
-                  'M': flutter_point(hsvcs.system.load_model(None), 0.0).mach}))
+                  'M': flutter_point(hsvcs.model.system.load_model(None), 0.0).mach}))
 """
 
 

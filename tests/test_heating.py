@@ -14,11 +14,11 @@ import scipy.integrate
 import scipy.optimize
 import scipy.sparse
 
-from hsvcs import heating
-from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
-from hsvcs.config import ConfigError, SurfaceConfig, from_mapping
-from hsvcs.edgeflow import FACES, GasState, face_states
-from hsvcs.heating import (
+from hsvcs.model import heating
+from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from hsvcs.model.config import ConfigError, SurfaceConfig, from_mapping
+from hsvcs.model.edgeflow import FACES, GasState, face_states
+from hsvcs.model.heating import (
     SIGMA,
     HeatingCondition,
     PlateThermal,

@@ -25,8 +25,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from fmu_instance import ERROR, OK, WARNING, Inst
-from hsvcs import manoeuvre as man
-from hsvcs.system import load_model
+from hsvcs.analysis import manoeuvre as man
+from hsvcs.model.system import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"  # links to the shipped configurations
@@ -536,7 +536,9 @@ def test_parameter_errors_same_text_as_the_pythonfmu_fmu(native, pyfmu, params):
 
 def test_messages_are_generated_from_the_python_runtime(monkeypatch):
     """A change of wording in the pythonfmu runtime changes the native formats."""
-    from hsvcs import fmu, fmu_monitor, limits
+    from hsvcs.fmu import monitor as fmu_monitor
+    from hsvcs.fmu import slave as fmu
+    from hsvcs.model import limits
     from hsvcs.native import spec
 
     before = spec.messages()
@@ -746,7 +748,7 @@ def test_rebuild_from_sources_with_fmpy_gives_identical_outputs(native, tmp_path
 @pytest.fixture(scope="session")
 def driver(tmp_path_factory) -> Path:
     """tests/native_driver.c compiled with the system C compiler."""
-    from hsvcs.pythonfmu_shim import compile_c
+    from hsvcs.fmu.shim import compile_c
 
     _toolchain_or_fail()
     exe = tmp_path_factory.mktemp("driver") / "native_driver"

@@ -54,8 +54,9 @@ def test_no_side_effects_on_import():
     is chosen for the host), and the CLI parser builds without them."""
     code = (
         "import sys\n"
-        "import hsvcs.fig15, hsvcs.plots, hsvcs.studies, hsvcs.sweep, hsvcs.cli, "
-        "hsvcs.boundary, hsvcs.trajectory\n"
+        "import hsvcs.analysis.fig15, hsvcs.analysis.plots, hsvcs.analysis.studies, "
+        "hsvcs.analysis.sweep, hsvcs.cli, "
+        "hsvcs.analysis.boundary, hsvcs.analysis.trajectory\n"
         "hsvcs.cli.build_parser()\n"
         "bad = [m for m in ('pythonfmu', 'matplotlib', 'fmpy', 'dask', 'tqdm') "
         "if m in sys.modules]\n"

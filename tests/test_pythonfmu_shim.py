@@ -1,4 +1,4 @@
-"""Tests of the pythonfmu FMI 2.0 shim (fmi2_shim.c + pythonfmu_shim.wrap_fmu).
+"""Tests of the pythonfmu FMI 2.0 shim (fmi2_shim.c + hsvcs.fmu.shim.wrap_fmu).
 
 Every FMU is run in a subprocess: pythonfmu FMUs embed the host's Python
 interpreter and must not share this test process' interpreter state.
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 HERE = Path(__file__).resolve().parent
-from hsvcs.pythonfmu_shim import INNER_SUFFIX, wrap_fmu  # noqa: E402
+from hsvcs.fmu.shim import INNER_SUFFIX, wrap_fmu  # noqa: E402
 
 pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")

@@ -1,4 +1,4 @@
-"""hsvcs.response.StepIntegrator against scipy solve_ivp (rtol 1e-10)."""
+"""hsvcs.analysis.response.StepIntegrator against scipy solve_ivp (rtol 1e-10)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hsvcs.response import StepIntegrator, discretize
+from hsvcs.analysis.response import StepIntegrator, discretize
 
 
 def _random_stable_system(n: int = 4, ni: int = 5, seed: int = 1):
@@ -105,11 +105,11 @@ def test_zoh_equals_foh_with_constant_input():
 
 
 # ---------------------------------------------------------------------------
-# hsvcs.stepper.HeldInputStepper on x' = (A0 + p A1) x + B u, p changing between steps
+# hsvcs.fmu.stepper.HeldInputStepper on x' = (A0 + p A1) x + B u, p changing between steps
 # ---------------------------------------------------------------------------
 
-from hsvcs.stepper import HeldInputStepper  # noqa: E402
-from hsvcs.system import AffineStateSpace  # noqa: E402
+from hsvcs.fmu.stepper import HeldInputStepper  # noqa: E402
+from hsvcs.model.system import AffineStateSpace  # noqa: E402
 
 
 def _affine_family(n: int = 5, ni: int = 5, seed: int = 11) -> AffineStateSpace:

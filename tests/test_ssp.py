@@ -44,7 +44,7 @@ def test_both_fmus_carry_the_package_version(cosim, root):
 
 def test_surface_inputs_equal_vehicle_outputs(cosim):
     _, d = cosim
-    from hsvcs.manoeuvre import SIGNALS, ascent
+    from hsvcs.analysis.manoeuvre import SIGNALS, ascent
 
     assert len(d["time"]) == round(STOP / STEP)
     first = ascent().inputs(0.0)
@@ -71,8 +71,8 @@ def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, ascent_
     libcosim applies it: the surface's wall temperatures are the computed field of its
     inputs (equal to SlaveCore stepping the inputs the surface received), not the
     prescribed T_0 + 1.35 delta_T of the vehicle's delta_T."""
-    from hsvcs.fmu import SlaveCore, Status
-    from hsvcs.manoeuvre import SIGNALS
+    from hsvcs.analysis.manoeuvre import SIGNALS
+    from hsvcs.fmu.slave import SlaveCore, Status
 
     d = ascent_cosim(tmp_path, "--heating", "aerodynamic", stop=STOP, step=STEP)
     core = SlaveCore(lambda msg, status: None, n_exposed=15)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.statespace import StateSpaceModel, linearize
-from hsvcs.system import INPUT_NAMES, load_model
+from hsvcs.analysis.statespace import StateSpaceModel, linearize
+from hsvcs.model.system import INPUT_NAMES, load_model
 
 MACH, Q, A_INF = 8.0, 9.0e3, 301.7
 

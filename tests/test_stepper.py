@@ -1,4 +1,4 @@
-"""The FMU's held-input stepper and coordinator (hsvcs.stepper, hsvcs.fmu.SlaveCore),
+"""The FMU's held-input stepper and coordinator (hsvcs.fmu.stepper, hsvcs.fmu.slave.SlaveCore),
 without pythonfmu, against independent references:
 
 - the affine state space against ReducedModel.state_space (assembled another way);
@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import hsvcs.system as system
-from hsvcs.fmu import A_85KFT, Q_START, MessageLog, SlaveCore, Status
-from hsvcs.manoeuvre import SIGNALS, ascent, thesis_fig15
-from hsvcs.system import load_model
+import hsvcs.model.system as system
+from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.fmu.slave import A_85KFT, Q_START, MessageLog, SlaveCore, Status
+from hsvcs.model.system import load_model
 
 
 def core_for(config: str | None = None) -> tuple[SlaveCore, MessageLog]:
@@ -212,7 +212,7 @@ def test_parameter_errors_name_the_parameter():
 
 def test_start_condition_constants():
     """The FMU's start condition is Mach 12 at 85,000 ft of the standard atmosphere."""
-    from hsvcs.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+    from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 
     p, _, a, _ = standard_atmosphere(THESIS_ALTITUDE_M)
     assert A_85KFT == pytest.approx(float(a), rel=1e-12)

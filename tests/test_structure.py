@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.config import SurfaceConfig
-from hsvcs.structure import bending_stiffness, frequencies_hz, natural_modes
-from hsvcs.surface import build_surface
-from hsvcs.system import reduce
+from hsvcs.model.config import SurfaceConfig
+from hsvcs.model.structure import bending_stiffness, frequencies_hz, natural_modes
+from hsvcs.model.surface import build_surface
+from hsvcs.model.system import reduce
 
 TABLE3_SQUARE_MODEL = [14.28, 34.62, 87.10, 112.63, 127.01]
 TABLE3_TAPERED_NASTRAN = [16.57, 57.00, 91.45, 157.70, 238.20]
@@ -68,7 +68,7 @@ def test_reduced_model_modal_mass_is_identity(square, n_modes):
 
 @pytest.mark.parametrize("n_modes", [26, -1, 2.5])
 def test_reduce_rejects_n_modes_outside_the_ritz_basis(square, n_modes):
-    from hsvcs.limits import RangeError
+    from hsvcs.model.limits import RangeError
 
     # square: 5 x 5 Ritz terms, so 0 (all) .. 25 modes
     with pytest.raises(RangeError, match=r"^n_modes = .* \[0, 25\] \(integers\)"):
@@ -79,7 +79,7 @@ def test_reduce_rejects_n_modes_outside_the_ritz_basis(square, n_modes):
 def test_matrices_converge_with_quadrature(name):
     # the default points integrate the polynomial integrands exactly: more points
     # change nothing beyond round-off, on tapered and swept plates too
-    from hsvcs.config import load_config
+    from hsvcs.model.config import load_config
 
     cfg = load_config(name)
     a, b = build_surface(cfg), build_surface(cfg, points=(40, 20))
@@ -91,7 +91,7 @@ def test_matrices_converge_with_quadrature(name):
 def test_square_plate_mode_symmetry(square):
     # Unswept rectangle: modes are symmetric (bending) or antisymmetric (torsion)
     # about mid-chord; mode 1 is first bending, mode 2 first torsion.
-    from hsvcs.plots import mode_grid
+    from hsvcs.analysis.plots import mode_grid
 
     _, _, phi = mode_grid(square, 21)
     _, vec = natural_modes(square.ritz.K, square.ritz.M, 3)
@@ -104,7 +104,7 @@ def test_square_plate_mode_symmetry(square):
 
 
 def test_plot_modes_writes_png(tmp_path, square):
-    from hsvcs.plots import plot_modes
+    from hsvcs.analysis.plots import plot_modes
 
     out = plot_modes(square, tmp_path / "m.png", (0.0, 100.0), 2)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,5 +1,5 @@
 """The thesis study: files, report, Table 3 against the thesis, Fig. 10-11 trends, Fig. 15 hook
-(Fig. 15 itself, hsvcs.fig15, is tested in test_fig15.py)."""
+(Fig. 15 itself, hsvcs.analysis.fig15, is tested in test_fig15.py)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hsvcs.cli import main
-from hsvcs.config import load_config
-from hsvcs.studies import (
+from hsvcs.analysis.studies import (
     FIGURES,
     THESIS_GEOMETRIES,
     THESIS_TABLE3,
@@ -19,6 +17,8 @@ from hsvcs.studies import (
     run_thesis_study,
     thesis_config,
 )
+from hsvcs.cli import main
+from hsvcs.model.config import load_config
 
 EXPECTED = [
     "table3_frequencies.csv",
@@ -47,7 +47,7 @@ def study(tmp_path_factory, fig15_result):
         return fig15_result
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("hsvcs.fig15.run", fig15_run)
+        mp.setattr("hsvcs.analysis.fig15.run", fig15_run)
         return run_thesis_study(out, n_temps=7, progress=False)
 
 
@@ -158,7 +158,7 @@ def test_study_steps_run_in_order_and_end_with_fig15(tmp_path):
 
 
 def test_cli_study(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("hsvcs.studies.FIGURES", FIGURES[:2])  # quick: no Fig. 15
+    monkeypatch.setattr("hsvcs.analysis.studies.FIGURES", FIGURES[:2])  # quick: no Fig. 15
     assert main(["study", "thesis", "--out", str(tmp_path), "--n-temps", "3", "--no-progress"]) == 0
     assert (tmp_path / "report.md").exists() and (
         tmp_path / "fig10_frequencies_square.png"

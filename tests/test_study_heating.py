@@ -1,8 +1,8 @@
-"""``hsvcs study heating``: computed heating beside the prescribed ramp (hsvcs.studies).
+"""``hsvcs study heating``: computed heating beside the prescribed ramp (hsvcs.analysis.studies).
 
 The expectations come from outside the study's code: the computed case must agree with
 ``hsvcs margin --heating aerodynamic`` on the trajectory the study wrote, the prescribed
-case with ``hsvcs margin`` and with :mod:`hsvcs.fig15`'s critical time, and the field must
+case with ``hsvcs margin`` and with :mod:`hsvcs.analysis.fig15`'s critical time, and the field must
 behave as a plate heated at a held condition does (heats monotonically, leading edge
 hottest, both cases identical while the plate is still cold). Reduced runs (rows every
 0.5 s); the full study is marked slow.
@@ -17,15 +17,15 @@ import math
 import numpy as np
 import pytest
 
-from hsvcs.cli import main
-from hsvcs.fig15 import _critical_time
-from hsvcs.manoeuvre import Manoeuvre, thesis_fig15
-from hsvcs.studies import (
+from hsvcs.analysis.fig15 import _critical_time
+from hsvcs.analysis.manoeuvre import Manoeuvre, thesis_fig15
+from hsvcs.analysis.studies import (
     HEATING_PLATES,
     HeatingScenario,
     heating_scenarios,
     run_heating_study,
 )
+from hsvcs.cli import main
 
 FIG15 = HeatingScenario("fig15", "Fig. 15 scenario", thesis_fig15(), row_step=0.5)
 # Mach 15 at 10 km for 6 s: the cold square plate is stable (its flutter Mach there is about
@@ -72,7 +72,7 @@ def _cli_margin(tmp_path, plate, trajectory, *extra):
 
 
 def test_default_scenarios_are_fig15_and_the_ssp_ascent():
-    from hsvcs.manoeuvre import ascent
+    from hsvcs.analysis.manoeuvre import ascent
 
     fig15, asc = heating_scenarios()
     assert fig15.manoeuvre == thesis_fig15() and asc.manoeuvre == ascent()
@@ -113,7 +113,7 @@ def test_study_writes_its_files_and_report(study):
 @pytest.mark.parametrize("plate", HEATING_PLATES)
 def test_prescribed_case_reproduces_the_fig15_module(study, plate):
     """The study's prescribed onset (margin along the rows, refined in time) is the time
-    at which hsvcs.fig15's ramp reaches the critical T_ref (critical_t_ref at Mach 12)."""
+    at which hsvcs.analysis.fig15's ramp reaches the critical T_ref (critical_t_ref at Mach 12)."""
     case = study.case("fig15", plate)
     tc = _critical_time(plate, thesis_fig15())
     if tc is None:
@@ -190,7 +190,7 @@ def test_held_condition_physics(study, plate):
 
 def test_cli_study_heating(tmp_path, capsys, monkeypatch):
     short = dataclasses.replace(FIG15, manoeuvre=dataclasses.replace(thesis_fig15(), duration=2.0))
-    monkeypatch.setattr("hsvcs.studies.heating_scenarios", lambda: (short,))
+    monkeypatch.setattr("hsvcs.analysis.studies.heating_scenarios", lambda: (short,))
     assert main(["study", "heating", "--out", str(tmp_path), "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "fig15 square: prescribed" in text and "computed" in text

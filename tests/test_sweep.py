@@ -8,11 +8,11 @@ import csv
 import numpy as np
 import pytest
 
-from hsvcs.boundary import critical_t_ref, flutter_point
+from hsvcs.analysis.boundary import critical_t_ref, flutter_point
+from hsvcs.analysis.sweep import load_sweep, plot_summary, run_dask, run_serial, write_results
 from hsvcs.cli import main
-from hsvcs.config import ConfigError
-from hsvcs.sweep import load_sweep, plot_summary, run_dask, run_serial, write_results
-from hsvcs.system import load_model
+from hsvcs.model.config import ConfigError
+from hsvcs.model.system import load_model
 
 SWEEP = """
 config = "square"
@@ -113,7 +113,7 @@ def test_cmd_sweep_serial_writes_csv_and_summary(sweep_file, tmp_path, capsys):
 
 def test_plot_summary_marks_the_points_outside_piston_theory(serial, tmp_path, monkeypatch):
     """One curve per geometry at the first Mach; the points with M_f tau_w > 1 ringed."""
-    import hsvcs.plots as plots
+    import hsvcs.analysis.plots as plots
 
     drawn = {}
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsvcs.basis import stress_basis
-from hsvcs.config import SurfaceConfig
-from hsvcs.structure import frequencies_hz
-from hsvcs.surface import build_surface
-from hsvcs.thermal import stresses
+from hsvcs.model.basis import stress_basis
+from hsvcs.model.config import SurfaceConfig
+from hsvcs.model.structure import frequencies_hz
+from hsvcs.model.surface import build_surface
+from hsvcs.model.thermal import stresses
 
 
 def test_kt1_symmetric(square):

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial as P
 
-from hsvcs.flutter import StateSpaceFamily, find_instability, growth_rate
-from hsvcs.typical_section import (
+from hsvcs.analysis.flutter import StateSpaceFamily, find_instability, growth_rate
+from hsvcs.analysis.typical_section import (
     TypicalSection,
     characteristic_coefficients,
     closed_form_divergence_mach,

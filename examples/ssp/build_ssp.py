@@ -17,9 +17,9 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
+from hsvcs.analysis.manoeuvre import SIGNALS
 from hsvcs.build import build as build_surface_fmu
 from hsvcs.build import build_vehicle
-from hsvcs.manoeuvre import SIGNALS
 
 DEFAULT_OUT = Path("out") / "ssp"
 

@@ -6,7 +6,7 @@ dependencies, start values), ``enrich_model_description`` (UnitDefinitions,
 TypeDefinitions, attributes, ModelStructure), ``DEFAULT_EXPERIMENT``,
 ``PARAMETER_NAMES``, the validity thresholds, the allowed temperature
 profiles and heating modes, the wall-temperature outputs and their profile
-numbers (:class:`hsvcs.fmu_heating.ProfileTemperatures`), the warning kinds and
+numbers (:class:`hsvcs.fmu.heating.ProfileTemperatures`), the warning kinds and
 the T-grid settings of the stepper (:func:`grid_settings`). Nothing else in
 :mod:`hsvcs.native` imports the pythonfmu runtime.
 
@@ -14,16 +14,16 @@ Messages (:func:`messages`) are not copied: they are *generated* from the very
 Python objects that write the pythonfmu FMU's messages, by running them on
 symbolic values that print as markers:
 
-- input errors: :meth:`hsvcs.fmu_monitor.ValidityMonitor.errors` (that is
-  :meth:`hsvcs.limits.Range.message`) per input, out of range and not finite;
+- input errors: :meth:`hsvcs.fmu.monitor.ValidityMonitor.errors` (that is
+  :meth:`hsvcs.model.limits.Range.message`) per input, out of range and not finite;
 - warnings: :meth:`ValidityMonitor.update` (``WARNING_TEXTS``, the texts of
-  :func:`hsvcs.limits.validity_issues` and the "reported once" suffix), with
+  :func:`hsvcs.model.limits.validity_issues` and the "reported once" suffix), with
   ``mach``, ``alpha``, ``delta_T``, the thickness ratio and the buckling
   temperature symbolic (``mach * thickness_ratio`` becomes a C expression);
 - step errors, initialization errors, invalid start values, the overflow and
-  the "more modes than exposed" warning: :class:`hsvcs.fmu.SlaveCore` driven
+  the "more modes than exposed" warning: :class:`hsvcs.fmu.slave.SlaveCore` driven
   through its public methods with a logger that records;
-- parameter errors: :func:`hsvcs.fmu.check_parameters` (ranges directly; the
+- parameter errors: :func:`hsvcs.fmu.slave.check_parameters` (ranges directly; the
   String parameters ``temperature_profile`` and ``heating`` through SlaveCore).
 
 Each marker becomes a printf conversion (``!r`` -> ``%s`` of a Python repr
@@ -41,8 +41,8 @@ import math
 import re
 from dataclasses import dataclass
 
-from ..fmu_heating import ProfileTemperatures
-from ..fmu_variables import (
+from ..fmu.heating import ProfileTemperatures
+from ..fmu.variables import (
     DEFAULT_EXPERIMENT,
     HEATING_MODES,
     PARAMETER_NAMES,
@@ -51,7 +51,7 @@ from ..fmu_variables import (
     enrich_model_description,
     variable_specs,
 )
-from ..limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX
+from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX
 
 __all__ = [
     "DEFAULT_EXPERIMENT",
@@ -87,7 +87,7 @@ FIXED_PARAMETERS: tuple[str, ...] = (
     "temperature_profile",
 )
 #: parameters that the native FMU applies at run time. ``heating`` and
-#: ``thermal_step`` are options of the FMU, not of the model (hsvcs.fmu.FMU_OPTIONS):
+#: ``thermal_step`` are options of the FMU, not of the model (hsvcs.fmu.slave.FMU_OPTIONS):
 #: nothing of them is baked. Both are checked as check_parameters checks them; the
 #: native FMU implements heating = HEATING_NATIVE only (another allowed value is an
 #: initialization error), and thermal_step has no effect there.
@@ -98,17 +98,17 @@ assert not set(FIXED_PARAMETERS) & set(RUNTIME_PARAMETERS)
 HEATING_NATIVE = "prescribed"
 assert HEATING_NATIVE in HEATING_MODES
 
-from ..fmu import PROFILES  # noqa: E402  (allowed temperature_profile values)
-from ..fmu_monitor import WARNING_KINDS  # noqa: E402
+from ..fmu.monitor import WARNING_KINDS  # noqa: E402
+from ..fmu.slave import PROFILES  # noqa: E402  (allowed temperature_profile values)
 
 
 def grid_settings() -> dict[str, float]:
     """The T grid calibration of the pythonfmu FMU's stepper
-    (:class:`hsvcs.stepper.HeldInputStepper` as :class:`hsvcs.fmu.LoadedModel`
+    (:class:`hsvcs.fmu.stepper.HeldInputStepper` as :class:`hsvcs.fmu.slave.LoadedModel`
     builds it): interpolation tolerance, first spacing [K], number of halvings,
     the checked temperatures as fractions of the buckling temperature, and the
     reference condition (the start values of mach, q_inf, a_inf)."""
-    from ..fmu import A_85KFT, MACH_START, Q_START, SlaveCore, Status
+    from ..fmu.slave import A_85KFT, MACH_START, Q_START, SlaveCore, Status
 
     core = SlaveCore(lambda m, s: None)
     assert core.initialize() == Status.OK and core.loaded is not None
@@ -277,7 +277,7 @@ def _valid_inputs() -> list[float]:
 def input_messages() -> list[tuple[Message | None, Message]]:
     """Per input (value-reference order): the message when the value ``v`` is
     outside its range (None: unbounded) and when it is not finite."""
-    from ..fmu_monitor import ValidityMonitor
+    from ..fmu.monitor import ValidityMonitor
 
     specs = _input_specs()
     mon = ValidityMonitor(specs, 0.01, None)
@@ -305,7 +305,7 @@ WARNING_VARS = ("mach", "alpha", "delta_T", "tau_w", "t_buckling")
 
 
 def _warning(kind: str) -> Message:
-    from ..fmu_monitor import ValidityMonitor
+    from ..fmu.monitor import ValidityMonitor
 
     specs = _input_specs()
     idx = {s.name: i for i, s in enumerate(specs)}
@@ -335,10 +335,10 @@ def _warning(kind: str) -> Message:
 
 
 def _core_messages() -> dict[str, Message]:
-    """The messages of hsvcs.fmu.SlaveCore, from its public methods."""
+    """The messages of hsvcs.fmu.slave.SlaveCore, from its public methods."""
     import numpy as np
 
-    from ..fmu import SlaveCore, Status
+    from ..fmu.slave import SlaveCore, Status
 
     log: list[tuple[str, Status]] = []
 
@@ -430,9 +430,9 @@ def _core_messages() -> dict[str, Message]:
 
 
 def parameter_messages() -> dict[str, tuple[Message | None, Message | None]]:
-    """Per number parameter: the messages of :func:`hsvcs.fmu.check_parameters`
+    """Per number parameter: the messages of :func:`hsvcs.fmu.slave.check_parameters`
     for a value ``v`` outside its range and (Real only) not finite."""
-    from ..fmu import check_parameters
+    from ..fmu.slave import check_parameters
 
     out: dict[str, tuple[Message | None, Message | None]] = {}
     for s in variable_specs():

@@ -12,7 +12,7 @@
  *   G_force = sum e_p forcing[p].
  *
  * Co-Simulation: the held-input stepper of the pythonfmu FMU
- * (hsvcs.stepper.HeldInputStepper), x+ = [Phi | Gamma] [x; u] with
+ * (hsvcs.fmu.stepper.HeldInputStepper), x+ = [Phi | Gamma] [x; u] with
  * [Phi | Gamma] the top rows of expm(h [[A, B], [0, 0]]), in one of these
  * ways, chosen by the FMU state (the condition held over the previous step)
  * and the inputs alone:
@@ -34,7 +34,7 @@
  *
  * Heating: only heating = 'prescribed' (the baked profile scaled by the input
  * delta_T); the wall temperatures are T_0 + delta_T times the profile numbers
- * baked per configuration (hsvcs.fmu_heating.ProfileTemperatures). heating =
+ * baked per configuration (hsvcs.fmu.heating.ProfileTemperatures). heating =
  * 'aerodynamic' is an initialization error; thermal_step has no effect. */
 #include <math.h>
 #include <stdio.h>
@@ -375,7 +375,7 @@ static const char *strip(const char *s, char *buf, size_t len) {
     return buf;
 }
 
-/* the checks of hsvcs.fmu.check_parameters (ranges, in PARAMETER_NAMES order),
+/* the checks of hsvcs.fmu.slave.check_parameters (ranges, in PARAMETER_NAMES order),
  * then the configuration, then the values fixed at build time; "" if fine */
 /* the range check of Real parameter i (set bit: bit); 1 and the message if it fails */
 static int real_param_error(const Model *m, int i, unsigned bit, char *err, size_t len) {
@@ -680,7 +680,7 @@ fmi2Status model_set_string(Instance *I, fmi2ValueReference vr, fmi2String v) {
 
 /* -------------------------------------------------------- stepping */
 
-/* Lagrange weights of the nodes k-2 .. k+3 at T = (k + f) dT (hsvcs.stepper.quintic_weights) */
+/* Lagrange weights of the nodes k-2 .. k+3 at T = (k + f) dT (hsvcs.fmu.stepper.quintic_weights) */
 static void quintic_weights(double f, double w[6]) {
     const double a = f + 2.0, b = f + 1.0, c = f, d = f - 1.0, e = f - 2.0, g = f - 3.0;
     const double ab = a * b, eg = e * g, abc = ab * c, deg = d * eg;

@@ -6,7 +6,7 @@
 #include "model_config.h"
 
 /* one configuration baked at build time: the modal operators of
- * hsvcs.system.ReducedModel (n mass-normalized cold modes, M = I) */
+ * hsvcs.model.system.ReducedModel (n mass-normalized cold modes, M = I) */
 typedef struct {
     const char *name;
     int n;                      /* modes */
@@ -19,7 +19,7 @@ typedef struct {
     double taper, sweep, plate_thickness, pivot;
     int n_modes, n_modes_config;
     const char *temperature_profile;
-    /* wall temperatures of heating = 'prescribed' (hsvcs.fmu_heating.ProfileTemperatures):
+    /* wall temperatures of heating = 'prescribed' (hsvcs.fmu.heating.ProfileTemperatures):
      * T_0 [K] and tau's largest, smallest, mean and leading-edge values */
     double t0, tau_max, tau_min, tau_mean, tau_leading_edge;
     const double *K, *KT1;      /* n x n [1/s^2], [1/(s^2 K)] */

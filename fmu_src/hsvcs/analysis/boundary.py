@@ -1,0 +1,528 @@
+"""Flutter boundary of a plate model at constant altitude (docs/model.md §7, §9).
+
+Glue between :class:`hsvcs.model.system.ReducedModel` and the generic p-method of
+:mod:`hsvcs.analysis.flutter`:
+
+* :class:`PlateFlutterSystem` -- the plate at a fixed altitude and T_ref as a
+  ``StateSpaceFamily`` A(M) (``q = gamma p_inf M^2 / 2``, ``U = M a_inf``).
+* :func:`flutter_point` / :func:`flutter_boundary` -- lowest instability Mach
+  for one or many T_ref [K] (the Mach x temperature grid is one stacked eig
+  call), with its frequency [Hz], the participating modes and a resolution
+  check (docs/model.md §7).
+* :func:`critical_t_ref` -- the reverse question: the lowest T_ref [K] at
+  which the plate goes unstable at a given Mach and altitude.
+* :func:`trajectory_margin` -- the flutter margin ``M_flutter(T_ref, altitude) / M - 1``
+  along a trajectory (CSV files: :mod:`hsvcs.analysis.trajectory`).
+* :func:`plate_loci` -- eigenvalue loci against Mach.
+
+Eigenvalues lambda = g + i omega [1/s]; unstable when g > 0. Modes are numbered
+from 1 in messages and from 0 in arrays (participation index = cold mode index).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, cast
+
+import numpy as np
+
+from ..model.aero import PistonTheoryWarning, check_validity, warn_validity
+from ..model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
+from ..model.limits import (
+    ALTITUDE,
+    COUNT,
+    DELTA_T,
+    MACH_INPUT,
+    MACH_MAX_SEARCH,
+    MACH_MIN,
+    Range,
+    RangeError,
+    check_array,
+)
+from ..model.system import ReducedModel
+from .flutter import (
+    DEFAULT_TOL,
+    CriticalParameterResult,
+    InstabilityResult,
+    Loci,
+    critical_parameter,
+    find_instability,
+    loci,
+    march_grid,
+    shifted_growth,
+)
+
+__all__ = [
+    "MACH_MIN",
+    "MACH_MAX",
+    "PoorlyResolvedInstabilityWarning",
+    "PlateFlutterSystem",
+    "FlutterPoint",
+    "FlutterBoundary",
+    "flutter_point",
+    "flutter_boundary",
+    "CriticalTemperature",
+    "critical_t_ref",
+    "TrajectoryMargin",
+    "trajectory_margin",
+    "plate_loci",
+    "resolved_modes",
+    "flutter_margin",
+]
+
+MACH_MAX = 100.0
+"""Default upper end of the Mach search; no instability below it is reported as "stable"."""
+N_GRID = 64
+"""Default number of Mach grid points (bracketing grid of the p-method)."""
+
+
+class PoorlyResolvedInstabilityWarning(UserWarning):
+    """The critical eigenvector is dominated by poorly resolved (top) modes of the Ritz basis."""
+
+
+@dataclass(frozen=True)
+class PlateFlutterSystem:
+    """A reduced plate at fixed altitude [m] and T_ref [K] as a StateSpaceFamily A(M).
+
+    ``p_inf`` [Pa] and ``a_inf`` [m/s] come from the standard atmosphere unless
+    given; ``q_inf = gamma p_inf M^2 / 2`` [Pa] at every Mach.
+    """
+
+    model: ReducedModel
+    t_ref: float
+    altitude_m: float = THESIS_ALTITUDE_M
+    p_inf: float | None = None
+    a_inf: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.p_inf is None or self.a_inf is None:
+            p, _, a, _ = standard_atmosphere(float(self.altitude_m))
+            object.__setattr__(self, "p_inf", p if self.p_inf is None else float(self.p_inf))
+            object.__setattr__(self, "a_inf", a if self.a_inf is None else float(self.a_inf))
+
+    @property
+    def n_dof(self) -> int:
+        return self.model.n
+
+    @property
+    def gamma(self) -> float:
+        return self.model.config.discretization.gamma
+
+    def q_inf(self, machs: np.ndarray | float) -> np.ndarray:
+        """Dynamic pressure gamma p_inf M^2 / 2 [Pa]."""
+        return 0.5 * self.gamma * cast(float, self.p_inf) * np.asarray(machs, dtype=float) ** 2
+
+    def state_matrices(self, machs: np.ndarray) -> np.ndarray:
+        """A(M) for each Mach, (nM, 2n, 2n)."""
+        machs = np.atleast_1d(np.asarray(machs, dtype=float))
+        return self.model.state_matrix(
+            machs, self.q_inf(machs), cast(float, self.a_inf), self.t_ref
+        )
+
+    def no_flow_matrix(self) -> np.ndarray:
+        """The heated plate without aerodynamics (q_inf = 0), (2n, 2n)."""
+        return self.model.state_matrix(1.0, 0.0, cast(float, self.a_inf), self.t_ref)
+
+
+def resolved_modes(model: ReducedModel) -> int:
+    """Number of leading cold modes counted as well resolved: the lower half of
+    the Ritz spectrum (``n_ritz // 2``; 12 of 25 for N = 5)."""
+    return model.surface.ritz.n // 2
+
+
+def _resolution(model: ReducedModel, participation: np.ndarray | None) -> float:
+    """Share of the critical eigenvector's participation in the poorly resolved modes."""
+    if participation is None:
+        return 0.0
+    return float(np.sum(participation[resolved_modes(model) :]))
+
+
+@dataclass(frozen=True)
+class FlutterPoint:
+    """Stability of the plate at one T_ref [K] and altitude [m] over Mach.
+
+    kind : "flutter" | "divergence" | "buckled" (unstable without flow) | "stable"
+        (no instability in [mach_min, mach_max]).
+    mach : critical Mach (None for buckled / stable).
+    frequency_hz : |Im lambda| / 2 pi of the critical root [Hz].
+    dominant_modes : cold modes (0-based) with participation >= 5 %, largest first.
+    unresolved_share : participation of the modes above ``resolved_modes(model)``;
+        ``well_resolved`` is False when it exceeds 1/2 (a likely spurious root).
+    piston_theory_issues : why piston theory is outside its range at the critical
+        Mach (docs/model.md §10: M >= 2-3, M tau_w not too large); empty when valid.
+    """
+
+    t_ref_k: float
+    altitude_m: float
+    result: InstabilityResult
+    unresolved_share: float = 0.0
+    piston_theory_issues: tuple[str, ...] = ()
+
+    @property
+    def kind(self) -> str:
+        return self.result.kind
+
+    @property
+    def mach(self) -> float | None:
+        return self.result.mach
+
+    @property
+    def frequency_hz(self) -> float | None:
+        return self.result.frequency_hz
+
+    @property
+    def participation(self) -> np.ndarray | None:
+        return self.result.participation
+
+    @property
+    def dominant_modes(self) -> list[int]:
+        return self.result.dominant_modes()
+
+    @property
+    def well_resolved(self) -> bool:
+        return self.unresolved_share <= 0.5
+
+    def as_dict(self) -> dict:
+        """JSON-ready: t_ref_k, kind, mach, frequency_hz, altitude_m,
+        dominant_modes (1-based), well_resolved."""
+        return {
+            "t_ref_k": self.t_ref_k,
+            "kind": self.kind,
+            "mach": self.mach,
+            "frequency_hz": self.frequency_hz,
+            "altitude_m": self.altitude_m,
+            "dominant_modes": [k + 1 for k in self.dominant_modes],
+            "well_resolved": self.well_resolved,
+            "piston_theory_valid": not self.piston_theory_issues,
+        }
+
+
+@dataclass(frozen=True)
+class FlutterBoundary:
+    """Flutter points over many (T_ref, altitude) pairs, with array views."""
+
+    points: tuple[FlutterPoint, ...]
+    model_name: str = ""
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __getitem__(self, i: int) -> FlutterPoint:
+        return self.points[i]
+
+    @property
+    def t_ref_k(self) -> np.ndarray:
+        return np.array([p.t_ref_k for p in self.points])
+
+    @property
+    def mach(self) -> np.ndarray:
+        """Critical Mach, NaN where buckled or stable."""
+        return np.array([np.nan if p.mach is None else p.mach for p in self.points])
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.array([np.nan if p.frequency_hz is None else p.frequency_hz for p in self.points])
+
+    @property
+    def kind(self) -> list[str]:
+        return [p.kind for p in self.points]
+
+
+def _check_resolution(model: ReducedModel, point: FlutterPoint) -> None:
+    if point.kind in ("flutter", "divergence") and not point.well_resolved:
+        top = ", ".join(str(k + 1) for k in point.dominant_modes)
+        warnings.warn(
+            f"{model.config.name}: {point.kind} at M = {point.mach:.4g}, "
+            f"{point.frequency_hz:.4g} Hz, T_ref = {point.t_ref_k:g} K is dominated by "
+            f"poorly resolved modes ({top} of {model.n}; {100 * point.unresolved_share:.0f} % "
+            f"of the participation above mode {resolved_modes(model)}): likely spurious "
+            "(docs/model.md §7). Keep fewer modes (n_modes) or raise the Ritz terms.",
+            PoorlyResolvedInstabilityWarning,
+            stacklevel=3,
+        )
+
+
+def flutter_boundary(
+    model: ReducedModel,
+    t_ref: float | Sequence[float] | np.ndarray,
+    altitude_m: float | Sequence[float] | np.ndarray = THESIS_ALTITUDE_M,
+    mach_min: float = MACH_MIN,
+    mach_max: float = MACH_MAX,
+    n_grid: int = N_GRID,
+    rtol: float = 1e-4,
+    tol: float = DEFAULT_TOL,
+    block: int = 8,
+    chunk: int = 32,
+    workers: int = 1,
+) -> FlutterBoundary:
+    """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
+
+    The p-method grid ``linspace(mach_min, mach_max, n_grid)`` is evaluated
+    for all conditions at once, ``block`` Mach points at a time (stacked eig
+    calls over conditions x Mach, in chunks of ``chunk`` conditions shared by
+    ``workers`` threads, default 1: LAPACK releases the GIL, so more threads help
+    large batches on an otherwise idle machine); a condition leaves the march at
+    its first unstable grid point, so the result equals the generic search on
+    the same grid. Each first crossing is then refined by
+    :func:`hsvcs.analysis.flutter.find_instability` on its bracket (brentq to ``rtol``
+    relative). Conditions already unstable at ``mach_min`` go through the full generic
+    search (no-flow limit, geometric grid below ``mach_min``). Emits
+    :class:`PoorlyResolvedInstabilityWarning` for instabilities dominated by
+    the top modes of the basis.
+    """
+    T, alt = np.broadcast_arrays(
+        np.atleast_1d(check_array("t_ref", t_ref, DELTA_T)),
+        np.atleast_1d(check_array("altitude_m", altitude_m, ALTITUDE)),
+    )
+    T, alt = T.ravel(), alt.ravel()
+    _check_search(mach_min, mach_max)
+    COUNT.check("n_grid", n_grid)
+    machs = np.linspace(mach_min, mach_max, int(n_grid))
+    gamma = model.config.discretization.gamma
+    tau_w = model.config.airfoil.thickness_ratio
+    p, _, a, _ = standard_atmosphere(alt)
+    workers = max(1, min(COUNT.check("workers", workers), T.size))
+
+    def evaluate(idx: np.ndarray, b: slice) -> tuple[np.ndarray, np.ndarray]:
+        mb = machs[b]
+        q = 0.5 * gamma * p[idx, None] * mb**2
+        lam = np.linalg.eigvals(model.state_matrix(mb, q, a[idx, None], T[idx, None]))
+        return shifted_growth(lam, tol)
+
+    h0 = shifted_growth(np.linalg.eigvals(model.state_matrix(1.0, 0.0, a, T)), tol)[0]  # no flow
+    # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
+    h, _ = march_grid(
+        evaluate,
+        T.size,
+        machs.size,
+        block=block,
+        workers=workers,
+        chunk=chunk,
+        start=np.flatnonzero(h0 <= 0.0),
+    )
+    points = []
+    for i in range(T.size):
+        system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
+        done = ~np.isnan(h[i])
+        unstable = h[i] > 0.0
+        if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
+            res = find_instability(system, mach_min, mach_max, n_grid, rtol, tol)
+        elif not unstable.any():
+            res = InstabilityResult(
+                "stable",
+                None,
+                None,
+                rtol=rtol,
+                n_eig=machs.size + 1,
+                grid_machs=machs,
+                grid_growth=h[i],
+            )
+        else:
+            k = int(np.argmax(unstable))
+            res = find_instability(system, machs[k - 1], machs[k], 2, rtol, tol)
+            res = replace(
+                res,
+                grid_machs=machs[done],
+                grid_growth=h[i, done],
+                n_eig=res.n_eig + int(done.sum()) - 1,
+            )
+        issues = () if res.mach is None else tuple(check_validity(res.mach, tau_w))
+        pt = FlutterPoint(
+            float(T[i]), float(alt[i]), res, _resolution(model, res.participation), issues
+        )
+        _check_resolution(model, pt)
+        points.append(pt)
+    outside = [p for p in points if p.piston_theory_issues]
+    if outside:
+        example = f"T_ref = {outside[0].t_ref_k:g} K: {outside[0].piston_theory_issues[0]}"
+        warnings.warn(
+            PistonTheoryWarning(
+                f"{model.config.name}: at {len(outside)} of {len(points)} conditions the critical "
+                f"Mach lies outside piston theory's range, e.g. {example} (docs/model.md §10); "
+                "see piston_theory_valid",
+                len(outside),
+                len(points),
+                example,
+            ),
+            stacklevel=2,
+        )
+    return FlutterBoundary(tuple(points), model.config.name)
+
+
+def _check_search(mach_min: float, mach_max: float) -> None:
+    """RangeError unless 1 <= mach_min < mach_max <= 1000 (finite)."""
+    MACH_INPUT.check("mach_min", mach_min)
+    MACH_MAX_SEARCH.check("mach_max", mach_max)
+    if not mach_max > mach_min:
+        raise RangeError(f"mach_max = {mach_max!r} must exceed mach_min = {mach_min!r}")
+
+
+def flutter_point(
+    model: ReducedModel, t_ref: float, altitude_m: float = THESIS_ALTITUDE_M, **kwargs: Any
+) -> FlutterPoint:
+    """:func:`flutter_boundary` at a single T_ref [K] and altitude [m]."""
+    return flutter_boundary(model, t_ref, altitude_m, **kwargs)[0]
+
+
+@dataclass(frozen=True)
+class CriticalTemperature:
+    """Lowest T_ref [K] at which the plate goes unstable at a fixed Mach and altitude.
+
+    kind : "flutter" | "divergence" (crossing at ``t_ref_k``), "unstable_cold"
+        (already unstable at T_ref = t_min), "stable" (stable up to ``t_max``).
+    """
+
+    mach: float
+    altitude_m: float
+    kind: str
+    t_ref_k: float | None
+    frequency_hz: float | None
+    t_max: float
+    result: CriticalParameterResult = field(repr=False)
+
+    def as_dict(self) -> dict:
+        return {
+            "mach": self.mach,
+            "altitude_m": self.altitude_m,
+            "kind": self.kind,
+            "t_ref_k": self.t_ref_k,
+            "frequency_hz": self.frequency_hz,
+            "t_max_k": self.t_max,
+        }
+
+
+def critical_t_ref(
+    model: ReducedModel,
+    mach: float,
+    altitude_m: float = THESIS_ALTITUDE_M,
+    t_min: float = 0.0,
+    t_max: float | None = None,
+    n_grid: int = 41,
+    rtol: float = 1e-4,
+    tol: float = DEFAULT_TOL,
+) -> CriticalTemperature:
+    """Critical T_ref [K] at Mach ``mach`` and altitude [m] (docs/model.md §9 reversed).
+
+    Brackets on ``linspace(t_min, t_max, n_grid)`` and refines with brentq
+    (:func:`hsvcs.analysis.flutter.critical_parameter`). ``t_max`` defaults to 1.5 x
+    the model's buckling T_ref (500 K when the profile cannot buckle it).
+    """
+    mach = MACH_INPUT.check("mach", mach)
+    altitude_m = ALTITUDE.check("altitude_m", altitude_m)
+    t_min = DELTA_T.check("t_min", t_min)
+    if t_max is None:
+        tb = model.buckling_t_ref
+        t_max = 500.0 if tb is None else 1.5 * tb
+    t_max = DELTA_T.check("t_max", t_max)
+    if not t_max > t_min:
+        raise RangeError(f"t_max = {t_max:g} K must exceed t_min = {t_min:g} K")
+    warn_validity(mach, model.config.airfoil.thickness_ratio)
+    system = PlateFlutterSystem(model, 0.0, altitude_m)
+    q, a = float(system.q_inf(mach)), cast(float, system.a_inf)
+    res = critical_parameter(
+        lambda T: model.state_matrix(mach, q, a, T), t_min, t_max, n_grid, rtol, tol, n_dof=model.n
+    )
+    kind = {"unstable_at_min": "unstable_cold"}.get(res.kind, res.kind)
+    return CriticalTemperature(
+        float(mach), float(altitude_m), kind, res.value, res.frequency_hz, float(t_max), res
+    )
+
+
+@dataclass(frozen=True)
+class TrajectoryMargin:
+    """Flutter margin along a trajectory; arrays of the trajectory's length.
+
+    mach_flutter : M_flutter(T_ref, altitude) [-]; 0 where buckled (unstable at
+        any Mach), NaN where stable up to the search's mach_max.
+    margin : M_flutter / M - 1 [-]; negative = unstable at the flight point;
+        -1 where buckled, +inf where stable up to mach_max.
+    """
+
+    time_s: np.ndarray
+    mach: np.ndarray
+    altitude_m: np.ndarray
+    t_ref_k: np.ndarray
+    kind: list[str]
+    mach_flutter: np.ndarray
+    frequency_hz: np.ndarray
+    margin: np.ndarray
+    mach_max: float
+
+
+def flutter_margin(kind: str, mach_flutter: float | None, mach: float) -> float:
+    """Flutter margin ``M_flutter / M - 1`` [-]: -1 when buckled (unstable at any
+    Mach), +inf when stable up to the search's top, negative when unstable at M."""
+    if kind == "buckled":
+        return -1.0
+    if mach_flutter is None or not math.isfinite(mach_flutter):
+        return math.inf
+    return mach_flutter / mach - 1.0
+
+
+def trajectory_margin(
+    model: ReducedModel,
+    time_s: np.ndarray,
+    mach: np.ndarray,
+    altitude_m: np.ndarray,
+    t_ref_k: np.ndarray,
+    mach_max: float = MACH_MAX,
+    **kwargs,
+) -> TrajectoryMargin:
+    """Flutter margin ``M_flutter(T_ref, altitude) / M - 1`` at every trajectory point.
+
+    Repeated (T_ref, altitude) pairs are solved once. The Mach search runs to
+    at least 1.5 x the largest flight Mach, so a point flown above ``mach_max``
+    cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`.
+    """
+    t, M, h, T = (
+        check_array(name, v, rng).ravel()
+        for name, v, rng in (
+            ("time_s", time_s, Range(unit="s")),
+            ("mach", mach, MACH_INPUT),
+            ("altitude_m", altitude_m, ALTITUDE),
+            ("t_ref_k", t_ref_k, DELTA_T),
+        )
+    )
+    if not (t.size == M.size == h.size == T.size):
+        raise RangeError("time_s, mach, altitude_m and t_ref_k must have the same length")
+    if t.size == 0:
+        raise RangeError("the trajectory is empty")
+    mach_max = max(MACH_MAX_SEARCH.check("mach_max", mach_max), 1.5 * float(M.max()))
+    pairs, inverse = np.unique(np.column_stack([T, h]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    fb = flutter_boundary(model, pairs[:, 0], pairs[:, 1], mach_max=mach_max, **kwargs)
+    kinds = [fb[int(j)].kind for j in inverse]
+    mf = fb.mach[inverse]
+    margin = np.array([flutter_margin(k, m, mi) for k, m, mi in zip(kinds, mf, M, strict=True)])
+    mf[np.array([k == "buckled" for k in kinds])] = 0.0
+    return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max)
+
+
+def plate_loci(
+    model: ReducedModel,
+    t_ref: float,
+    machs: np.ndarray,
+    altitude_m: float = THESIS_ALTITUDE_M,
+    n_branches: int | None = None,
+) -> Loci:
+    """Eigenvalue loci against Mach at T_ref [K] and altitude [m]: one root of each
+    conjugate pair (:meth:`hsvcs.analysis.flutter.Loci.upper_half`, n = model.n branches), tracked.
+
+    ``n_branches``: keep only the ``n_branches`` branches with the lowest mean frequency
+    (None or 0: all), in that order.
+    """
+    machs = check_array("machs", machs, MACH_INPUT)
+    lc = loci(
+        PlateFlutterSystem(
+            model, DELTA_T.check("t_ref", t_ref), ALTITUDE.check("altitude_m", altitude_m)
+        ),
+        machs,
+    )
+    up = lc.upper_half()
+    order = np.argsort(np.abs(up.eigenvalues.imag).mean(axis=0), kind="stable")
+    if n_branches:
+        order = order[:n_branches]
+    return Loci(up.machs, up.eigenvalues[:, order])

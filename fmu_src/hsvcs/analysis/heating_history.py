@@ -1,0 +1,156 @@
+"""Computed heating along a trajectory (docs/model.md §13): the chordwise field of
+:class:`hsvcs.model.coupling.ThermalCoupling` integrated row to row, with the buckling
+state and the flutter margin of the heated plate at every row (``hsvcs heating``,
+``hsvcs margin --heating aerodynamic``, ``hsvcs study heating``).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.aero import PistonTheoryWarning
+from ..model.atmosphere import standard_atmosphere
+from ..model.coupling import ThermalCoupling
+from ..model.edgeflow import DetachedShockError
+from ..model.heating import MAX_SUBSTEP
+from ..model.limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
+from .boundary import MACH_MAX, flutter_margin, flutter_point
+
+__all__ = ["HeatingHistory", "heating_history"]
+
+
+@dataclass(frozen=True)
+class HeatingHistory:
+    """The field and the stability along a trajectory; arrays over its rows.
+
+    fields (n_rows, n_cells) [K]; kind, flutter_mach, frequency_hz, margin as in
+    :class:`hsvcs.analysis.boundary.TrajectoryMargin` (flutter_mach 0 where buckled, NaN where
+    stable up to ``mach_max``; margin -1 where buckled, +inf where stable).
+    """
+
+    time_s: np.ndarray
+    mach: np.ndarray
+    altitude_m: np.ndarray
+    alpha_rad: np.ndarray
+    fields: np.ndarray
+    outputs: dict[str, np.ndarray]
+    buckled: np.ndarray
+    kind: list[str]
+    flutter_mach: np.ndarray
+    frequency_hz: np.ndarray
+    margin: np.ndarray
+    mach_max: float
+
+
+TIME = Range(unit="s")
+
+
+def _flight(mach: float, altitude: float, gamma: float) -> tuple[float, float]:
+    """(q_inf [Pa], a_inf [m/s]) from the standard atmosphere, q = gamma p M^2 / 2."""
+    p, _, a, _ = standard_atmosphere(float(altitude))
+    return 0.5 * gamma * float(p) * mach * mach, float(a)
+
+
+def heating_history(
+    coupling: ThermalCoupling,
+    time_s: np.ndarray,
+    mach: np.ndarray,
+    altitude_m: np.ndarray,
+    alpha_rad: np.ndarray | None = None,
+    max_substep: float = MAX_SUBSTEP,
+    mach_max: float | None = None,
+    flutter: bool = True,
+) -> HeatingHistory:
+    """Integrate the field along a trajectory and evaluate it at every row.
+
+    Between rows the condition varies linearly in time (Mach, altitude, alpha);
+    each ROS2 step (at most ``max_substep`` [s]) holds the condition of its
+    mid-time, q_inf and a_inf from the standard atmosphere at that altitude
+    (as ``hsvcs margin``). The field starts uniform at T_0 at the first row.
+    With ``flutter``, the flutter Mach of the heated plate at every row is the
+    p-method of :func:`hsvcs.analysis.boundary.flutter_point` on :meth:`ThermalCoupling.model_at`,
+    searched to at least 1.5 x the largest flight Mach (and ``mach_max``, default
+    :data:`hsvcs.analysis.boundary.MACH_MAX`).
+    """
+    t = check_array("time_s", time_s, TIME).ravel()
+    M = check_array("mach", mach, MACH_INPUT).ravel()
+    h = check_array("altitude_m", altitude_m, ALTITUDE).ravel()
+    al = np.zeros_like(t) if alpha_rad is None else check_array("alpha_rad", alpha_rad, ALPHA)
+    al = np.ravel(al)
+    if not (t.size == M.size == h.size == al.size) or t.size == 0:
+        raise RangeError("time_s, mach, altitude_m and alpha_rad must be non-empty, same length")
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise RangeError(
+            f"time_s[{i}] = {t[i]:g} s is before time_s[{i - 1}] = {t[i - 1]:g} s "
+            "(allowed: non-decreasing times)"
+        )
+    th = coupling.thermal
+    gamma = coupling.model.config.discretization.gamma
+    field = coupling.initial_state()
+    fields = [field]
+    for i in range(t.size - 1):
+        span = t[i + 1] - t[i]
+        n = max(1, math.ceil(span / max_substep - 1e-12)) if span > 0 else 0
+        for k in range(n):
+            s = (k + 0.5) / n
+            Mk, hk, ak = (v[i] + s * (v[i + 1] - v[i]) for v in (M, h, al))
+            q, a = _flight(Mk, hk, gamma)
+            try:
+                cond = th.condition(Mk, q, a, ak)
+            except DetachedShockError as exc:
+                raise InputError(f"trajectory between rows {i + 1} and {i + 2}: {exc}") from None
+            field = th.step(field, span / n, cond)
+        fields.append(field)
+    F = np.array(fields)
+    outs = [coupling.outputs(f) for f in F]
+    outputs = {k: np.array([o[k] for o in outs]) for k in outs[0]}
+    buckled = np.array([coupling.buckled(f) for f in F])
+    mach_max = max(MACH_MAX if mach_max is None else mach_max, 1.5 * float(M.max()))
+    kinds, mf, fr, mg = [], [], [], []
+    outside: list[str] = []
+    for i in range(t.size if flutter else 0):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            pt = flutter_point(coupling.model_at(F[i]), 1.0, float(h[i]), mach_max=mach_max)
+        for w in caught:  # "T_ref = 1 K" is the computed field at this row
+            if not isinstance(w.message, PistonTheoryWarning):
+                text = str(w.message).replace("T_ref = 1 K", f"the field at t = {t[i]:g} s")
+                warnings.warn(text, w.category, stacklevel=2)
+        if pt.piston_theory_issues:
+            outside.append(f"t = {t[i]:g} s: {pt.piston_theory_issues[0]}")
+        kinds.append(pt.kind)
+        m = 0.0 if pt.kind == "buckled" else (math.nan if pt.mach is None else pt.mach)
+        mf.append(m)
+        fr.append(math.nan if pt.frequency_hz is None else pt.frequency_hz)
+        mg.append(flutter_margin(pt.kind, pt.mach, float(M[i])))
+    if outside:
+        warnings.warn(
+            PistonTheoryWarning(
+                f"{coupling.model.config.name}: at {len(outside)} of {t.size} rows the critical "
+                f"Mach lies outside piston theory's range, e.g. {outside[0]} (docs/model.md §10)",
+                len(outside),
+                t.size,
+                outside[0],
+            ),
+            stacklevel=2,
+        )
+    return HeatingHistory(
+        t,
+        M,
+        h,
+        al,
+        F,
+        outputs,
+        buckled,
+        kinds,
+        np.array(mf),
+        np.array(fr),
+        np.array(mg),
+        mach_max,
+    )

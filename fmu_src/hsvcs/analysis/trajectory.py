@@ -1,0 +1,158 @@
+"""Trajectory CSV files: reading a flight trajectory, writing its flutter margin.
+
+A trajectory CSV has a header row and at least the columns
+:data:`TRAJECTORY_COLUMNS` (SI; extra columns are ignored)::
+
+    time_s,mach,altitude_m,t_ref_k
+    0.0,8.0,22000.0,0.0
+    10.0,12.0,25908.0,150.0
+
+``time_s`` [s], ``mach`` [-] (>= 1), ``altitude_m`` (geometric, within the
+standard atmosphere), ``t_ref_k`` = T_ref [K]. Every cell is checked with the
+rules of :mod:`hsvcs.model.limits`; a bad cell is one error naming the file, the
+column, the line, the value and the allowed range. ``examples/trajectory_ascent.csv``
+is a sample.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model.limits import ALTITUDE, DELTA_T, MACH_INPUT, InputError, Range
+from ..model.system import ReducedModel
+from ..model.units import K_TO_DEGF
+from .boundary import MACH_MAX, TrajectoryMargin, trajectory_margin
+
+__all__ = [
+    "TRAJECTORY_COLUMNS",
+    "COLUMN_RANGES",
+    "read_trajectory",
+    "read_columns",
+    "write_margin",
+    "margin_csv",
+]
+
+TRAJECTORY_COLUMNS = ("time_s", "mach", "altitude_m", "t_ref_k")
+"""Required columns of a trajectory CSV (extra columns are ignored)."""
+
+COLUMN_RANGES: dict[str, Range] = {
+    "time_s": Range(unit="s"),
+    "mach": MACH_INPUT,
+    "altitude_m": ALTITUDE,
+    "t_ref_k": DELTA_T,
+}
+"""Allowed values of each required column."""
+
+MARGIN_COLUMNS = (
+    *TRAJECTORY_COLUMNS,
+    "t_ref_degf",
+    "kind",
+    "mach_flutter",
+    "frequency_hz",
+    "margin",
+)
+"""Columns of the margin CSV written by :func:`write_margin`."""
+
+
+def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
+    """The columns :data:`TRAJECTORY_COLUMNS` of a CSV with a header row, as float arrays.
+
+    Raises :class:`hsvcs.model.limits.InputError` (one line) for a missing or unreadable
+    file, a missing column, an empty table or a bad cell (column, line, value, range).
+    """
+    return read_columns(path, {c: COLUMN_RANGES[c] for c in TRAJECTORY_COLUMNS})
+
+
+def read_columns(
+    path: str | Path, required: dict[str, Range], optional: dict[str, Range] | None = None
+) -> dict[str, np.ndarray]:
+    """The ``required`` columns and those of ``optional`` present in a CSV with a header
+    row, as float arrays, every cell checked against its column's range.
+
+    Raises :class:`hsvcs.model.limits.InputError` (one line) for a missing or unreadable
+    file, a missing required column, an empty table or a bad cell (column, line, value,
+    range).
+    """
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            header = reader.fieldnames or []
+    except FileNotFoundError:
+        raise InputError(f"trajectory file '{path}' does not exist") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"trajectory file '{path}' cannot be read: {exc}") from None
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(
+            f"{path}: missing column(s) {', '.join(missing)}; required: {', '.join(required)}"
+        )
+    if not rows:
+        raise InputError(f"{path}: no data rows")
+    ranges = {**required, **{c: r for c, r in (optional or {}).items() if c in header}}
+    out: dict[str, list[float]] = {c: [] for c in ranges}
+    for i, row in enumerate(rows):
+        for c, rng in ranges.items():
+            text = (row.get(c) or "").strip()
+            value: Any = text
+            try:
+                value = float(text)
+            except ValueError:
+                pass
+            bad = rng.problem(value)
+            if bad is not None:
+                raise InputError(f"{path}: column '{c}', line {i + 2}: {bad}")
+            out[c].append(value)
+    return {c: np.array(v, dtype=float) for c, v in out.items()}
+
+
+def write_margin(result: TrajectoryMargin, path: str | Path) -> Path:
+    """Write :data:`MARGIN_COLUMNS` (``nan`` / ``inf`` as text) to ``path``; returns it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    r = result
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(MARGIN_COLUMNS)
+        for i in range(r.time_s.size):
+            w.writerow(
+                [
+                    f"{r.time_s[i]:.10g}",
+                    f"{r.mach[i]:.10g}",
+                    f"{r.altitude_m[i]:.10g}",
+                    f"{r.t_ref_k[i]:.10g}",
+                    f"{K_TO_DEGF * r.t_ref_k[i]:.10g}",
+                    r.kind[i],
+                    f"{r.mach_flutter[i]:.8g}",
+                    f"{r.frequency_hz[i]:.8g}",
+                    f"{r.margin[i]:.8g}",
+                ]
+            )
+    return path
+
+
+def margin_csv(
+    model: ReducedModel,
+    trajectory_path: str | Path,
+    out_path: str | Path,
+    mach_max: float = MACH_MAX,
+    **kwargs: Any,
+) -> TrajectoryMargin:
+    """Trajectory CSV in, margin CSV out (:func:`hsvcs.analysis.boundary.trajectory_margin`)."""
+    tr = read_trajectory(trajectory_path)
+    res = trajectory_margin(
+        model,
+        tr["time_s"],
+        tr["mach"],
+        tr["altitude_m"],
+        tr["t_ref_k"],
+        mach_max=mach_max,
+        **kwargs,
+    )
+    write_margin(res, out_path)
+    return res

@@ -1,0 +1,5 @@
+"""``python -m hsvcs.cli``: the ``hsvcs`` command."""
+
+from .commands import main
+
+raise SystemExit(main())

@@ -1,0 +1,148 @@
+"""Input checks and validity warnings of the FMU (its "validity monitor").
+
+:class:`ValidityMonitor` turns the current inputs into
+
+- *errors*: an input outside its range of :mod:`hsvcs.model.limits` (as declared in
+  the variable table) or not a finite number; the FMU rejects the step;
+- *warnings*: the flight condition is outside piston theory's validity range
+  (:func:`hsvcs.model.limits.validity_issues`) or the plate is at or past its buckling
+  temperature. Each warning is issued once per *episode*: when its condition
+  starts to hold, again only after it has cleared.
+
+The thresholds and ranges live in :mod:`hsvcs.model.limits`; the message texts here are
+shared by the pythonfmu FMU and the native FMU (:data:`WARNING_TEXTS`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, validity_issues
+from .variables import VarSpec
+
+#: warning kinds, in the order they are checked
+WARNING_KINDS = ("mach_low", "mach_thickness", "mach_alpha", "buckled")
+
+#: warning texts: ``str.format`` templates over mach, alpha, delta_T, tau_w, t_buckling
+#: and issue (the text of hsvcs.model.limits.validity_issues)
+WARNING_TEXTS: dict[str, str] = {
+    "mach_low": (
+        "input 'mach' = {mach!r} is below {mach_min:g}: piston theory is not valid "
+        "there (valid for mach >= 2..3); results are unreliable"
+    ),
+    "mach_thickness": (
+        "input 'mach' = {mach!r} (airfoil thickness_ratio = {tau_w!r}): {issue}; "
+        "results are less accurate"
+    ),
+    "mach_alpha": (
+        "inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: {issue}; results are less accurate"
+    ),
+    "buckled": (
+        "input 'delta_T' = {delta_T!r} K is at or beyond the thermal buckling "
+        "temperature {t_buckling:.6g} K: buckled = true. The linear model is not "
+        "meaningful past buckling (the outputs are the response of the unstable "
+        "linearization)"
+    ),
+}
+
+Log = Callable[[str], None]
+
+
+class ValidityMonitor:
+    """Checks the FMU inputs (``names`` in ``inputs`` order) against their specs.
+
+    ``thickness_ratio``: the airfoil's tau_w; ``buckling_t_ref`` [K]: None if the
+    plate cannot buckle. :attr:`warned` holds which warnings are active (part of the
+    FMU state).
+    """
+
+    def __init__(
+        self, specs: Sequence[VarSpec], thickness_ratio: float, buckling_t_ref: float | None
+    ) -> None:
+        self.specs = list(specs)
+        self.names = [s.name for s in self.specs]
+        idx = {n: i for i, n in enumerate(self.names)}
+        self._i_mach, self._i_alpha, self._i_T = idx["mach"], idx["alpha"], idx["delta_T"]
+        self.tau_w = float(thickness_ratio)
+        self.t_buckling = buckling_t_ref
+        self._ranges = [
+            (i, s.range) for i, s in enumerate(self.specs) if s.min is not None or s.max is not None
+        ]
+        # the same ranges as closed intervals of floats (fast path of valid())
+        self._closed = [
+            (
+                i,
+                -math.inf
+                if r.lo is None
+                else (math.nextafter(r.lo, math.inf) if r.lo_open else r.lo),
+                math.inf
+                if r.hi is None
+                else (math.nextafter(r.hi, -math.inf) if r.hi_open else r.hi),
+            )
+            for i, r in self._ranges
+        ]
+        self.warned: dict[str, bool] = dict.fromkeys(WARNING_KINDS, False)
+
+    # -- errors ---------------------------------------------------------------------
+    def valid(self, inputs: Sequence[float]) -> bool:
+        """True if every input is finite and inside its range (fast path)."""
+        if not math.isfinite(sum(inputs)) and not all(map(math.isfinite, inputs)):
+            return False  # (a finite sum can overflow: then check each)
+        for i, lo, hi in self._closed:
+            if not lo <= inputs[i] <= hi:
+                return False
+        return True
+
+    def errors(self, inputs: Sequence[float]) -> list[str]:
+        """One message per invalid input (empty if all are valid)."""
+        out = []
+        for s, v in zip(self.specs, inputs, strict=False):
+            if not math.isfinite(v) or not s.range.contains(v):
+                out.append(s.range.message(f"input '{s.name}'", v))
+        return out
+
+    # -- warnings -------------------------------------------------------------------
+    def active(self, inputs: Sequence[float]) -> dict[str, str]:
+        """The warnings that hold for ``inputs``: kind -> message."""
+        mach, alpha, T = inputs[self._i_mach], inputs[self._i_alpha], inputs[self._i_T]
+        issues = validity_issues(mach, self.tau_w, alpha)
+        tb = self.t_buckling
+        if tb is not None and T >= tb:
+            issues["buckled"] = ""
+        return {
+            k: WARNING_TEXTS[k].format(
+                mach=mach,
+                alpha=alpha,
+                delta_T=T,
+                tau_w=self.tau_w,
+                t_buckling=tb,
+                mach_min=MACH_MIN,
+                issue=v,
+            )
+            for k, v in issues.items()
+        }
+
+    def update(self, inputs: Sequence[float], log: Log) -> bool:
+        """Log each warning whose episode starts with ``inputs``; True if any was logged."""
+        mach, T = inputs[self._i_mach], inputs[self._i_T]
+        quiet = (
+            mach >= MACH_MIN
+            and mach * self.tau_w <= MACH_THICKNESS_MAX
+            and abs(mach * inputs[self._i_alpha]) <= MACH_ALPHA_MAX
+            and (self.t_buckling is None or T < self.t_buckling)
+        )
+        if quiet and not any(self.warned.values()):
+            return False  # the common case, tested inline
+        now = self.active(inputs)
+        logged = False
+        for k in WARNING_KINDS:
+            if k in now and not self.warned[k]:
+                log(now[k] + " (reported once until the condition clears).")
+                logged = True
+        # a new dict, never changed in place: a caller can keep the old one to undo
+        self.warned = {k: k in now for k in WARNING_KINDS}
+        return logged
+
+    def restore(self, warned: Mapping[str, bool]) -> None:
+        self.warned = {k: bool(warned.get(k, False)) for k in WARNING_KINDS}

@@ -1,0 +1,600 @@
+"""The FMU's behaviour, independent of pythonfmu: :class:`SlaveCore` coordinates
+
+- the variable table (:mod:`hsvcs.fmu.variables`),
+- the model and its stepper (:class:`LoadedModel`: :mod:`hsvcs.model.system`,
+  :class:`hsvcs.fmu.stepper.HeldInputStepper`, named output maps),
+- the validity monitor (:mod:`hsvcs.fmu.monitor`),
+
+and holds the FMU state: the modal state x, the inputs, the flight condition held
+over the last step, the time and the active warnings. The pythonfmu slave in
+``hsvcs/fmu/scripts/HSVControlSurface.py`` is a thin adapter over the public methods.
+
+Status and messages: every method that can fail returns a :class:`Status` and logs
+the reason first (``log(message, status)``), never raises. A rejected step keeps
+the state. The FMU's binary (hsvcs.fmu.shim) turns a step or an
+initialization that logged an error into fmi2Error and shows errors and warnings
+even when the host did not switch logging on (docs/fmu.md, "Errors and warnings").
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from enum import IntEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model import limits
+from ..model.config import ConfigError, resolve_config_name, shipped_configs
+from ..model.system import INPUT_NAMES, ReducedModel, load_model
+from ..model.system import output_names as model_output_names
+from .heating import AerodynamicHeating, ProfileTemperatures
+from .monitor import ValidityMonitor
+from .stepper import HeldInputStepper
+from .variables import (  # noqa: F401  (re-exported: the FMU's public constants)
+    A_85KFT,
+    DEFAULT_EXPERIMENT,
+    HEATING_MODES,
+    MACH_START,
+    N_EXPOSED,
+    OVERRIDE_KEYS,
+    P_85KFT,
+    PARAMETER_NAMES,
+    Q_START,
+    SPEC_BY_NAME,
+    THERMAL_OUTPUT_NAMES,
+    VARIABLES,
+    VarSpec,
+    enrich_model_description,
+    exposed_output_names,
+    variable_specs,
+)
+
+STATE_FORMAT = "hsvcs.fmu.state"
+STATE_VERSION = 3
+BUILD_INFO = "hsvcs_fmu.json"
+
+
+class Status(IntEnum):
+    """FMI 2.0 status codes (fmi2Status)."""
+
+    OK = 0
+    WARNING = 1
+    DISCARD = 2
+    ERROR = 3
+    FATAL = 4
+
+
+LogFn = Callable[[str, Status], None]
+
+
+class MessageLog:
+    """A :data:`LogFn` that keeps the messages as (status, text): :class:`SlaveCore`
+    without an FMI host (scripts, tests)."""
+
+    def __init__(self) -> None:
+        self.messages: list[tuple[Status, str]] = []
+
+    def __call__(self, msg: str, status: Status) -> None:
+        self.messages.append((status, msg))
+
+    def take(self) -> list[tuple[Status, str]]:
+        """The messages since the last call, oldest first."""
+        m, self.messages = self.messages, []
+        return m
+
+
+# -- build info, configuration and parameters --------------------------------------------
+
+
+def read_build_info(resources: str | Path) -> dict[str, Any]:
+    """Build settings written by hsvcs build-fmu to resources/hsvcs_fmu.json; raises
+    ValueError if the file is missing or inconsistent."""
+    path = Path(resources) / BUILD_INFO
+    try:
+        info = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(
+            f"the FMU's build info {path} cannot be read ({e}); rebuild the FMU with "
+            f"hsvcs build-fmu"
+        ) from None
+    n = info.get("n_exposed") if isinstance(info, dict) else None
+    if not isinstance(info, dict) or not isinstance(info.get("version"), str):
+        raise ValueError(
+            f"the FMU's build info {path} is inconsistent: no 'version'; rebuild "
+            f"the FMU with hsvcs build-fmu"
+        )
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= limits.N_MODES_MAX:
+        raise ValueError(
+            f"the FMU's build info {path} is inconsistent: n_exposed = {n!r} "
+            f"(expected an integer in [1, {limits.N_MODES_MAX}]); rebuild the FMU"
+        )
+    return info
+
+
+def resolve_config(value: str, resources: str | Path | None) -> Any:
+    """The configuration named by the ``config`` parameter (None: the default): a file
+    path, or the name of a shipped configuration (:func:`hsvcs.model.config.resolve_config_name`).
+    Shipped names are looked up in this instance's resources/ first: a module imported by
+    an earlier FMU of the same process may live in a folder that is gone."""
+    v = (value or "").strip()
+    if not v:
+        return None
+    if resources is not None and not Path(v).expanduser().is_file():
+        own = Path(resources) / "_hsvcs_fmu" / "data" / (v if v.endswith(".toml") else f"{v}.toml")
+        if own.is_file():
+            return own
+    try:
+        return resolve_config_name(v)
+    except ConfigError:
+        raise ConfigError(
+            f"parameter 'config' = {value!r} is neither a file nor a shipped "
+            f"configuration (shipped: {', '.join(shipped_configs())})"
+        ) from None
+
+
+PROFILES = ("edge", "uniform")
+
+#: allowed values of the String parameters (other than config)
+STRING_VALUES: dict[str, tuple[str, ...]] = {
+    "temperature_profile": PROFILES,
+    "heating": HEATING_MODES,
+}
+
+#: parameters of the FMU itself, not of the model (not passed to load_model)
+FMU_OPTIONS = ("heating", "thermal_step")
+
+
+def check_parameters(
+    params: Mapping[str, Any], overridden: set[str], specs: Mapping[str, VarSpec] = SPEC_BY_NAME
+) -> dict[str, Any]:
+    """Validate the overridden parameters; return them by load_model keyword (SI), plus
+    the :data:`FMU_OPTIONS` under their own names."""
+    out: dict[str, Any] = {}
+    for name in PARAMETER_NAMES:
+        if name == "config" or name not in overridden:
+            continue
+        s, val = specs[name], params[name]
+        what = f"parameter '{name}'"
+        if s.kind == "String":
+            val, allowed = str(val).strip(), STRING_VALUES[name]
+            if val not in allowed:
+                raise ConfigError(
+                    f"{what} = {params[name]!r} is not allowed: allowed "
+                    f"{' or '.join(repr(p) for p in allowed)}"
+                )
+        elif s.kind == "Integer":
+            if isinstance(val, bool) or not isinstance(val, int) or not s.range.contains(val):
+                raise limits.RangeError(
+                    s.range.message(what, val)
+                    if isinstance(val, int)
+                    else f"{what} = {val!r} is not an integer"
+                )
+        else:
+            val = s.range.check(what, val)
+        out[OVERRIDE_KEYS.get(name, name)] = val
+    return out
+
+
+def load_for_fmu(
+    params: Mapping[str, Any],
+    overridden: set[str],
+    specs: Mapping[str, VarSpec],
+    resources: str | Path | None,
+) -> tuple[ReducedModel, dict[str, Any]]:
+    """The reduced model the FMU parameters describe and the FMU options
+    (:data:`FMU_OPTIONS`, all of them); raises ConfigError naming the parameters."""
+    checked = check_parameters(params, overridden, specs)
+    options = {k: checked.pop(k, specs[k].start) for k in FMU_OPTIONS}
+    path = resolve_config(str(params["config"]), resources)
+    try:
+        return load_model(path, **checked), options
+    except Exception as e:  # ConfigError too: say which parameters
+        where = f"parameter 'config' = {params['config']!r}" + "".join(
+            f", '{k}' = {v!r}" for k, v in checked.items()
+        )
+        raise ConfigError(f"cannot load the model ({where}): {e}") from e
+
+
+# -- the loaded model ------------------------------------------------------------------
+
+
+class LoadedModel:
+    """A configuration ready to step: the reduced model, its stepper, the validity
+    monitor, the temperature field's model (``heat``: the aerodynamic mode's
+    :class:`AerodynamicHeating`, None when prescribed) and the exposed outputs
+    ``y = (OUT0 + sum_j s_j OUTj) [x; u]`` by name."""
+
+    def __init__(
+        self,
+        model: ReducedModel,
+        out_names: list[str],
+        inputs: list[VarSpec],
+        options: Mapping[str, Any],
+    ) -> None:
+        """``options``: the :data:`FMU_OPTIONS` by name (:func:`load_for_fmu`)."""
+        self.model, self.ss, self.n = model, model.affine, model.n
+        self.ns = 2 * self.n
+        self.profile = ProfileTemperatures.of(model.config)
+        self.heat = (
+            AerodynamicHeating(model, options["thermal_step"])
+            if options["heating"] == "aerodynamic"
+            else None
+        )
+        tb = model.buckling_t_ref
+        s_ref = self.ss.scalars(MACH_START, Q_START, A_85KFT)
+        if self.heat is None:
+            self._thermal = self.ss.ABT[None]
+            self.stepper = HeldInputStepper(
+                self.ss, s_ref, t_checks=(0.0, 0.9 * tb) if tb else (0.0,)
+            )
+        else:  # the field's KT_j; buckling is checked on the field, not on delta_T
+            self._thermal = self.heat.pieces
+            self.stepper = HeldInputStepper(self.ss, s_ref, thermal_pieces=self.heat.pieces)
+            tb = None
+        self.monitor = ValidityMonitor(inputs, model.config.airfoil.thickness_ratio, tb)
+        cd_row = {name: i for i, name in enumerate(model_output_names(self.n))}
+        m, nc = self.ss.n_scalars, self.ns + len(INPUT_NAMES)
+        out = np.zeros((1 + m, len(out_names), nc))
+        for r, name in enumerate(out_names):
+            if name in cd_row:
+                out[0, r] = self.ss.CD0[cd_row[name]]
+                out[1:, r] = self.ss.CDj[:, cd_row[name]]
+            elif name.startswith("q_modal["):
+                k = int(name[8:-1])
+                if k <= self.n:
+                    out[0, r, k - 1] = 1.0
+            # Q[k] with k > n stays 0
+        self._out = np.ascontiguousarray(out.reshape(1 + m, -1))
+        self._out_shape = (len(out_names), nc)
+        # one-entry caches: the last condition's values
+        self._s: tuple[tuple[float, float, float], tuple[float, ...]] | None = None
+        self._om: tuple[tuple[float, ...], np.ndarray] | None = None
+        self._margin: tuple[tuple[Any, tuple[float, ...]], float] | None = None
+
+    def scalars(self, cond: tuple[float, float, float]) -> tuple[float, ...]:
+        """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition)."""
+        if self._s is None or self._s[0] != cond:
+            self._s = (cond, tuple(self.ss.scalars(*cond)))
+        return self._s[1]
+
+    def output_matrix(self, s: tuple[float, ...]) -> np.ndarray:
+        """The exposed outputs' map of [x; u] at scalars s."""
+        if self._om is None or self._om[0] != s:
+            w = np.array((1.0, *s))
+            self._om = (s, np.dot(w, self._out).reshape(self._out_shape))
+        return self._om[1]
+
+    def stability_margin(self, T: float | tuple[float, ...], s: tuple[float, ...]) -> float:
+        """-max Re eig(A) [1/s] at (T, s): T the temperature rise [K], or the coefficients
+        c_j of the computed field (aerodynamic mode)."""
+        if self._margin is None or self._margin[0] != (T, s):
+            ss = self.ss
+            c = np.atleast_1d(np.asarray(T, dtype=float))
+            A = (ss.AB0 + np.tensordot(c, self._thermal, 1) + np.tensordot(np.array(s), ss.ABj, 1))[
+                :, : self.ns
+            ]
+            self._margin = ((T, s), float(-np.linalg.eigvals(A).real.max()))
+        return self._margin[1]
+
+
+# -- the coordinator -------------------------------------------------------------------
+
+
+class SlaveCore:
+    """State and behaviour of one FMU instance (module docstring)."""
+
+    def __init__(
+        self, log: LogFn, n_exposed: int = N_EXPOSED, resources: str | Path | None = None
+    ) -> None:
+        self._log, self.resources = log, resources
+        self.n_exposed = int(n_exposed)
+        self.specs = variable_specs(self.n_exposed)
+        self.spec_by_name = {s.name: s for s in self.specs}
+        self.input_specs = [s for s in self.specs if s.causality == "input"]
+        self.input_names = [s.name for s in self.input_specs]
+        assert tuple(self.input_names[: len(INPUT_NAMES)]) == INPUT_NAMES
+        self.input_index = {n: i for i, n in enumerate(self.input_names)}
+        self._cond_idx = [self.input_index[k] for k in ("mach", "q_inf", "a_inf")]
+        self._i_T = self.input_index["delta_T"]
+        self._i_alpha = self.input_index["alpha"]
+        self.inp: list[float] = [float(s.start) for s in self.input_specs]
+        self.params: dict[str, Any] = {
+            s.name: s.start for s in self.specs if s.causality == "parameter"
+        }
+        self.overridden: set[str] = set()
+        self.out_names = exposed_output_names(self.n_exposed)
+        self.output_index = {n: i for i, n in enumerate(self.out_names)}
+        self.time = 0.0
+        self.initialized = False  # initialization mode ended: the parameters are fixed
+        self.loaded: LoadedModel | None = None
+        self.init_error: str | None = None
+        self._dirty = True  # parameters changed since the model was loaded
+        self._checked = False  # the current inputs are checked
+        self._z = np.zeros(len(INPUT_NAMES))  # [x; u] of the current state and inputs
+        self._xbuf = np.zeros(0)
+        self._cond: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+        self._s: tuple[float, ...] = ()
+        self._warn_due = True  # the current inputs' warnings are not yet checked
+        self.held: tuple[float, float, float] | None = None  # condition of the last step
+        self.held_t: float | None = None  # and its delta_T
+        self._y: list[float] = [0.0] * len(self.out_names)
+        self._y_valid = False
+
+    def log(self, msg: str, status: Status) -> None:
+        self._log(msg, status)
+
+    # -- variables ------------------------------------------------------------------
+    def set_input(self, name: str, value: float) -> None:
+        self.inp[self.input_index[name]] = float(value)
+        self.inputs_changed()
+
+    def set_inputs(self, index: Sequence[int], values: Sequence[float]) -> None:
+        """Set the inputs at positions ``index`` of :attr:`input_names` (the adapter's
+        fast path: a host sets the same inputs every step)."""
+        inp = self.inp
+        for i, v in zip(index, values, strict=True):
+            inp[i] = v
+        self._checked = self._y_valid = False
+
+    def inputs_changed(self) -> None:
+        """The parameters or inputs changed behind the setters: check them again."""
+        self._checked = self._y_valid = False
+
+    def set_param(self, name: str, value: Any) -> Status:
+        """Set a (fixed) parameter: allowed until the end of initialization mode."""
+        if self.initialized:
+            self.log(
+                f"parameter '{name}' is fixed (variability fixed): it can only be set "
+                f"before fmi2ExitInitializationMode (call fmi2Reset first)",
+                Status.ERROR,
+            )
+            return Status.ERROR
+        self.params[name] = value
+        self.overridden.add(name)
+        self._dirty, self._checked, self._y_valid = True, False, False
+        return Status.OK
+
+    @property
+    def x(self) -> np.ndarray:
+        """The modal state [q; q_dot] (a view)."""
+        return self._z[: -len(INPUT_NAMES)]
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        self._z[: -len(INPUT_NAMES)] = value
+        self._y_valid = False
+
+    def _accept(self, L: LoadedModel) -> bool:
+        """Check the current inputs once after they changed (False: invalid) and put them
+        into [x; u], with their flight condition and piston scalars."""
+        if self._checked:
+            return True
+        inp = self.inp
+        if not L.monitor.valid(inp):
+            return False
+        ci = self._cond_idx
+        self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
+        self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
+        self._s = L.scalars(self._cond)
+        self._checked = self._warn_due = True
+        return True
+
+    def outputs(self) -> list[float]:
+        """The exposed Real outputs (``out_names``) at the current state and inputs; the
+        last valid ones while the inputs are invalid."""
+        if not self._y_valid:
+            L = self._ready() if self._dirty else self.loaded
+            if L is not None and self._accept(L):
+                self._y = np.dot(L.output_matrix(self._s), self._z).tolist()
+            self._y_valid = True
+        return self._y
+
+    def stability_margin(self) -> float:
+        L = self._ready()
+        if L is None or not self._accept(L):
+            return math.nan
+        T = self.inp[self._i_T] if L.heat is None else L.heat.coefficients
+        return L.stability_margin(T, self._s)
+
+    def buckled(self) -> bool:
+        L = self.loaded
+        if L is not None and L.heat is not None:
+            return L.heat.buckled()
+        tb = None if L is None else L.model.buckling_t_ref
+        return tb is not None and self.inp[self._i_T] >= tb
+
+    def thermal_outputs(self) -> tuple[float, float, float, float]:
+        """The wall temperatures of :data:`THERMAL_OUTPUT_NAMES` [K] (NaN before the model
+        is loaded): of delta_T and the profile, or of the computed field."""
+        L = self._ready() if self._dirty else self.loaded
+        if L is None:
+            return (math.nan,) * 4
+        if L.heat is not None:
+            return L.heat.outputs()
+        return L.profile.outputs(self.inp[self._i_T])
+
+    # -- initialization -------------------------------------------------------------
+    def _ready(self) -> LoadedModel | None:
+        """The loaded model, (re)loading it if the parameters changed (None: failed)."""
+        if self._dirty:
+            self._dirty, self.loaded, self.init_error = False, None, None
+            try:
+                model, options = load_for_fmu(
+                    self.params, self.overridden, self.spec_by_name, self.resources
+                )
+                self.loaded = LoadedModel(model, self.out_names, self.input_specs, options)
+            except Exception as e:
+                self.init_error = str(e)
+                return None
+            self._z = np.zeros(self.loaded.ns + len(INPUT_NAMES))
+            self._xbuf = np.zeros(self.loaded.ns)
+            if self.loaded.n > self.n_exposed:
+                self.log(
+                    f"the model has {self.loaded.n} modes > {self.n_exposed}: Q[k] and "
+                    f"q_modal[k] are exposed for k <= {self.n_exposed} only; all modes "
+                    f"enter the other outputs.",
+                    Status.WARNING,
+                )
+        return self.loaded
+
+    def initialize(self) -> Status:
+        """End of initialization mode: load the model, check the start inputs."""
+        self.initialized = True
+        L = self._ready()
+        if L is None:
+            self.log(
+                f"{self.init_error}. Call fmi2Reset and set valid parameters (docs/fmu.md).",
+                Status.ERROR,
+            )
+            return Status.ERROR
+        errors = L.monitor.errors(self.inp) if not L.monitor.valid(self.inp) else []
+        if not errors and L.heat is not None:
+            why = L.heat.check(self.inp[self._cond_idx[0]], self.inp[self._i_alpha])
+            errors = [why] if why else []
+        if errors:
+            self.log("invalid start values: " + "; ".join(errors), Status.ERROR)
+            return Status.ERROR
+        warned = L.monitor.update(self.inp, self._warn)
+        if L.heat is not None:
+            warned = L.heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        return Status.WARNING if warned else Status.OK
+
+    def _warn(self, msg: str) -> None:
+        self.log(msg, Status.WARNING)
+
+    # -- stepping -------------------------------------------------------------------
+    def _reject(self, t: float, h: float, why: str) -> Status:
+        self.log(
+            f"{why}; doStep(t={t!r}, h={h!r}) returns fmi2Error, the state is kept at "
+            f"t={self.time!r}.",
+            Status.ERROR,
+        )
+        return Status.ERROR
+
+    def step(self, t: float, h: float) -> Status:
+        """One communication step [t, t + h] [s] with the inputs held."""
+        L: LoadedModel | None = None
+        warned_before: dict[str, bool] | None = None
+        try:
+            if not 0.0 < h < math.inf:
+                return self._reject(
+                    t,
+                    h,
+                    f"communication step size h = {h!r} s is not allowed (must be finite and > 0)",
+                )
+            L = self._ready() if self._dirty else self.loaded
+            if L is None:
+                return self._reject(t, h, f"the model is not initialized ({self.init_error})")
+            if not self._accept(L):
+                return self._reject(t, h, "; ".join(L.monitor.errors(self.inp)))
+            heat, field = L.heat, None
+            if heat is None:
+                T: float | tuple[float, ...] = self.inp[self._i_T]
+            else:  # the field of the last update; the next one, if due, at these inputs
+                alpha = self.inp[self._i_alpha]
+                why = heat.check(self._cond[0], alpha)
+                if why is not None:
+                    return self._reject(t, h, why)
+                T = heat.coefficients
+                try:
+                    field, elapsed = heat.advance(h, *self._cond, alpha)
+                except limits.InputError as e:
+                    return self._reject(t, h, f"the temperature field cannot be advanced: {e}")
+            warned_before = L.monitor.warned  # update() replaces it, never mutates it
+            warned = self._warn_due and L.monitor.update(self.inp, self._warn)
+            cond = self._cond
+            held = cond == self.held
+            x = L.stepper.step(
+                self._z, h, T, self._s, held, out=self._xbuf, held_t=held and T == self.held_t
+            )
+            if not max(x.max(), -x.min()) < 1e154:  # NaN fails too; no overflow warning
+                L.monitor.restore(warned_before)  # a rejected step changes nothing
+                return self._reject(
+                    t,
+                    h,
+                    "the modal state is overflowing (|x| > 1e154: the "
+                    "response of an unstable system has grown without bound)",
+                )
+        except Exception as e:  # never let an exception reach pythonfmu
+            if L is not None and warned_before is not None:
+                L.monitor.restore(warned_before)
+            return self._reject(t, h, f"internal error {type(e).__name__}: {e}")
+        self._z[: L.ns] = x
+        self._warn_due = False
+        self.held, self.time, self._y_valid = cond, t + h, False
+        self.held_t = T if heat is None else None  # type: ignore[assignment]
+        if heat is not None:
+            if field is None:
+                heat.elapsed = elapsed
+            else:
+                heat.commit(field, elapsed)
+            warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        return Status.WARNING if warned else Status.OK
+
+    # -- FMU state ------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """The full FMU state (a JSON-able copy)."""
+        self._ready()  # in initialization mode the model may not be loaded yet
+        return {
+            "format": STATE_FORMAT,
+            "version": STATE_VERSION,
+            "time": self.time,
+            "x": self.x.tolist(),
+            "inputs": dict(zip(self.input_names, self.inp, strict=False)),
+            "held": None if self.held is None else list(self.held),
+            "held_delta_T": self.held_t,
+            "params": dict(self.params),
+            "overridden": sorted(self.overridden),
+            "initialized": self.initialized,
+            "warned": {} if self.loaded is None else dict(self.loaded.monitor.warned),
+            "heating": None
+            if self.loaded is None or self.loaded.heat is None
+            else self.loaded.heat.state(),
+        }
+
+    def set_state(self, s: Mapping[str, Any]) -> None:
+        """Restore a state of :meth:`get_state` (possibly another instance's); raises
+        ValueError (the adapter keeps the previous state) if it does not fit."""
+        if s.get("format") != STATE_FORMAT or s.get("version") != STATE_VERSION:
+            raise ValueError(
+                "not an HSVControlSurface FMU state of this version"
+                + (f" ({s['error']})" if "error" in s else "")
+            )
+        params, over = dict(s["params"]), set(s["overridden"])
+        if params != self.params or over != self.overridden:
+            self.params, self.overridden, self._dirty = params, over, True
+        self.initialized = bool(s.get("initialized", True))
+        L = self._ready()
+        x = np.array(s["x"], dtype=float)
+        if L is None or x.shape != (L.ns,):
+            raise ValueError(f"the FMU state does not fit the model ({self.init_error or x.size})")
+        for k, v in s["inputs"].items():
+            self.inp[self.input_index[k]] = float(v)
+        self._z[: L.ns] = x
+        self.time = float(s["time"])
+        self.held = None if s["held"] is None else tuple(float(v) for v in s["held"])  # type: ignore[assignment]
+        held_t = s.get("held_delta_T")
+        self.held_t = None if held_t is None else float(held_t)
+        if L.heat is not None:
+            if not isinstance(s.get("heating"), Mapping):
+                raise ValueError("the FMU state has no temperature field (heating = 'aerodynamic')")
+            L.heat.restore(s["heating"])
+        L.monitor.restore(s["warned"])
+        self.inputs_changed()
+
+
+def state_to_bytes(state: Mapping[str, Any]) -> bytes:
+    """Serialize an FMU state (JSON; floats round-trip exactly)."""
+    return json.dumps(state, allow_nan=True, separators=(",", ":")).encode("utf-8")
+
+
+def state_from_bytes(data: bytes) -> dict[str, Any]:
+    """Inverse of :func:`state_to_bytes`; raises ValueError on foreign data."""
+    state = json.loads(bytes(data).decode("utf-8"))
+    if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+        raise ValueError("not a serialized HSVControlSurface FMU state")
+    return state

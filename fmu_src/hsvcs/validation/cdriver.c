@@ -1,0 +1,146 @@
+/* hsvcs-cdriver: a plain C FMI 2.0 co-simulation host for the cross-check (hsvcs.validation.hostrun).
+ *
+ *   cdriver JOB_FILE OUT_FILE
+ *
+ * JOB_FILE (written by hsvcs.validation.hostrun, whitespace separated):
+ *   line 1: unzipped-FMU-folder modelIdentifier guid start step n_steps
+ *   "P" lines: parameter start values, "P r VR VALUE" / "P i VR VALUE" / "P s VR TEXT"
+ *   "I" line:  "I n VR_1 .. VR_n"   (the inputs)
+ *   "O" line:  "O m VR_1 .. VR_m"   (the recorded outputs)
+ *   then n_steps + 1 rows of the n input values at t_k = start + k step
+ * OUT_FILE: n_steps + 1 rows "t y_1 .. y_m" (%.17g).
+ *
+ * Sampling as every host of the cross-check does it: set u(t_0) in initialization mode,
+ * read the outputs after initialization (row 0); then for each k set u(t_k),
+ * doStep(t_k, step) and read the outputs (row k + 1, at t_{k+1}). Messages of the FMU
+ * go to stderr. Exit code 0 on success. Needs only libc and libdl: it checks that the
+ * native FMU runs without Python. */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    va_list ap;
+    (void)env; (void)category;
+    va_start(ap, message);
+    fprintf(stderr, "[%d] %s: ", (int)status, name ? name : "");
+    vfprintf(stderr, message, ap);
+    fprintf(stderr, "\n");
+    va_end(ap);
+}
+
+static void *sym(void *lib, const char *name)
+{
+    void *f = dlsym(lib, name);
+    if (!f) { fprintf(stderr, "cdriver: the FMU has no %s\n", name); exit(3); }
+    return f;
+}
+
+static int fail(const char *what, fmi2Status st)
+{
+    fprintf(stderr, "cdriver: %s returned status %d\n", what, (int)st);
+    return 4;
+}
+
+int main(int argc, char **argv)
+{
+    char dir[4096], mid[512], guid[512], path[4700], uri[4200], tag[4];
+    double start, step;
+    long nsteps;
+    FILE *job, *out;
+    if (argc != 3) { fprintf(stderr, "usage: cdriver JOB_FILE OUT_FILE\n"); return 2; }
+    job = fopen(argv[1], "r");
+    if (!job || fscanf(job, "%4095s %511s %511s %lf %lf %ld", dir, mid, guid, &start, &step,
+                       &nsteps) != 6) {
+        fprintf(stderr, "cdriver: cannot read the job file %s\n", argv[1]);
+        return 2;
+    }
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, mid);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "cdriver: dlopen failed: %s\n", dlerror()); return 3; }
+    fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)sym(lib, "fmi2Instantiate");
+    fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)sym(lib, "fmi2SetupExperiment");
+    fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)sym(lib, "fmi2EnterInitializationMode");
+    fmi2ExitInitializationModeTYPE *exit_init = (fmi2ExitInitializationModeTYPE *)sym(lib, "fmi2ExitInitializationMode");
+    fmi2SetRealTYPE *set_real = (fmi2SetRealTYPE *)sym(lib, "fmi2SetReal");
+    fmi2SetIntegerTYPE *set_int = (fmi2SetIntegerTYPE *)sym(lib, "fmi2SetInteger");
+    fmi2SetStringTYPE *set_str = (fmi2SetStringTYPE *)sym(lib, "fmi2SetString");
+    fmi2GetRealTYPE *get_real = (fmi2GetRealTYPE *)sym(lib, "fmi2GetReal");
+    fmi2DoStepTYPE *do_step = (fmi2DoStepTYPE *)sym(lib, "fmi2DoStep");
+    fmi2TerminateTYPE *terminate = (fmi2TerminateTYPE *)sym(lib, "fmi2Terminate");
+    fmi2FreeInstanceTYPE *free_instance = (fmi2FreeInstanceTYPE *)sym(lib, "fmi2FreeInstance");
+
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    fmi2Component c = instantiate("cdriver", fmi2CoSimulation, guid, uri, &cb, fmi2False, fmi2False);
+    if (!c) { fprintf(stderr, "cdriver: fmi2Instantiate returned NULL\n"); return 4; }
+    fmi2Status st = setup(c, fmi2False, 0.0, start, fmi2False, 0.0);
+    if (st > fmi2Warning) return fail("fmi2SetupExperiment", st);
+    st = enter(c);
+    if (st > fmi2Warning) return fail("fmi2EnterInitializationMode", st);
+
+    unsigned nin = 0, nout = 0, *in_vr = NULL, *out_vr = NULL;
+    while (fscanf(job, "%3s", tag) == 1) {
+        if (strcmp(tag, "P") == 0) {
+            char kind[4], text[4096];
+            unsigned vr;
+            if (fscanf(job, "%3s %u %4095s", kind, &vr, text) != 3) return 2;
+            if (kind[0] == 'r') { double v = strtod(text, NULL); st = set_real(c, &vr, 1, &v); }
+            else if (kind[0] == 'i') { int v = atoi(text); st = set_int(c, &vr, 1, &v); }
+            else { const char *v = strcmp(text, "\"\"") == 0 ? "" : text; st = set_str(c, &vr, 1, &v); }
+            if (st > fmi2Warning) return fail("setting a parameter", st);
+        } else if (strcmp(tag, "I") == 0 || strcmp(tag, "O") == 0) {
+            unsigned n, k, *v;
+            if (fscanf(job, "%u", &n) != 1) return 2;
+            v = (unsigned *)malloc(sizeof(unsigned) * (n ? n : 1));
+            for (k = 0; k < n; k++) if (fscanf(job, "%u", &v[k]) != 1) return 2;
+            if (tag[0] == 'I') { nin = n; in_vr = v; } else { nout = n; out_vr = v; break; }
+        } else {
+            fprintf(stderr, "cdriver: unknown job line '%s'\n", tag);
+            return 2;
+        }
+    }
+    if (!in_vr || !out_vr) { fprintf(stderr, "cdriver: the job has no I or O line\n"); return 2; }
+    double *u = (double *)malloc(sizeof(double) * (nin ? nin : 1));
+    double *y = (double *)malloc(sizeof(double) * (nout ? nout : 1));
+    out = fopen(argv[2], "w");
+    if (!out) { fprintf(stderr, "cdriver: cannot write %s\n", argv[2]); return 2; }
+    for (long k = 0; k <= nsteps; k++) {
+        const double t = start + (double)k * step;
+        for (unsigned j = 0; j < nin; j++)
+            if (fscanf(job, "%lf", &u[j]) != 1) { fprintf(stderr, "cdriver: short input table\n"); return 2; }
+        if (k == 0) {
+            st = set_real(c, in_vr, nin, u);
+            if (st > fmi2Warning) return fail("fmi2SetReal", st);
+            st = exit_init(c);
+            if (st > fmi2Warning) return fail("fmi2ExitInitializationMode", st);
+            st = get_real(c, out_vr, nout, y);
+            if (st > fmi2Warning) return fail("fmi2GetReal", st);
+            fprintf(out, "%.17g", t);
+            for (unsigned j = 0; j < nout; j++) fprintf(out, " %.17g", y[j]);
+            fprintf(out, "\n");
+        }
+        if (k == nsteps) break;
+        st = set_real(c, in_vr, nin, u);
+        if (st > fmi2Warning) return fail("fmi2SetReal", st);
+        st = do_step(c, t, step, fmi2True);
+        if (st > fmi2Warning) return fail("fmi2DoStep", st);
+        st = get_real(c, out_vr, nout, y);
+        if (st > fmi2Warning) return fail("fmi2GetReal", st);
+        fprintf(out, "%.17g", start + (double)(k + 1) * step);
+        for (unsigned j = 0; j < nout; j++) fprintf(out, " %.17g", y[j]);
+        fprintf(out, "\n");
+    }
+    fclose(out);
+    terminate(c);
+    free_instance(c);
+    free(u); free(y); free(in_vr); free(out_vr);
+    fclose(job);
+    return 0;
+}
