@@ -49,15 +49,16 @@ _PACKAGE = str(Path(__file__).resolve().parent.parent)  # hsvcs/ (or the FMU's _
 
 def _stacklevel() -> int:
     """stacklevel for :func:`warnings.warn` in :func:`deprecated` that names the first
-    frame outside the package (warnings itself skips the import machinery's frames)."""
+    frame outside the package and the import machinery (warnings itself skips, without
+    counting them, the frames of importlib's bootstrap)."""
     level = 2
     frame: types.FrameType | None = sys._getframe(2)  # the caller of deprecated()
     while frame is not None:
         name = frame.f_code.co_filename
-        if name.startswith("<frozen importlib"):
+        if "importlib" in name and "_bootstrap" in name:
             frame = frame.f_back
             continue
-        if not name.startswith(_PACKAGE):
+        if not (name.startswith(_PACKAGE) or frame.f_globals.get("__name__") == "importlib"):
             break
         frame, level = frame.f_back, level + 1
     return level
