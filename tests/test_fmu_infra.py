@@ -745,22 +745,23 @@ def test_free_response_agrees_with_the_p_method(built, model, t_ref):
         assert late_rate == pytest.approx(rate, rel=0.25)
 
 
-def test_readme_variable_table_is_generated_from_the_fmu(fmu_path):
-    # README's FMU table is hsvcs.build.variables_table of the built FMU, not hand-written
+def test_variables_doc_table_is_generated_from_the_fmu(fmu_path):
+    # docs/variables.md's FMU table is hsvcs.build.variables_table of the built FMU, not
+    # hand-written (python build_fmu.py --variables-doc regenerates it)
     from hsvcs import build
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / build.DEFAULT_VARIABLES_DOC).read_text()
     i, j = text.index(build.TABLE_START), text.index(build.TABLE_END)
     assert text[i + len(build.TABLE_START) : j].strip() == build.variables_table(fmu_path).strip()
 
 
-def test_readme_table_rows_have_seven_cells_and_pipes_are_escaped():
+def test_variables_doc_table_rows_have_seven_cells_and_pipes_are_escaped():
     # GitHub Markdown: a bare | ends a cell (|mach * alpha| once broke the mach row); \| is |
     import re
 
-    from hsvcs.build import TABLE_END, TABLE_START, _cell
+    from hsvcs.build import DEFAULT_VARIABLES_DOC, TABLE_END, TABLE_START, _cell
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / DEFAULT_VARIABLES_DOC).read_text()
     table = text[text.index(TABLE_START) + len(TABLE_START) : text.index(TABLE_END)]
     for row in table.strip().splitlines():
         assert len(re.split(r"(?<!\\)\|", row)) == 9, row  # 7 cells between 8 bars
