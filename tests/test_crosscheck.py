@@ -308,8 +308,11 @@ def test_check_fmu_errors(fmu_path, tmp_path):
         xc.check_fmu(fmu_path, ["nope"])
     with pytest.raises(ValueError, match=r"rel_tol = 2.0 is out of range: allowed \(0, 1\)"):
         xc.check_fmu(fmu_path, rel_tol=2.0)
-    with pytest.raises(FileNotFoundError, match="not an .fmu"):
+    with pytest.raises(FileNotFoundError, match="missing.fmu' does not exist"):
         xc.check_fmu(tmp_path / "missing.fmu")
+    (tmp_path / "text.fmu").write_text("not a zip")
+    with pytest.raises(FileNotFoundError, match="not an .fmu"):
+        xc.check_fmu(tmp_path / "text.fmu")
 
 
 def test_compare_names_the_first_time_and_signal(tmp_path):

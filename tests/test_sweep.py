@@ -138,7 +138,8 @@ def test_write_results_csv(serial, tmp_path):
 @pytest.mark.parametrize(
     "text, key",
     [
-        ("[grid]\ntaper = [1.5]\n", "planform.taper"),
+        ("[grid]\ntaper = [1.5]\n", "grid.taper = 1.5 is outside the allowed range"),
+        ("[grid]\ntaper = [0.0]\n", "grid.taper = 0.0 is outside the allowed range"),
         ("[grid]\nmach = [0.5]\n", "grid.mach"),
         ('[grid]\nmach = ["fast"]\n', "grid.mach = 'fast' is not a number"),
         ("[grid]\nwingspan = [1.0]\n", "wingspan"),

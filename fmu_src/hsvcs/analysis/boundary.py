@@ -462,6 +462,20 @@ def flutter_margin(kind: str, mach_flutter: float | None, mach: float) -> float:
     return mach_flutter / mach - 1.0
 
 
+def check_times(what: str, time_s: np.ndarray) -> np.ndarray:
+    """``time_s`` [s] as a float array; RangeError naming the first sample before its
+    predecessor (a trajectory's times must not decrease)."""
+    t = check_array(what, time_s, Range(unit="s")).ravel()
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise RangeError(
+            f"{what}[{i}] = {t[i]:g} s is before {what}[{i - 1}] = {t[i - 1]:g} s "
+            "(allowed: non-decreasing times)"
+        )
+    return t
+
+
 def trajectory_margin(
     model: ReducedModel,
     time_s: np.ndarray,
@@ -473,14 +487,15 @@ def trajectory_margin(
 ) -> TrajectoryMargin:
     """Flutter margin ``M_flutter(T_ref, altitude) / M - 1`` at every trajectory point.
 
-    Repeated (T_ref, altitude) pairs are solved once. The Mach search runs to
+    Times must not decrease (:func:`check_times`). Repeated (T_ref, altitude) pairs are
+    solved once. The Mach search runs to
     at least 1.5 x the largest flight Mach, so a point flown above ``mach_max``
     cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`.
     """
-    t, M, h, T = (
+    t = check_times("time_s", time_s)
+    M, h, T = (
         check_array(name, v, rng).ravel()
         for name, v, rng in (
-            ("time_s", time_s, Range(unit="s")),
             ("mach", mach, MACH_INPUT),
             ("altitude_m", altitude_m, ALTITUDE),
             ("t_ref_k", t_ref_k, DELTA_T),

@@ -18,7 +18,7 @@ from ..model.coupling import ThermalCoupling
 from ..model.edgeflow import DetachedShockError
 from ..model.heating import MAX_SUBSTEP
 from ..model.limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
-from .boundary import MACH_MAX, flutter_margin, flutter_point
+from .boundary import MACH_MAX, check_times, flutter_margin, flutter_point
 
 __all__ = ["HeatingHistory", "heating_history"]
 
@@ -76,20 +76,13 @@ def heating_history(
     searched to at least 1.5 x the largest flight Mach (and ``mach_max``, default
     :data:`hsvcs.analysis.boundary.MACH_MAX`).
     """
-    t = check_array("time_s", time_s, TIME).ravel()
+    t = check_times("time_s", time_s)
     M = check_array("mach", mach, MACH_INPUT).ravel()
     h = check_array("altitude_m", altitude_m, ALTITUDE).ravel()
     al = np.zeros_like(t) if alpha_rad is None else check_array("alpha_rad", alpha_rad, ALPHA)
     al = np.ravel(al)
     if not (t.size == M.size == h.size == al.size) or t.size == 0:
         raise RangeError("time_s, mach, altitude_m and alpha_rad must be non-empty, same length")
-    back = np.flatnonzero(np.diff(t) < 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise RangeError(
-            f"time_s[{i}] = {t[i]:g} s is before time_s[{i - 1}] = {t[i - 1]:g} s "
-            "(allowed: non-decreasing times)"
-        )
     th = coupling.thermal
     gamma = coupling.model.config.discretization.gamma
     field = coupling.initial_state()

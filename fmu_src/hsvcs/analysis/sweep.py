@@ -43,6 +43,7 @@ from ..model.limits import (
     COUNT,
     MACH_INPUT,
     MACH_MAX_SEARCH,
+    TAPER,
     InputError,
     Range,
     RangeError,
@@ -54,13 +55,15 @@ SCHEDULER_TIMEOUT_S = 5.0
 GRID_KEYS = ("taper", "sweep", "plate_thickness", "t_ref", "mach")
 GEOMETRY_KEYS = GRID_KEYS[:3]
 GRID_RANGES: dict[str, Range] = {
-    "taper": Range(),
+    "taper": TAPER,
     "sweep": Range(unit="rad"),
     "plate_thickness": Range(unit="m"),
     "t_ref": Range(unit="K"),
     "mach": MACH_INPUT,
 }
 """Values a grid axis accepts (the geometry's own limits are checked by the configuration)."""
+RENAMED_GRID_KEYS: dict[str, str] = {"delta_t": "t_ref"}
+"""Old grid key (hsvcs 0.1) -> current key, read with a FutureWarning until hsvcs 0.3."""
 
 
 @dataclass(frozen=True)
@@ -128,7 +131,22 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if base_name is not None and (path.parent / str(base_name)).is_file():
         base_name = path.parent / str(base_name)
     base = load_config(base_name)
-    grid = data.get("grid", {})
+    grid = dict(data.get("grid", {}))
+    for old, new in RENAMED_GRID_KEYS.items():
+        if old not in grid:
+            continue
+        if new in grid:
+            raise ConfigError(
+                f"{path}: grid.{old} and grid.{new} are the same axis ('{old}' is its old "
+                f"name): keep only grid.{new}"
+            )
+        warnings.warn(
+            f"{path}: grid.{old} is deprecated (read as grid.{new} until hsvcs 0.3); "
+            f"rename it to grid.{new}",
+            FutureWarning,
+            stacklevel=2,
+        )
+        grid[new] = grid.pop(old)
     if set(grid) - set(GRID_KEYS):
         raise ConfigError(
             f"{path}: unknown grid key(s) {sorted(set(grid) - set(GRID_KEYS))}; "

@@ -17,6 +17,7 @@ is a sample.
 from __future__ import annotations
 
 import csv
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,33 @@ MARGIN_COLUMNS = (
 """Columns of the margin CSV written by :func:`write_margin`."""
 
 
+RENAMED_COLUMNS: dict[str, str] = {"delta_t_k": "t_ref_k"}
+"""Old column name (hsvcs 0.1) -> current name; the old one is read as the new one with a
+:class:`FutureWarning` until hsvcs 0.3."""
+
+
+def _current_names(path: Path, header: list[str]) -> list[str]:
+    """``header`` with the old names of :data:`RENAMED_COLUMNS` replaced (a FutureWarning
+    each); InputError if a file has both the old and the new name of a column."""
+    out = list(header)
+    for old, new in RENAMED_COLUMNS.items():
+        if old not in header:
+            continue
+        if new in header:
+            raise InputError(
+                f"{path}: columns '{old}' and '{new}' are the same quantity ('{old}' is its "
+                f"old name): keep only '{new}'"
+            )
+        warnings.warn(
+            f"{path}: column '{old}' is deprecated (read as '{new}' until hsvcs 0.3); "
+            f"rename it to '{new}'",
+            FutureWarning,
+            stacklevel=4,
+        )
+        out[header.index(old)] = new
+    return out
+
+
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     """The columns :data:`TRAJECTORY_COLUMNS` of a CSV with a header row, as float arrays.
 
@@ -81,12 +109,18 @@ def read_columns(
     try:
         with path.open(newline="") as fh:
             reader = csv.DictReader(fh)
+            header = _current_names(path, list(reader.fieldnames or []))
+            reader.fieldnames = header
             rows = list(reader)
-            header = reader.fieldnames or []
     except FileNotFoundError:
         raise InputError(f"trajectory file '{path}' does not exist") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"trajectory file '{path}' cannot be read: {exc}") from None
+    if len(header) == 1 and ";" in header[0]:
+        raise InputError(
+            f"{path}: the header is one column {header[0]!r}: the file seems to use ';' as "
+            "separator; hsvcs expects commas"
+        )
     missing = [c for c in required if c not in header]
     if missing:
         raise InputError(

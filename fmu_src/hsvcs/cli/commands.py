@@ -16,11 +16,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..model.aero import summed_piston_warnings
 from ..model.config import load_config
 from ..model.limits import (
     A_INF,
     COUNT,
-    DELTA_T,
     MACH_INPUT,
     Q_INF,
     InputError,
@@ -36,12 +36,14 @@ from .common import (
     add_config,
     add_mach_max,
     add_n_modes,
+    add_t_ref,
     add_t_refs,
     altitude_of,
     cli_model,
     fmt,
     load_cli_config,
     mach_max_of,
+    smallest_margin,
 )
 
 # -- commands ------------------------------------------------------------------------------
@@ -119,7 +121,8 @@ def cmd_critical(args: argparse.Namespace) -> int:
     from ..analysis.boundary import critical_t_ref
 
     model = cli_model(args)
-    res = [critical_t_ref(model, m, altitude_of(args), t_max=args.t_max) for m in args.mach]
+    with summed_piston_warnings(len(args.mach)):
+        res = [critical_t_ref(model, m, altitude_of(args), t_max=args.t_max) for m in args.mach]
     if args.json:
         print(json.dumps({"results": [r.as_dict() for r in res]}))
         return 0
@@ -135,11 +138,7 @@ def cmd_margin(args: argparse.Namespace) -> int:
     from ..analysis.trajectory import margin_csv
 
     res = margin_csv(cli_model(args), args.trajectory, args.out, mach_max=mach_max_of(args))
-    i = int(np.argmin(res.margin))
-    print(
-        f"wrote {args.out}: {res.time_s.size} points, smallest margin {res.margin[i]:.4g} at "
-        f"t = {res.time_s[i]:g} s ({res.kind[i]})"
-    )
+    print(f"wrote {args.out}: {res.time_s.size} points, {smallest_margin(res)}")
     bad = np.flatnonzero(res.margin < 0)
     print(
         f"unstable from t = {res.time_s[bad[0]]:g} s" if bad.size else "stable along the trajectory"
@@ -162,37 +161,38 @@ def cmd_loci(args: argparse.Namespace) -> int:
     machs = np.linspace(args.mach_min, mach_max, args.n_mach)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for dt in args.t_ref or [0.0]:
-        lc = plate_loci(model, dt, machs, alt, n_branches=args.branches)
-        nb = lc.eigenvalues.shape[1]
-        stem = out / f"loci_{model.config.name}_{dt:g}K"
-        header = (
-            ["mach"]
-            + [f"re_{j + 1}_per_s" for j in range(nb)]
-            + [f"frequency_{j + 1}_hz" for j in range(nb)]
-        )
-        data = np.column_stack([machs, lc.real, lc.frequency_hz])
-        np.savetxt(
-            stem.with_suffix(".csv"),
-            data,
-            delimiter=",",
-            header=",".join(header),
-            comments="",
-            fmt="%.8g",
-        )
-        pt = flutter_point(model, dt, alt, mach_min=args.mach_min, mach_max=mach_max)
-        plot_loci(
-            lc,
-            stem.with_suffix(".png"),
-            instability=pt.result,
-            title=f"{model.config.name}: T_ref = {dt:g} K ({K_TO_DEGF * dt:g} degF), "
-            f"{alt:.0f} m, the {nb} lowest-frequency of {model.n} branches",
-        )
-        print(
-            f"wrote {stem}.csv, {stem}.png ({nb} branches; {pt.kind}"
-            + ("" if pt.mach is None else f" at Mach {pt.mach:.4f}, {pt.frequency_hz:.3f} Hz")
-            + ")"
-        )
+    t_refs = args.t_ref or [0.0]
+    with summed_piston_warnings(len(t_refs)):  # one flutter point per temperature
+        for dt in t_refs:
+            lc = plate_loci(model, dt, machs, alt, n_branches=args.branches)
+            nb = lc.eigenvalues.shape[1]
+            stem = out / f"loci_{model.config.name}_{dt:g}K"
+            header = (
+                ["mach"]
+                + [f"re_{j + 1}_per_s" for j in range(nb)]
+                + [f"frequency_{j + 1}_hz" for j in range(nb)]
+            )
+            np.savetxt(
+                stem.with_suffix(".csv"),
+                np.column_stack([machs, lc.real, lc.frequency_hz]),
+                delimiter=",",
+                header=",".join(header),
+                comments="",
+                fmt="%.8g",
+            )
+            pt = flutter_point(model, dt, alt, mach_min=args.mach_min, mach_max=mach_max)
+            plot_loci(
+                lc,
+                stem.with_suffix(".png"),
+                instability=pt.result,
+                title=f"{model.config.name}: T_ref = {dt:g} K, {alt:.0f} m, "
+                f"the {nb} lowest-frequency of {model.n} branches",
+            )
+            print(
+                f"wrote {stem}.csv, {stem}.png ({nb} branches; {pt.kind}"
+                + ("" if pt.mach is None else f" at Mach {pt.mach:.4f}, {pt.frequency_hz:.3f} Hz")
+                + ")"
+            )
     return 0
 
 
@@ -355,10 +355,11 @@ def cmd_plot_flutter(args: argparse.Namespace) -> int:
     temps = _temperatures(args)
     alt = altitude_of(args)
     curves, outside = [], []
-    for c in args.configs:
-        fb = flutter_boundary(load_model(c), temps, alt)
-        curves.append((fb.model_name, fb.mach))
-        outside.append(np.array([bool(p.piston_theory_issues) for p in fb.points]))
+    with summed_piston_warnings(len(args.configs) * temps.size):
+        for c in args.configs:
+            fb = flutter_boundary(load_model(c), temps, alt)
+            curves.append((fb.model_name, fb.mach))
+            outside.append(np.array([bool(p.piston_theory_issues) for p in fb.points]))
     out = plot_flutter_mach(
         temps,
         curves,
@@ -396,13 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("modes", help="natural frequencies, mass, area, buckling temperature")
     add_config(p)
-    p.add_argument(
-        "--t-ref",
-        type=DELTA_T.argtype(),
-        default=0.0,
-        metavar="KELVIN",
-        help="temperature rise T_ref [K] of the heating profile (default 0)",
-    )
+    add_t_ref(p, "temperature rise T_ref [K] of the heating profile (default 0)", default=0.0)
     p.add_argument(
         "--count", type=COUNT.argtype(), default=5, help="number of frequencies (default 5)"
     )
@@ -498,13 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="MS",
         help="speed of sound [m/s], > 0 (with --q-inf)",
     )
-    p.add_argument(
-        "--t-ref",
-        type=DELTA_T.argtype(),
-        default=0.0,
-        metavar="KELVIN",
-        help="temperature rise T_ref [K] (default 0)",
-    )
+    add_t_ref(p, "temperature rise T_ref [K] (default 0)", default=0.0)
     add_n_modes(p)
     add_altitude(p)
     p.add_argument("--out", required=True, help="output file (.npz)")

@@ -5,6 +5,8 @@ values with the defaults applied (SI: metres, kelvin)."""
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from ..model.config import SurfaceConfig, load_config, shipped_configs
@@ -84,14 +86,72 @@ def add_mach_max(p: argparse.ArgumentParser, extra: str = "") -> None:
     )
 
 
-def add_t_refs(p: argparse.ArgumentParser, what: str = "one or more") -> None:
+REMOVED_IN = "0.3"
+"""The hsvcs version that drops the old spellings of renamed options."""
+
+
+class _OldSpelling(argparse.Action):
+    """A renamed option's spelling of the last release: same meaning as ``new``, hidden
+    from --help, and one warning line on stderr naming the new spelling."""
+
+    def __init__(
+        self, option_strings: Sequence[str], dest: str, new: str = "", extend: bool = False, **kw
+    ) -> None:
+        super().__init__(option_strings, dest, **kw)
+        self.new, self.extend = new, extend
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        warned: set[str] = namespace.__dict__.setdefault("_old_spellings_warned", set())
+        if option_string not in warned:  # once per command, however often it is given
+            warned.add(str(option_string))
+            print(
+                f"{parser.prog}: warning: {option_string} is deprecated and will be removed "
+                f"in hsvcs {REMOVED_IN}; use {self.new}",
+                file=sys.stderr,
+            )
+        if self.extend:
+            values = [*(getattr(namespace, self.dest, None) or []), *values]
+        setattr(namespace, self.dest, values)
+
+
+def add_old_spelling(p: argparse.ArgumentParser, action: argparse.Action, old: str) -> None:
+    """Accept ``old`` (the last release's name of ``action``'s option) with its meaning."""
+    assert action.type is not None
     p.add_argument(
-        "--t-ref",
-        type=DELTA_T.argtype(),
-        nargs="+",
-        action="extend",
-        metavar="KELVIN",
-        help=f"temperature rise T_ref [K] of the heating profile, {what} (default 0)",
+        old,
+        dest=action.dest,
+        type=action.type,
+        nargs=action.nargs,
+        metavar=action.metavar,
+        default=argparse.SUPPRESS,
+        help=argparse.SUPPRESS,
+        action=_OldSpelling,
+        new=action.option_strings[0],
+        extend=isinstance(action, argparse._ExtendAction),
+    )
+
+
+def add_t_ref(
+    p: argparse.ArgumentParser, help: str, several: bool = False, default: float | None = None
+) -> None:
+    """--t-ref [K] (``several``: one or more values, extended), and its 0.1 spelling
+    --delta-t (deprecated)."""
+    extra: dict[str, Any] = {"nargs": "+", "action": "extend"} if several else {}
+    action = p.add_argument(
+        "--t-ref", type=DELTA_T.argtype(), default=default, metavar="KELVIN", help=help, **extra
+    )
+    add_old_spelling(p, action, "--delta-t")
+
+
+def add_t_refs(p: argparse.ArgumentParser, what: str = "one or more") -> None:
+    add_t_ref(
+        p, f"temperature rise T_ref [K] of the heating profile, {what} (default 0)", several=True
     )
 
 
@@ -128,6 +188,28 @@ def mach_max_of(args: argparse.Namespace) -> float:
     from ..analysis.boundary import MACH_MAX
 
     return MACH_MAX if args.mach_max is None else args.mach_max
+
+
+def smallest_margin(res: Any, what: str = "") -> str:
+    """The trajectory's smallest flutter margin in words that do not read as if the plate
+    fluttered: where it is, and the instability it is the distance to (``res``: a
+    :class:`hsvcs.analysis.boundary.TrajectoryMargin`)."""
+    import math
+
+    import numpy as np
+
+    i = int(np.argmin(res.margin))
+    kind, mf = res.kind[i], float(res.mach_flutter[i])
+    if kind == "buckled":
+        nearest = "the plate is buckled there: unstable at any Mach"
+    elif not math.isfinite(mf):
+        nearest = f"no instability up to the search's Mach {res.mach_max:g}"
+    else:
+        nearest = f"the nearest instability there is {kind} at Mach {mf:.4g}"
+    return (
+        f"smallest flutter margin {res.margin[i]:.4g} (M_flutter / M - 1){what} at "
+        f"t = {res.time_s[i]:g} s, Mach {res.mach[i]:g}; {nearest}"
+    )
 
 
 def fmt(v: float | None, spec: str = ".4f") -> str:

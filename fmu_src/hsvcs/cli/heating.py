@@ -189,12 +189,11 @@ def cmd_margin(args: argparse.Namespace, prescribed) -> int:
         h.margin,
         h.mach_max,
     )
+    from .common import smallest_margin
+
     write_margin(res, args.out)
-    i = int(np.argmin(res.margin))
-    print(
-        f"wrote {args.out}: {res.time_s.size} points, aerodynamic heating, smallest margin "
-        f"{res.margin[i]:.4g} at t = {res.time_s[i]:g} s ({res.kind[i]})"
-    )
+    summary = smallest_margin(res, " with aerodynamic heating")
+    print(f"wrote {args.out}: {res.time_s.size} points, {summary}")
     _print_stability(h)
     return 0
 

@@ -388,12 +388,11 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "taper",
             "Real",
             "parameter",
-            "Override (used only if set): taper ratio c_tip/c_r; start = shipped default",
+            "Override (used only if set): taper ratio c_tip/c_r, allowed "
+            f"{limits.TAPER.text()} ({limits.TAPER.lo:g} excluded); start = shipped default",
             1.0,
             "Ratio",
-            limits.TAPER_MIN,
-            limits.TAPER_MAX,
-            min_exclusive=True,
+            **_bounds(limits.TAPER),
         ),
         VarSpec(
             "sweep",

@@ -12,6 +12,8 @@ costs a weighted sum of three stacked arrays.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -59,6 +61,34 @@ def warn_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> li
     if msgs:
         warnings.warn(PistonTheoryWarning("; ".join(msgs), example=msgs[0]), stacklevel=2)
     return msgs
+
+
+@contextmanager
+def summed_piston_warnings(total: int, what: str = "results") -> Iterator[None]:
+    """Sum the :class:`PistonTheoryWarning` of every call inside into one warning over
+    ``total`` results: calls that issued none had all their results inside the range (so
+    several calls of one result each count "1 of 2", not "1 of 1"). Other warnings pass
+    through unchanged."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    piston = [w.message for w in caught if isinstance(w.message, PistonTheoryWarning)]
+    for w in caught:
+        if not isinstance(w.message, PistonTheoryWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if piston:
+        outside = sum(m.outside for m in piston)
+        example = piston[0].example
+        warnings.warn(
+            PistonTheoryWarning(
+                f"at {outside} of {total} {what} piston theory is outside its validity range, "
+                f"e.g. {example} (docs/model.md §10)",
+                outside,
+                max(total, outside),
+                example,
+            ),
+            stacklevel=3,
+        )
 
 
 LOAD_ROWS = ("lift", "pivot_moment")

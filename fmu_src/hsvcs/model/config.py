@@ -26,8 +26,7 @@ from .limits import (
     PISTON_ORDER,
     PLATE_THICKNESS_MIN,
     SWEEP_MAX,
-    TAPER_MAX,
-    TAPER_MIN,
+    TAPER,
     TERMS,
     InputError,
     Range,
@@ -217,7 +216,7 @@ RANGES: dict[str, Range] = {
     "material.poisson_ratio": Range(0.0, 0.5, lo_open=True, hi_open=True),
     "planform.span": Range(0.0, None, lo_open=True, unit="m"),
     "planform.root_chord": Range(0.0, None, lo_open=True, unit="m"),
-    "planform.taper": Range(TAPER_MIN, TAPER_MAX, lo_open=True),
+    "planform.taper": TAPER,
     "planform.sweep": Range(
         -SWEEP_MAX,
         SWEEP_MAX,

@@ -41,6 +41,7 @@ __all__ = [
     "validity_issues",
     "TAPER_MIN",
     "TAPER_MAX",
+    "TAPER",
     "SWEEP_MAX",
     "PLATE_THICKNESS_MIN",
     "TERMS_MAX",
@@ -236,6 +237,10 @@ def validity_issues(mach: float, thickness_ratio: float, alpha: float = 0.0) -> 
 # -- configuration ranges that do not depend on other values ---------------------------
 TAPER_MIN = 0.0  #: taper > TAPER_MIN (exclusive)
 TAPER_MAX = 1.0  #: taper <= TAPER_MAX
+#: taper ratio r = c_tip / c_r in (0, 1]: the one range of the configuration key, the FMU
+#: parameter (whose modelDescription can state only min/max: its description names the
+#: open end) and the sweep grid
+TAPER = Range(TAPER_MIN, TAPER_MAX, lo_open=True)
 SWEEP_MAX = math.radians(60.0)  #: |sweep| < SWEEP_MAX [rad] (exclusive)
 PLATE_THICKNESS_MIN = 0.0  #: plate_thickness > PLATE_THICKNESS_MIN [m] (exclusive)
 TERMS_MAX = 14  #: 1 <= terms, stress_terms <= TERMS_MAX

@@ -548,9 +548,11 @@ def check_fmu(
     log: Callable[[str], None] = print,
 ) -> int:
     """Simulate ``fmu`` with fmpy on its scenarios (or the package's), compare; 0 if all pass."""
-    fmu = Path(fmu).resolve()  # the host runs in another folder
+    given, fmu = fmu, Path(fmu).resolve()  # the host runs in another folder
+    if not fmu.exists():
+        raise FileNotFoundError(f"FMU '{given}' does not exist")
     if not fmu.is_file() or not zipfile.is_zipfile(fmu):
-        raise FileNotFoundError(f"FMU {str(fmu)!r}: not an .fmu file")
+        raise FileNotFoundError(f"FMU '{given}': not an .fmu file (an FMU is a zip archive)")
     if not 0 < rel_tol < 1:
         raise ValueError(f"rel_tol = {rel_tol!r} is out of range: allowed (0, 1)")
     runner = next(h for h in HOSTS if h.name.lower().startswith(host.lower()))
