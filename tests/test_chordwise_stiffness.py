@@ -10,21 +10,34 @@ from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from hsvcs.model.basis import stress_basis
 from hsvcs.model.config import SurfaceConfig
 from hsvcs.model.coupling import ThermalCoupling
-from hsvcs.model.quadrature import trapezoid_rule
+from hsvcs.model.quadrature import default_points, trapezoid_rule
 from hsvcs.model.surface import build_surface, chordwise_stiffness
 from hsvcs.model.system import load_model, reduce
 from hsvcs.model.thermal import (
     assemble_stiffness,
+    compliance_matrix,
     geometric_stiffness,
     legendre_coefficients,
     legendre_degree,
+    legendre_shapes,
     stress_coefficients,
     stresses,
 )
+from tolerance import solved, summed
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def _two_solves(s, rule) -> float:
+    """Bound of |KT_a - KT_b| / |KT| for two paths that each solve the stress system
+    A c = -alpha G once (exact rules, so the paths agree but for rounding): 2 eps cond(A),
+    A the compliance matrix on ``rule`` (cond 2e5 to 1.4e8 for the shipped configs; the
+    differences observed are 1e-2 to 1e-4 of this bound). KT is linear in c."""
+    m, d = s.config.material, s.config.discretization
+    F = stress_basis(s.planform, d.stress_terms, rule.x, rule.y)
+    return solved(compliance_matrix(F, rule, m.youngs_modulus, m.poisson_ratio), factor=2.0)
 
 
 @pytest.mark.parametrize("name", ["square", "taper_075_sweep_5", "validation_r050_sweep_10"])
@@ -32,9 +45,18 @@ def test_prescribed_profile_comes_out_of_the_basis(name, surface_of):
     s = surface_of(name)
     cs = chordwise_stiffness(s)
     c = legendre_coefficients(s.config.heating.tau_of_eta, cs.degree)
-    # 1.35 (2 eta - 1)^2 = 0.45 P_0 + 0.9 P_2
-    assert c[:3] == pytest.approx([0.45, 0.0, 0.9], abs=1e-13)
-    assert _rel(assemble_stiffness(c, cs.KT), s.ritz.KT1) < 1e-11
+    # 1.35 (2 eta - 1)^2 = 0.45 P_0 + 0.9 P_2: a Gauss projection of a quadratic, exact but
+    # for rounding: c_j = (2j + 1)/2 sum_i w_i f_i P_j(t_i), so |dc_j| <= (2j + 1)/2 n eps
+    # sum |w f P_j|, times 4 as leggauss's nodes and weights are themselves a few eps off
+    t, w = np.polynomial.legendre.leggauss(cs.degree + 8)  # legendre_coefficients' rule
+    terms = legendre_shapes(0.5 * (t + 1.0), 2) * (w * s.config.heating.tau_of_eta(0.5 * (t + 1)))
+    for j, want in enumerate([0.45, 0.0, 0.9]):
+        assert abs(c[j] - want) <= 4 * (2 * j + 1) / 2 * summed(terms[j]), j
+    rule = trapezoid_rule(
+        s.planform,
+        *default_points(s.config.discretization.terms, s.config.discretization.stress_terms),
+    )
+    assert _rel(assemble_stiffness(c, cs.KT), s.ritz.KT1) < _two_solves(s, rule)
 
 
 POLY = np.polynomial.Polynomial([40.0, 90.0, -150.0, 260.0])  # dT(eta) [K], not symmetric
@@ -81,7 +103,7 @@ def test_polynomial_field_kt_equals_direct_assembly(surface_of):
         F, rule, m.youngs_modulus, m.poisson_ratio, m.thermal_expansion, POLY(rule.eta)
     )
     direct = geometric_stiffness(phi, F, c, rule, s.config.planform.plate_thickness)
-    assert _rel(kt, direct) < 1e-10
+    assert _rel(kt, direct) < _two_solves(s, rule)
 
 
 def _computed_field(coupling: ThermalCoupling, seconds: float = 20.0) -> np.ndarray:

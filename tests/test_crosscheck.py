@@ -18,6 +18,7 @@ from xml.etree.ElementTree import fromstring
 import numpy as np
 import pytest
 import scipy.integrate
+import scipy.linalg
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description  # noqa: E402
@@ -29,6 +30,7 @@ from hsvcs.cli import main as cli_main  # noqa: E402
 from hsvcs.model.system import load_model  # noqa: E402
 from hsvcs.validation import crosscheck as xc  # noqa: E402
 from hsvcs.validation import scenarios as sc  # noqa: E402
+from tolerance import EPS, rounding  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -108,6 +110,30 @@ def _held_input_solve_ivp(scn: sc.Scenario, n_steps: int) -> np.ndarray:
     return np.array(rows)
 
 
+# numpy.longdouble has a wider mantissa than float64 on x86-64 (80-bit) and Linux arm64
+# (128-bit); where it does not (macOS arm64), a recomputation is float64 throughout and its
+# error estimate is 0: its own error is then taken as the shipped file's (same recursion)
+LONGDOUBLE_IS_WIDER = float(np.finfo(np.longdouble).eps) < EPS
+
+
+def _model_rounding(scn: sc.Scenario) -> float:
+    """Relative rounding of the reduced model's matrices on this machine: its modes solve the
+    symmetric-definite eigenproblem K v = lambda M v of the Ritz basis, whose eigenvectors
+    (and so every modal matrix) are accurate to eps kappa, kappa = lambda_max / lambda_min
+    (6.6e4 for the square plate: 1.5e-11)."""
+    ritz = sc.model_for(scn.parameters).surface.ritz
+    lam = scipy.linalg.eigh(ritz.K, ritz.M, eigvals_only=True)
+    return EPS * float(lam.max() / lam.min())
+
+
+def _shipped_vs_recomputed_tol(scn: sc.Scenario, meta: dict, k: str, own: float) -> float:
+    """|shipped - recomputed| of output k: the shipped file's stated error (scenario.json's
+    reference_error, max abs over the run, the one its ReadMe states) + the recomputation's
+    own error ``own`` + the model matrices' rounding times the signal's peak (dominant for
+    the feed-through Q[k], whose stated error is 1e-16 of the peak)."""
+    return meta["reference_error"][k] + own + _model_rounding(scn) * meta["peak"][k]
+
+
 @pytest.mark.parametrize(
     "name,n_steps", [("pitch_step", 60), ("near_flutter", 30), ("fig15", 8), ("ascent", 8)]
 )
@@ -131,15 +157,16 @@ def test_reference_agrees_with_a_tight_solve_ivp(name, n_steps):
         peak = np.abs(y).max()
         assert peak > 0, k
         np.testing.assert_allclose(y, Y[:, j], rtol=0, atol=1e-9 * peak, err_msg=f"{name} {k}")
-    # and the shipped file holds the same numbers on that window
+    # and the shipped file holds the same numbers on that window, within the shipped file's
+    # stated accuracy plus the recomputation's own error plus the rounding of this machine's
+    # model matrices (_shipped_vs_recomputed_tol); both were computed the same way, but on
+    # another machine (BLAS kernel, LAPACK, libm) the last bits of A, B, C, D differ
     names, data = sc.read_csv(SHIPPED[name].path("_ref.csv"))
+    meta = SHIPPED[name].meta
     for j, k in enumerate(names[1:], 1):
-        np.testing.assert_allclose(
-            data[: n_steps + 1, j],
-            ref.values[k],
-            rtol=0,
-            atol=1e-12 * max(np.abs(ref.values[k]).max(), 1e-300),
-        )
+        own = ref.error[k] if LONGDOUBLE_IS_WIDER else meta["reference_error"][k]
+        tol = _shipped_vs_recomputed_tol(scn, meta, k, own)
+        assert np.abs(data[: n_steps + 1, j] - ref.values[k]).max() <= tol, (name, k)
 
 
 @pytest.mark.parametrize("name", sorted(sc.SCENARIOS))
@@ -150,14 +177,18 @@ def test_shipped_files_are_current(name):
     names, data = sc.read_csv(f.path("_in.csv"))
     t, U = scn.input_table()
     assert names == ["time", *SIGNALS]
-    assert np.array_equal(data[:, 0], t)
-    # (to round-off: the atmosphere and sin may differ in the last bit between library versions)
-    np.testing.assert_allclose(data[:, 1:], U, rtol=1e-13, atol=0)
+    assert np.array_equal(data[:, 0], t)  # exact: k h, one multiplication, repr round-trips
+    # to round-off: the same arithmetic, but the atmosphere's pow and the manoeuvres' sin/cos
+    # come from libm or numpy's SIMD kernels (within 4 ulp each, relative also near a zero,
+    # since the argument is the same double); a value chains at most a few of them: 64 eps
+    np.testing.assert_allclose(data[:, 1:], U, rtol=rounding(64), atol=0)
     ref64 = sc.reference(scn, extended=False)
     names, data = sc.read_csv(f.path("_ref.csv"))
     meta = f.meta
     for j, k in enumerate(names[1:], 1):
-        bound = max(10 * meta["reference_error"][k], 1e-13 * meta["peak"][k])
+        # the float64 regeneration's own error is of the size stated for the shipped file:
+        # the stated error is the deviation of that same float64 recursion (ReadMe)
+        bound = _shipped_vs_recomputed_tol(scn, meta, k, meta["reference_error"][k])
         assert np.abs(data[:, j] - ref64.values[k]).max() <= bound, k
     assert meta["reference_error"][k] / meta["peak"][k] < 1e-9
 
@@ -171,7 +202,10 @@ def test_pitch_step_starts_with_the_feedthrough_only():
     A, B, C, D = load_model(None).state_space(12.0, sc._Q_12, sc._A_85KFT, 50.0)
     u = np.array([0.02, 0, 0, 0, 0])
     n = load_model(None).n
-    assert row0["lift"] == pytest.approx((D @ u)[n + 1], rel=1e-12)
+    # the shipped D u_0 against this machine's: the stated error plus the model's rounding
+    meta = SHIPPED["pitch_step"].meta
+    tol = _shipped_vs_recomputed_tol(sc.SCENARIOS["pitch_step"], meta, "lift", 0.0)
+    assert abs(row0["lift"] - (D @ u)[n + 1]) <= tol
     # one step from rest: x_1 = h^2/2 B_qdd u + O(h^3): q_1 ~ Q_1 h^2 / 2
     h = sc.SCENARIOS["pitch_step"].step
     assert data[1, names.index("q_modal[1]")] == pytest.approx(row0["Q[1]"] * h * h / 2, rel=0.02)

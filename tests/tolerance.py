@@ -1,0 +1,42 @@
+"""Tolerances of the tests' floating-point comparisons, derived rather than picked (issue 17).
+
+A comparison of two *different* computations of one quantity is bounded by the rounding of
+each path times the conditioning of the problem, so that it holds on any IEEE-754 machine
+(x86-64 or arm64, any BLAS kernel, any numpy/scipy release): the last bits of a dot product
+or a LAPACK solve depend on the kernel's blocking and on FMA, never their first ~13 digits
+times the condition number. A comparison of the outputs of one and the same code path is
+exact instead (``==`` / ``np.array_equal``), and says so in a comment.
+
+- :func:`rounding` -- ``k`` floating-point operations in sequence, each of relative rounding
+  at most eps/2 (plus FMA contraction, also within eps/2): relative error <= k eps (the
+  first-order bound of a chain of ``k`` roundings, with a factor 2 of margin).
+- :func:`solved` -- a backward-stable linear solve (LU, Cholesky) or eigenvalue problem:
+  relative forward error <= eps cond(A), the first-order bound with the dimension factor of
+  the worst case dropped (it is pessimistic by orders of magnitude in practice; the tests
+  that use it state the amplification they observe).
+- :func:`summed` -- a sum or dot product of ``n`` terms: abs error <= n eps sum |terms|.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+EPS = float(np.finfo(float).eps)  # 2.22e-16: unit roundoff u = eps / 2
+
+
+def rounding(k: int) -> float:
+    """Relative bound of ``k`` roundings in sequence: ``k eps``."""
+    return k * EPS
+
+
+def solved(A: np.ndarray, factor: float = 1.0) -> float:
+    """Relative forward-error bound ``factor eps cond_2(A)`` of a backward-stable solve with
+    ``A``; ``factor`` counts the independent solves (or other amplification) compared."""
+    return factor * EPS * float(np.linalg.cond(np.asarray(A, dtype=float)))
+
+
+def summed(terms: np.ndarray) -> float:
+    """Absolute bound ``n eps sum |terms|`` of a sum (or dot product) of ``n`` terms, the
+    worst-case recursive-summation bound (pairwise/blocked BLAS summation is tighter)."""
+    t = np.abs(np.asarray(terms, dtype=float))
+    return t.size * EPS * float(t.sum())
