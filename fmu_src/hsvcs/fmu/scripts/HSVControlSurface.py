@@ -7,18 +7,91 @@ time). Status mapping: the core returns a status and logs its message first; an
 error makes do_step return False, which the FMU's binary shim reports as fmi2Error
 (docs/fmu.md, "Errors and warnings").
 
+One process, several unpacked copies: pythonfmu imports this script by its module
+name, so a second FMU instance from another unpack folder (fmpy unpacks every
+``simulate_fmu`` call into a new temporary folder and deletes it afterwards) would get
+the first copy's module and package from ``sys.modules``, whose files may be gone (a
+lazy import of ``_hsvcs_fmu.model.coupling`` then failed). Every instance therefore
+runs the code of its own resources/: the first copy keeps the names ``HSVControlSurface``
+and ``_hsvcs_fmu``, another copy is imported under ``HSVControlSurface__<k>`` and
+``_hsvcs_fmu__<k>`` (:func:`_module_of`; the package imports itself relatively), and
+``HSVControlSurface.__new__`` hands the construction to the class of the instance's copy.
+
 Note (pythonfmu): pythonfmu's loader looks for ``class <Name>(Fmi2Slave):``
 literally in this file, so keep that line as it is.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
-from _hsvcs_fmu.fmu import slave as hf
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
+
+_SCRIPT, _EMBEDDED = "HSVControlSurface", "_hsvcs_fmu"
+
+
+def _origin(resources: str | Path) -> tuple[str, int, int, int]:
+    """What tells two unpacked copies apart: the resources/ folder and the identity of its
+    package's ``__init__.py`` (a copy unpacked again into the same place is another one)."""
+    st = os.stat(Path(resources) / _EMBEDDED / "__init__.py")
+    return (os.path.realpath(resources), st.st_dev, st.st_ino, st.st_mtime_ns)
+
+
+def _gone(origin: Any) -> bool:
+    """True if the copy ``origin`` (:func:`_origin`) is no longer on disk as it was."""
+    try:
+        return _origin(origin[0]) != origin
+    except (OSError, TypeError, IndexError):
+        return True
+
+
+def _module_of(name: str, resources: str | Path, file: str, package: bool) -> ModuleType:
+    """The module ``resources/file`` imported once per copy (:func:`_origin`): under
+    ``name`` if that is free, else under the first free ``name__<k>``. The modules of
+    copies that are gone from disk are dropped from ``sys.modules`` (a batch of runs in
+    one process keeps one copy, not one per run; live instances keep their modules)."""
+    origin, k = _origin(resources), 0
+    while (mod := sys.modules.get(alias := name if k == 0 else f"{name}__{k}")) is not None:
+        theirs = getattr(mod, "__hsvcs_origin__", None)
+        if theirs == origin:
+            return mod
+        if theirs is not None and _gone(theirs):
+            for m in [m for m in sys.modules if m == alias or m.startswith(alias + ".")]:
+                del sys.modules[m]
+            continue
+        k += 1
+    path = Path(resources) / file
+    where = [str(path.parent)] if package else None
+    spec = importlib.util.spec_from_file_location(alias, path, submodule_search_locations=where)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot import {path}")
+    mod = importlib.util.module_from_spec(spec)
+    mod.__hsvcs_origin__ = origin  # type: ignore[attr-defined]
+    sys.modules[alias] = mod
+    try:
+        spec.loader.exec_module(mod)
+    except BaseException:
+        del sys.modules[alias]
+        raise
+    return mod
+
+
+if "hf" not in globals():
+    # pythonfmu 0.7 executes this file once more at every instantiation, in the namespace
+    # of the module it imported first (whose __file__ may be gone): only the first time
+    # here, and nothing below this block may depend on the file's location
+    _HERE = Path(__file__).resolve().parent
+    __hsvcs_origin__ = _origin(_HERE)
+    _PACKAGE = _module_of(_EMBEDDED, _HERE, f"{_EMBEDDED}/__init__.py", package=True)
+    hf = importlib.import_module(f"{_PACKAGE.__name__}.fmu.slave")
 
 _KINDS = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _ERROR = hf.Status.ERROR
@@ -35,6 +108,14 @@ class HSVControlSurface(Fmi2Slave):
     default_experiment = DefaultExperiment(
         start_time=_X.start_time, stop_time=_X.stop_time, step_size=_X.step_size
     )
+
+    def __new__(cls, **kwargs: Any) -> Any:
+        """An instance of the class of the instance's own copy (module docstring)."""
+        resources = kwargs.get("resources")
+        if resources is None or _origin(resources) == __hsvcs_origin__:
+            return super().__new__(cls)
+        own = _module_of(_SCRIPT, resources, f"{_SCRIPT}.py", package=False).HSVControlSurface
+        return own(**kwargs)  # not a subclass of cls: Python calls no __init__ after this
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
