@@ -17,6 +17,7 @@ from hsvcs.model.basis import Field
 from hsvcs.model.config import SurfaceConfig
 from hsvcs.model.surface import build_surface
 from hsvcs.model.system import INPUT_NAMES, reduce
+from tolerance import rounding
 
 GAMMA, TAU = 1.4, 0.0336
 MACH, A_INF, Q_INF = 10.0, 301.7, 1.2e5
@@ -41,7 +42,8 @@ def test_rigid_lift_coefficient(order, taper):
     lift, _ = _loads_per_alpha(m)
     cl = lift / (Q_INF * m.surface.area_m2)
     expected = 4 / MACH * (1 + (GAMMA + 1) * MACH**2 * TAU**2 / 4 if order == 3 else 1)
-    assert cl == pytest.approx(expected, rel=1e-12)
+    # a Gauss sum of n same-sign terms (relative error <= n eps) and a few operations
+    assert cl == pytest.approx(expected, rel=rounding(m.surface.rule.weight.size + 16))
 
 
 @pytest.mark.parametrize(
@@ -57,7 +59,10 @@ def test_centre_of_pressure_ahead_of_midchord(order, shift):
     # pressure ahead of mid-chord = (gamma + 1) M tau c / 8 with second order.
     m = _model(order)
     lift, moment = _loads_per_alpha(m)
-    assert moment / lift == pytest.approx(shift * 3.15, rel=1e-12)
+    # the moment is a Gauss sum of n terms of either sign with arms |y - y_p| <= c / 2 = 1.575 m:
+    # abs error <= n eps sum |terms| <= n eps |lift| c / 2 (1.4e-13 m for the 396 points)
+    tol = rounding(m.surface.rule.weight.size + 16)
+    assert moment / lift == pytest.approx(shift * 3.15, rel=tol, abs=tol * 3.15 / 2)
 
 
 def test_aero_damping_symmetric_positive_definite():
@@ -66,7 +71,10 @@ def test_aero_damping_symmetric_positive_definite():
         f = s.ritz.aero.at(MACH, Q_INF, A_INF, order, GAMMA)
         ca, ka = f.CA, f.KA
         assert ca.shape == ka.shape == (s.ritz.n, s.ritz.n)
-        assert np.abs(ca - ca.T).max() < 1e-12 * np.abs(ca).max()
+        # CA_kl and CA_lk: one Gauss sum in two orders of the products; with a positive
+        # weight, sum |phi_k phi_l w| <= sqrt(CA_kk CA_ll) <= max |CA|: n eps max |CA|
+        n_pts = s.rule.weight.size
+        assert np.abs(ca - ca.T).max() <= rounding(n_pts) * np.abs(ca).max()
         assert np.linalg.eigvalsh(ca).min() > 0
         assert np.abs(ka - ka.T).max() > 1e-3 * np.abs(ka).max()  # KA not symmetric
 
@@ -116,9 +124,12 @@ def test_inertial_forcing_closed_form():
     # = rho h a c / 3 h_ddot on the square plate (pivot at mid-chord: no pitch part).
     s = build_surface(SurfaceConfig())
     rho_h, a = 550.0 * 0.07, 3.15
-    assert s.ritz.inertial[0, 0] == pytest.approx(rho_h * a * a / 3, rel=1e-12)
-    assert abs(s.ritz.inertial[0, 1]) < 1e-12 * rho_h * a**3
-    assert s.ritz.tip[0] == pytest.approx(1.0, rel=1e-12)
+    # Gauss sums of n terms: relative n eps for the positive one; the pitch part's terms
+    # change sign with arms <= a / 2, so abs error <= n eps (rho h a^2 / 3)(a / 2)
+    tol = rounding(s.rule.weight.size + 16)
+    assert s.ritz.inertial[0, 0] == pytest.approx(rho_h * a * a / 3, rel=tol)
+    assert abs(s.ritz.inertial[0, 1]) <= tol * rho_h * a**3 / 6
+    assert s.ritz.tip[0] == pytest.approx(1.0, rel=rounding(8))  # (x/a)^2 at x = a: 2 ops
 
 
 def test_validity_checks_report_without_warning_unless_asked():

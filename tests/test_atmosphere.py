@@ -24,6 +24,7 @@ from hsvcs.model.atmosphere import (
     FlightCondition,
     standard_atmosphere,
 )
+from tolerance import rounding
 
 R0 = 6356766.0  # m, US76 effective Earth radius
 G0 = 9.80665
@@ -60,8 +61,9 @@ def isa_closed_form(Z):
 
 def test_thesis_altitude_in_metres():
     """85,000 ft with the international foot, 12 inches of 2.54 cm (ISO 31 / NIST)."""
-    assert THESIS_ALTITUDE_M == pytest.approx(85000 * 12 * 0.0254, rel=1e-15)
-    assert FT_TO_M == pytest.approx(12 * 0.0254, rel=1e-15)
+    # two different orders of correctly rounded products: each rounding is at most eps / 2
+    assert THESIS_ALTITUDE_M == pytest.approx(85000 * 12 * 0.0254, rel=rounding(3))
+    assert FT_TO_M == pytest.approx(12 * 0.0254, rel=rounding(2))
 
 
 def test_altitude_limits_are_the_standard_atmosphere_range():
@@ -152,7 +154,8 @@ def test_flight_condition_from_state():
     fc = FlightCondition.from_state(2.0, p_inf=101325.0, rho_inf=1.225)
     assert fc.a_inf == pytest.approx(340.29, abs=0.02)
     fc2 = FlightCondition.from_state(2.0, rho_inf=1.225, a_inf=fc.a_inf)
-    assert fc2.q_inf == pytest.approx(fc.q_inf, rel=1e-12)
+    # q from (p, rho) and from (rho, a = sqrt(gamma p / rho)): under ten roundings each
+    assert fc2.q_inf == pytest.approx(fc.q_inf, rel=rounding(16))
     fc3 = FlightCondition.from_state(2.0, p_inf=101325.0, rho_inf=1.225, a_inf=340.294)
     assert fc3.q_inf == pytest.approx(0.5 * 1.4 * 101325.0 * 4.0, rel=1e-3)
     with pytest.raises(ValueError, match="inconsistent"):

@@ -10,6 +10,7 @@ import pytest
 from hsvcs.model.basis import deflection_basis, stress_basis, stress_envelope
 from hsvcs.model.geometry import Planform
 from hsvcs.model.quadrature import trapezoid_rule
+from tolerance import rounding
 
 PLANFORMS = [
     Planform(3.15, 3.15, 1.0, 0.0, 0.25),
@@ -45,23 +46,32 @@ def test_clamped_root_and_traction_free_envelope(pf):
     # vanish on the tip and both side edges.
     t = np.linspace(0.05, 0.95, 9)
     root = deflection_basis(pf, 5, np.zeros(9), t * pf.root_chord)
-    assert np.abs(root.v).max() < 1e-14 and np.abs(root.x).max() < 1e-13
+    # the basis: products of O(1) polynomials (degree <= 5 in x/a and y/c, under 32 roundings
+    # of terms <= 1 in size; derivatives <= 10 / a per unit), zero at the root but for rounding
+    assert np.abs(root.v).max() <= rounding(32)
+    assert np.abs(root.x).max() <= rounding(32) * 10 / pf.span
     x = t * pf.span
+    # the envelope has an exact zero factor there (y - y_le(x) at y = y_le(x), the same code
+    # path; 1 - x/a at x = a): exactly 0, and so is its normal derivative (product rule)
     for y in (pf.leading_edge(x), pf.trailing_edge(x)):
         e = stress_envelope(pf, x, y)
-        assert np.abs(e.v).max() < 1e-14 and np.abs(e.y).max() < 1e-13
+        assert np.all(e.v == 0.0) and np.all(e.y == 0.0)
     e = stress_envelope(pf, np.full(9, pf.span), pf.leading_edge(pf.span) + t * pf.tip_chord)
-    assert np.abs(e.v).max() < 1e-14 and np.abs(e.x).max() < 1e-13
+    assert np.all(e.v == 0.0) and np.all(e.x == 0.0)
 
 
 @pytest.mark.parametrize("pf", PLANFORMS)
 def test_quadrature_area_centroid_and_exactness(pf):
     rule = trapezoid_rule(pf, 6, 4)
-    assert rule.integrate(np.ones_like(rule.x)) == pytest.approx(pf.area, rel=1e-13)
+    # sums of n positive terms (relative error <= n eps), the Gauss nodes and weights a few
+    # eps off themselves (factor 4), and a few operations in the closed forms
+    tol = rounding(4 * (rule.weight.size + 8))
+    assert rule.integrate(np.ones_like(rule.x)) == pytest.approx(pf.area, rel=tol)
     # closed form: first moment about the root of a trapezoid
     a, cr, r = pf.span, pf.root_chord, pf.taper
     mx = cr * a**2 * (1 / 2 - (1 - r) / 3)
-    assert rule.integrate(rule.x) == pytest.approx(mx, rel=1e-12)
-    # doubling the points changes nothing for a polynomial of degree 7
+    assert rule.integrate(rule.x) == pytest.approx(mx, rel=tol)
+    # doubling the points changes nothing for a polynomial of degree 7 (x^3 y^4 >= 0)
     f = lambda r_: (r_.x**3 * r_.y**4) @ r_.weight
-    assert f(rule) == pytest.approx(f(trapezoid_rule(pf, 12, 8)), rel=1e-12)
+    fine = trapezoid_rule(pf, 12, 8)
+    assert f(rule) == pytest.approx(f(fine), rel=rounding(4 * (fine.weight.size + 16)))
