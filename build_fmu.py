@@ -1,7 +1,7 @@
 """Build the HSVControlSurface co-simulation FMU from a checkout: ``hsvcs build-fmu``
-(:mod:`hsvcs.build`) with this checkout's models/ and README.md as defaults.
+(:mod:`hsvcs.build`) with this checkout's models/ and docs/variables.md as defaults.
 
-    python build_fmu.py [--dest models/HSVControlSurface.fmu] [--readme]
+    python build_fmu.py [--dest models/HSVControlSurface.fmu] [--variables-doc [docs/variables.md]]
     python build_fmu.py --native [--dest models/] [--config NAME_OR_FILE ...]
 """
 
