@@ -245,11 +245,11 @@ def caption(result: Fig15Result) -> str:
 
 def _plot(result: Fig15Result, path: Path) -> Path:
     """Two panels in mm: the tip displacement, and its elastic oscillation over the last 4 s."""
-    from .plots import new_figure, save
+    from .plots import new_figure, save, suptitle
 
     t = result.time
     t_zoom = max(0.0, float(t[-1]) - 4.0)
-    fig = new_figure((9.0, 7.0))
+    fig = new_figure((9.0, 7.4), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1)
     for name, label in PLATES.items():
         (line,) = ax1.plot(t, 1e3 * result.tip[name], lw=0.8, label=label)
@@ -279,11 +279,10 @@ def _plot(result: Fig15Result, path: Path) -> Path:
     for ax in (ax1, ax2):
         ax.legend(loc="upper left", fontsize=8)
         ax.grid(alpha=0.3)
-    fig.suptitle(
+    suptitle(
+        fig,
         "Fig. 15 - tip displacement (elastic, tip mid-chord, up positive)\n" + caption(result),
-        fontsize=9,
     )
-    fig.tight_layout()
     return save(fig, path, dpi=120)
 
 

@@ -2,15 +2,18 @@
 
 Every figure is a :class:`matplotlib.figure.Figure` on its own Agg canvas: no
 pyplot, no global backend change, nothing happens at import. Temperatures are
-T_ref in K inside; plots that reproduce the thesis may show degF on their axes
-(converted here, at the edge).
+T_ref in K on every axis; the figures that reproduce the thesis (Figs. 10-13) add a
+secondary degF axis (``degf_axis``, converted here, at the edge). Layouts are
+constrained and titles wrapped to the figure's width (:func:`suptitle`), so nothing is
+cut off; legends sit outside the data.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import textwrap
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -22,18 +25,48 @@ from ..model.units import K_TO_DEGF
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+    from matplotlib.text import Text
 
     from .flutter import InstabilityResult, Loci
 
 
-def new_figure(figsize: tuple[float, float]) -> Figure:
-    """A figure attached to its own Agg canvas (no pyplot state)."""
+def new_figure(
+    figsize: tuple[float, float], layout: Literal["constrained", "tight"] | None = None
+) -> Figure:
+    """A figure attached to its own Agg canvas (no pyplot state); ``layout``: matplotlib's
+    layout engine ("constrained": room for titles, labels and outside legends)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figsize, layout=layout)
     FigureCanvasAgg(fig)
     return fig
+
+
+TITLE_WIDTH = 0.96
+"""Widest a title may be, as a fraction of the figure's width."""
+
+
+def suptitle(fig: Figure, title: str, fontsize: float = 9) -> Text:
+    """``fig.suptitle(title)``, its lines wrapped at spaces until it is at most
+    :data:`TITLE_WIDTH` of the figure wide (it is centred on the figure)."""
+    text = fig.suptitle(title, fontsize=fontsize)
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    lines = title.splitlines()
+    width = max((len(line) for line in lines), default=0)
+    while text.get_window_extent(renderer).width > TITLE_WIDTH * fig.bbox.width and width > 10:
+        width -= max(1, width // 10)
+        text.set_text("\n".join(textwrap.fill(line, width) for line in lines))
+    return text
+
+
+def degf_axis(ax: Axes, label: str = "T_ref [degF] (thesis axis)") -> None:
+    """A secondary x axis on top in degF for an axis of T_ref [K] (a temperature
+    difference: degF = 1.8 K, no offset)."""
+    to_f: Callable[[Any], Any] = lambda k: np.asarray(k) * K_TO_DEGF
+    to_k: Callable[[Any], Any] = lambda f: np.asarray(f) / K_TO_DEGF
+    sec = ax.secondary_xaxis("top", functions=(to_f, to_k))
+    sec.set_xlabel(label)
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
@@ -78,7 +111,7 @@ def plot_modes(
     plate heated to each T_ref [K] in ``t_refs``; one row per temperature."""
     x, y, phi = mode_grid(surface)
     rows = len(t_refs)
-    fig = new_figure((3.0 * n_modes, 3.2 * rows))
+    fig = new_figure((3.0 * n_modes, 3.2 * rows), layout="constrained")
     axes = fig.subplots(rows, n_modes, squeeze=False)
     outline = surface.planform.outline()
     for r, dt in enumerate(t_refs):
@@ -91,17 +124,17 @@ def plot_modes(
             ax.contour(y, x, w, levels=[0.0], colors="k", linewidths=0.8)
             ax.plot(outline[:, 1], outline[:, 0], "k-", lw=1)
             f = omega[k] / (2 * np.pi)
-            ax.set_title(
-                f"mode {k + 1}: {f:.2f} Hz\nT_ref = {dt:g} K ({dt * K_TO_DEGF:g} degF)", fontsize=9
-            )
+            ax.set_title(f"mode {k + 1}: {f:.2f} Hz\nT_ref = {dt:g} K", fontsize=9)
             ax.set_aspect("equal")
             ax.set_xlabel("y (chordwise, flow ->) [m]")
             if k == 0:
                 ax.set_ylabel("x (span) [m]")
     fig.colorbar(cs, ax=axes, shrink=0.6, label="w / max|w|")
-    fig.suptitle(
+    suptitle(
+        fig,
         f"{surface.config.name}: mode shapes ({surface.config.heating.profile} "
-        f"heating profile, amplitude {surface.config.heating.amplitude:g})"
+        f"heating profile, amplitude {surface.config.heating.amplitude:g})",
+        fontsize=12,
     )
     return save(fig, path)
 
@@ -112,24 +145,24 @@ def plot_frequencies(
     labels: Sequence[str],
     path: str | Path,
     title: str = "",
+    degf: bool = False,
 ) -> Path:
-    """Frequencies [Hz] against T_ref, axis in degF like the thesis (Figs. 10-11).
+    """Frequencies [Hz] against T_ref [K] (``degf``: with the thesis' degF axis on top,
+    Figs. 10-11).
 
     ``freqs_hz`` has shape (n_curves, n_temps, n_modes); one colour per curve."""
-    fig = new_figure((6.5, 4.5))
+    fig = new_figure((6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for i, label in enumerate(labels):
         for k in range(freqs_hz.shape[2]):
             ax.plot(
-                t_ref_k * K_TO_DEGF,
+                t_ref_k,
                 freqs_hz[i, :, k],
                 color=f"C{i}",
                 ls=["-", "--", ":", "-."][k % 4],
                 label=f"{label}, mode {k + 1}",
             )
-    return _save_temperature_plot(
-        fig, ax, path, title, "Change in temperature T_ref [degF]", "Frequency [Hz]", legend_size=7
-    )
+    return _save_temperature_plot(fig, ax, path, title, "Frequency [Hz]", degf=degf, legend_size=7)
 
 
 def _save_temperature_plot(
@@ -137,17 +170,20 @@ def _save_temperature_plot(
     ax: Axes,
     path: str | Path,
     title: str,
-    xlabel: str,
     ylabel: str,
+    degf: bool = False,
     legend_size: int = 8,
 ) -> Path:
-    """Labels, grid, legend and title of a degF-axis plot; save it as PNG and close it."""
-    ax.set_xlabel(xlabel)
+    """Labels (T_ref [K] on x; ``degf``: the thesis' degF axis on top), grid, legend and
+    title of a plot against temperature; save it as PNG."""
+    ax.set_xlabel("temperature rise T_ref [K]")
     ax.set_ylabel(ylabel)
+    if degf:
+        degf_axis(ax)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=legend_size)
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
+    if title:
+        suptitle(fig, title)
     return save(fig, path)
 
 
@@ -158,31 +194,31 @@ def plot_flutter_mach(
     title: str = "",
     reference: Sequence[tuple[str, np.ndarray]] = (),
     outside: Sequence[np.ndarray] = (),
+    degf: bool = False,
 ) -> Path:
-    """Flutter Mach against T_ref [K], axis in degF like the thesis (Figs. 12-13).
+    """Flutter Mach against T_ref [K] (``degf``: with the thesis' degF axis on top,
+    Figs. 12-13).
 
     ``curves``: (label, Mach per temperature; NaN where buckled/stable) drawn
     solid; ``reference`` curves are drawn thin and dashed; ``outside``: per curve,
     True where the point lies outside piston theory's range (ringed in red)."""
-    fig = new_figure((6.5, 4.5))
+    fig = new_figure((6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for i, (label, mach) in enumerate(curves):
-        ax.plot(t_ref_k * K_TO_DEGF, mach, color=f"C{i}", marker="o", ms=3, lw=1.4, label=label)
+        ax.plot(t_ref_k, mach, color=f"C{i}", marker="o", ms=3, lw=1.4, label=label)
         if i < len(outside):
-            mark_outside(ax, t_ref_k * K_TO_DEGF, mach, outside[i], label=i == 0)
+            mark_outside(ax, t_ref_k, mach, outside[i], label=i == 0)
     for label, mach in reference:
-        ax.plot(t_ref_k * K_TO_DEGF, mach, color="0.5", ls="--", lw=1.0, label=label)
-    ax.set_xlim(t_ref_k[0] * K_TO_DEGF, t_ref_k[-1] * K_TO_DEGF)
-    return _save_temperature_plot(
-        fig, ax, path, title, "Temperature increase T_ref [degF]", "Flutter Mach number"
-    )
+        ax.plot(t_ref_k, mach, color="0.5", ls="--", lw=1.0, label=label)
+    ax.set_xlim(t_ref_k[0], t_ref_k[-1])
+    return _save_temperature_plot(fig, ax, path, title, "Flutter Mach number", degf=degf)
 
 
 def plot_planform(surface: SurfaceMatrices, path: str | Path) -> Path:
     """Planform with the coordinate system, pivot line, tip output point and the
     FMU's inputs and outputs (for the README)."""
     pf, cfg = surface.planform, surface.config
-    fig = new_figure((8.5, 5.2))
+    fig = new_figure((8.5, 5.2), layout="constrained")
     ax = fig.subplots()
     out = pf.outline()
     ax.fill(out[:, 1], out[:, 0], color="#dde8f3", ec="k", lw=1.5)
@@ -232,12 +268,11 @@ def plot_planform(surface: SurfaceMatrices, path: str | Path) -> Path:
     ax.set_ylim(-1.4, pf.span + 0.5)
     ax.set_xlabel("y [m]")
     ax.set_ylabel("x [m]")
-    ax.set_title(
+    suptitle(
+        fig,
         f"{cfg.name}: r = {pf.taper:g}, sweep {np.degrees(pf.sweep):g} deg, "
         f"span {pf.span:g} m, root chord {pf.root_chord:g} m",
-        fontsize=9,
     )
-    fig.tight_layout()
     return save(fig, path, dpi=100)
 
 
@@ -253,8 +288,9 @@ def plot_loci(
     """Three-panel V-g style PNG of every branch (column) of ``result`` against Mach:
     Re(lambda) [1/s], the same zoomed about Re = 0, and the frequency [Hz]; one legend
     entry per branch (its frequency at the first Mach). ``instability``: the critical
-    point, marked on every panel."""
-    fig = new_figure((7.5, 9.0))
+    point, marked on every panel. One legend for the figure, below the panels (never over
+    a curve)."""
+    fig = new_figure((7.5, 9.5), layout="constrained")
     ax1, ax0, ax2 = fig.subplots(3, 1, sharex=True)
     m = result.machs
     for j in range(result.eigenvalues.shape[1]):
@@ -278,12 +314,12 @@ def plot_loci(
         for ax in (ax1, ax0, ax2):
             ax.axvline(mf, color="r", ls="--", lw=0.8)
         ax0.plot([mf], [0.0], "r*", ms=12, label=text)
-        ax2.plot([mf], [ff], "r*", ms=12, label=text)
-        ax0.legend(loc="best", fontsize=8)
-    ax1.legend(loc="lower left", fontsize=7, ncol=2)
+        ax2.plot([mf], [ff], "r*", ms=12)
+    handles, labels = ax1.get_legend_handles_labels()
+    h0, l0 = ax0.get_legend_handles_labels()
+    fig.legend(handles + h0, labels + l0, loc="outside lower center", ncol=2, fontsize=7)
     for ax in (ax1, ax0, ax2):
         ax.grid(True, alpha=0.3)
     if title:
-        ax1.set_title(title, fontsize=9)
-    fig.tight_layout()
+        suptitle(fig, title)
     return save(fig, path, dpi=dpi)

@@ -265,6 +265,7 @@ def _frequency_figure(ctx: StudyContext, name: str, fig: str, title: str) -> Art
         [label],
         ctx.path(f"{fig}_frequencies_{name}.png"),
         f"{title}\n{label}: full Ritz basis, {m.config.heating.describe()}",
+        degf=True,  # a thesis figure: its degF axis on top
     )
     gap0, gap1 = f[0, 1] - f[0, 0], f[-1, 1] - f[-1, 0]
     desc = (
@@ -311,6 +312,7 @@ def _flutter_figure(
         outside=[
             np.array([bool(p.piston_theory_issues) for p in ctx.boundary(n).points]) for n in names
         ],
+        degf=True,  # a thesis figure: its degF axis on top
     )
     rows = [
         [
@@ -930,9 +932,9 @@ def heating_study_figure(scenario: HeatingScenario, cases: Sequence[HeatingCase]
     t_ref_equivalent; the prescribed T_ref), flutter margin against time (both cases, the
     onsets marked), and the rise along the chord at the end (computed field and the
     prescribed T_ref tau(eta))."""
-    from .plots import new_figure
+    from .plots import new_figure, suptitle
 
-    fig = new_figure((15.0, 4.6))
+    fig = new_figure((15.0, 4.8), layout="constrained")
     ax1, ax2, ax3 = fig.subplots(1, 3)
     colors = ("C0", "C1", "C2", "C3")
     eta = np.linspace(0.0, 1.0, 201)
@@ -969,12 +971,12 @@ def heating_study_figure(scenario: HeatingScenario, cases: Sequence[HeatingCase]
     for ax in (ax1, ax2, ax3):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle(
+    suptitle(
+        fig,
         f"{scenario.title}: computed aerodynamic heating vs the prescribed T_ref ramp "
         f"(T_0 = {c0.t0:g} K; margin < 0: unstable)",
         fontsize=10,
     )
-    fig.tight_layout()
     return fig
 
 

@@ -327,12 +327,11 @@ def write_results(rows: list[dict[str, Any]], out_dir: str | Path) -> Path:
 
 
 def plot_summary(rows: list[dict[str, Any]], path: str | Path, profile: str = "") -> Path:
-    """Flutter Mach against T_ref (degF axis like the thesis), one curve per geometry, at
-    the first Mach of the grid; points outside piston theory's range ringed in red."""
-    from ..model.units import K_TO_DEGF
-    from .plots import mark_outside, new_figure, save
+    """Flutter Mach against T_ref [K], one curve per geometry, at the first Mach of the
+    grid; points outside piston theory's range ringed in red."""
+    from .plots import mark_outside, new_figure, save, suptitle
 
-    fig = new_figure((7, 4.5))
+    fig = new_figure((7, 4.5), layout="constrained")
     ax = fig.subplots()
     seen: dict[tuple[float, float, float], list[tuple[float, float, bool]]] = {}
     for r in rows:
@@ -341,7 +340,7 @@ def plot_summary(rows: list[dict[str, Any]], path: str | Path, profile: str = ""
             m = np.nan if r["flutter_mach"] is None else r["flutter_mach"]
             seen.setdefault(key, []).append((r["t_ref_k"], m, not r["piston_theory_valid"]))
     for i, ((taper, sweep, th), pts) in enumerate(seen.items()):
-        t = np.array([p[0] for p in pts]) * K_TO_DEGF
+        t = np.array([p[0] for p in pts])
         m = np.array([p[1] for p in pts], dtype=float)
         ax.plot(
             t,
@@ -350,13 +349,10 @@ def plot_summary(rows: list[dict[str, Any]], path: str | Path, profile: str = ""
             label=f"r={taper:g}, sweep={math.degrees(sweep):.1f} deg, h={th * 1e3:g} mm",
         )
         mark_outside(ax, t, m, np.array([p[2] for p in pts]), label=i == 0)
-    ax.set_xlabel("T_ref [degF]")
+    ax.set_xlabel("temperature rise T_ref [K]")
     ax.set_ylabel("Flutter Mach number")
     ax.grid(alpha=0.3)
     if len(seen) <= 12:
         ax.legend(fontsize=7)
-    ax.set_title(
-        f"Sweep summary: flutter boundary at the first Mach of the grid {profile}", fontsize=9
-    )
-    fig.tight_layout()
+    suptitle(fig, f"Sweep summary: flutter boundary at the first Mach of the grid {profile}")
     return save(fig, path)

@@ -118,10 +118,10 @@ def write_heating(coupling, history, path: str | Path, stations: int = 11) -> Pa
 def heating_figure(coupling, history, title: str = ""):
     """Figure: the wall temperature [K] against chord fraction at six times, and against
     time at five chord stations and its chord mean."""
-    from ..analysis.plots import new_figure
+    from ..analysis.plots import new_figure, suptitle
 
     h, th = history, coupling.thermal
-    fig = new_figure((11.0, 4.2))
+    fig = new_figure((11.0, 4.4), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     eta = np.linspace(0.0, 1.0, 201)
     for i in np.unique(np.linspace(0, h.time_s.size - 1, 6).round().astype(int)):
@@ -135,8 +135,7 @@ def heating_figure(coupling, history, title: str = ""):
     ax2.legend(fontsize=8)
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-    fig.suptitle(title or f"{coupling.model.config.name}: computed aerodynamic heating")
-    fig.tight_layout()
+    suptitle(fig, title or f"{coupling.model.config.name}: computed aerodynamic heating", 12)
     return fig
 
 
