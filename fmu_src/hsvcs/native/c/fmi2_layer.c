@@ -5,14 +5,42 @@
  * Logging: messages with status fmi2Warning, fmi2Error and fmi2Fatal are
  * always passed to the logger (FMI 2.0 section 2.1.3: with these statuses
  * "function logger was called" and the message is expected to be shown);
- * fmi2OK (information) messages only when logging is on. */
+ * fmi2OK (information) messages only when logging is on.
+ *
+ * Robustness (docs/native_fmu.md, "Robustness"):
+ *  - every call checks the FMI 2.0 state machine (the phase and the fmuType
+ *    of the instance): a call it forbids is fmi2Error with a message;
+ *  - an FMU state coming back from the host (fmi2SetFMUstate,
+ *    fmi2DeSerializeFMUstate) is checked: size, magic, GUID, the checksum of
+ *    all its bytes (64-bit FNV-1a), the phase and type, then field by field
+ *    by the model (model_check_state); a state that fails is fmi2Error and the
+ *    instance keeps its state;
+ *  - the live instances are kept in a list (under a lock), so a second
+ *    fmi2FreeInstance of the same pointer is detected without reading it and
+ *    does nothing. Any other call on a freed instance is a use after free
+ *    that no library can make safe; the magic word cleared on free catches
+ *    such a call only while the memory has not been reused. */
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "fmu_model.h"
 
-#define STATE_MAGIC "hsvnst02"
+#if defined(_WIN32)
+#include <windows.h>
+static SRWLOCK live_lock = SRWLOCK_INIT;
+#define LIVE_LOCK() AcquireSRWLockExclusive(&live_lock)
+#define LIVE_UNLOCK() ReleaseSRWLockExclusive(&live_lock)
+#else
+#include <pthread.h>
+static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
+#define LIVE_LOCK() pthread_mutex_lock(&live_lock)
+#define LIVE_UNLOCK() pthread_mutex_unlock(&live_lock)
+#endif
+static Instance *live_head = NULL;
+
+#define STATE_MAGIC "hsvnst03"
 
 /* ------------------------------------------------------------------ logging */
 
@@ -100,7 +128,40 @@ const char *fmu_str_repr(const char *s, char *buf, size_t len) {
 /* ------------------------------------------------------------- the layer */
 
 #define INST(c) ((Instance *)(c))
-#define CHECK_INST(c, fn) do { if (!(c)) return fmi2Error; } while (0)
+/* a NULL or not-live (magic cleared) instance: fmi2Error, nothing can be logged */
+#define CHECK_INST(c, fn) do { if (!(c) || INST(c)->magic != INSTANCE_MAGIC) return fmi2Error; } while (0)
+
+#define PH(p) (1u << (p))
+#define PH_ANY 0xffffffffu
+#define PH_SETTABLE (PH(PHASE_INSTANTIATED) | PH(PHASE_INIT) | PH(PHASE_STEP) | PH(PHASE_EVENT) | PH(PHASE_CONT))
+#define PH_RUNNING (PH(PHASE_INIT) | PH(PHASE_STEP) | PH(PHASE_EVENT) | PH(PHASE_CONT) | PH(PHASE_TERMINATED))
+
+static const char *phase_name(int p) {
+    static const char *const NAMES[] = {"instantiated", "initialization mode", "step mode (slaveInitialized)",
+                                        "event mode", "continuous-time mode", "terminated", "error"};
+    return p >= 0 && p <= PHASE_ERROR ? NAMES[p] : "unknown";
+}
+
+/* 1 if fn may be called: the instance is of type (ME 0, CS 1, either -1) and
+ * in one of the phases of the mask; else logs why and returns 0 */
+static int allowed(Instance *I, const char *fn, int type, unsigned mask) {
+    if (type >= 0 && (int)I->type != type) {
+        fmu_log(I, fmi2Error, "logStatusError", "%s is a %s function; this instance was instantiated for %s",
+                fn, type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
+                I->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+        return 0;
+    }
+    if (!(mask & PH(I->phase))) {
+        fmu_log(I, fmi2Error, "logStatusError", "%s is not allowed in %s (FMI 2.0 state machine)", fn,
+                phase_name((int)I->phase));
+        return 0;
+    }
+    return 1;
+}
+
+#define ALLOW(c, fn, type, mask) do { CHECK_INST(c, fn); if (!allowed(INST(c), fn, type, mask)) return fmi2Error; } while (0)
+
+static int finite_(double v) { return fabs(v) <= 1.7976931348623157e308; }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -113,18 +174,31 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     return fmi2OK;
 }
 
+static void instantiate_error(const fmi2CallbackFunctions *f, fmi2String name, const char *msg) {
+    f->logger(f->componentEnvironment, name ? name : "", fmi2Error, "logStatusError", msg);
+}
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     Instance *I;
     (void)fmuResourceLocation; (void)visible;
     if (!functions || !functions->logger) return NULL;
+    if (!instanceName || !instanceName[0]) {
+        instantiate_error(functions, instanceName, "fmi2Instantiate: instanceName must be a non-empty string");
+        return NULL;
+    }
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        instantiate_error(functions, instanceName,
+                          "fmi2Instantiate: fmuType must be fmi2ModelExchange (0) or fmi2CoSimulation (1)");
+        return NULL;
+    }
     I = (Instance *)calloc(1, sizeof(Instance));
     if (!I) return NULL;
     I->cb = *functions;
     I->logging_on = loggingOn;
     I->type = fmuType;
-    snprintf(I->name, sizeof I->name, "%s", instanceName ? instanceName : "");
+    snprintf(I->name, sizeof I->name, "%s", instanceName);
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
         fmu_log(I, fmi2Error, "logStatusError",
                 "fmi2Instantiate: GUID '%s' does not match this FMU's '%s' (wrong modelDescription.xml?)",
@@ -141,41 +215,61 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     I->phase = PHASE_INSTANTIATED;
     model_reset(I);
+    I->magic = INSTANCE_MAGIC;
+    LIVE_LOCK();
+    I->next_live = live_head;
+    live_head = I;
+    LIVE_UNLOCK();
     return (fmi2Component)I;
 }
 
+/* A pointer that is not a live instance (freed before, or never one) is not
+ * read at all: a second fmi2FreeInstance does nothing. */
 void fmi2FreeInstance(fmi2Component c) {
+    Instance **p, *I = NULL;
     if (!c) return;
-    free(INST(c)->model);
-    free(INST(c)->work);
-    free(INST(c)->cache);
-    free(c);
+    LIVE_LOCK();
+    for (p = &live_head; *p; p = &(*p)->next_live)
+        if (*p == (Instance *)c) { I = *p; *p = I->next_live; break; }
+    LIVE_UNLOCK();
+    if (!I) return;
+    I->magic = 0;
+    free(I->model);
+    free(I->work);
+    free(I->cache);
+    free(I);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    char r[40];
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    CHECK_INST(c, "fmi2SetupExperiment");
+    ALLOW(c, "fmi2SetupExperiment", -1, PH(PHASE_INSTANTIATED));
+    if (!finite_(startTime)) {
+        fmu_log(INST(c), fmi2Error, "logStatusError", "fmi2SetupExperiment: startTime = %s s is not finite",
+                fmu_repr(startTime, r));
+        return fmi2Error;
+    }
     INST(c)->time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    CHECK_INST(c, "fmi2EnterInitializationMode");
+    ALLOW(c, "fmi2EnterInitializationMode", -1, PH(PHASE_INSTANTIATED));
     INST(c)->phase = PHASE_INIT;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     fmi2Status s;
-    CHECK_INST(c, "fmi2ExitInitializationMode");
+    ALLOW(c, "fmi2ExitInitializationMode", -1, PH(PHASE_INIT));
     s = model_exit_init(INST(c));
     INST(c)->phase = INST(c)->type == fmi2ModelExchange ? PHASE_EVENT : PHASE_STEP;
     return s;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    CHECK_INST(c, "fmi2Terminate");
+    ALLOW(c, "fmi2Terminate", -1, PH(PHASE_STEP) | PH(PHASE_EVENT) | PH(PHASE_CONT));
     INST(c)->phase = PHASE_TERMINATED;
     return fmi2OK;
 }
@@ -202,7 +296,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     fmi2Status fmi2Set##NAME(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
                              const T value[]) {                                          \
         size_t i; fmi2Status s = fmi2OK, r;                                              \
-        CHECK_INST(c, "fmi2Set" #NAME);                                                  \
+        ALLOW(c, "fmi2Set" #NAME, -1, PH_SETTABLE);                                      \
         if (nvr && (!vr || !value)) return fmi2Error;                                    \
         for (i = 0; i < nvr; i++) { r = model_set_##FN(INST(c), vr[i], value[i]); if (r > s) s = r; } \
         return s;                                                                        \
@@ -215,52 +309,118 @@ GETSET(fmi2String, String, string)
 
 /* ------------------------------------------------------------- FMU state */
 
-typedef struct {
-    char magic[8];
-    char guid[64];
-    double time;
-    int phase;
-    unsigned long long size;
-} StateHeader;
+#define STATE_SIZE (sizeof(StateHeader) + model_size())
+
+uint64_t fmu_state_checksum(const void *state, size_t size) {
+    const unsigned char *b = (const unsigned char *)state;
+    const size_t skip = offsetof(StateHeader, checksum);
+    uint64_t h = 14695981039346656037ULL;           /* FNV-1a, 64 bit */
+    size_t i;
+    for (i = 0; i < size; i++) {
+        if (i >= skip && i < skip + sizeof(uint64_t)) continue;
+        h ^= b[i];
+        h *= 1099511628211ULL;
+    }
+    return h;
+}
+
+void fmu_state_seal(void *state, size_t size) {
+    StateHeader h;
+    if (size < sizeof h) return;
+    memcpy(&h, state, sizeof h);
+    h.checksum = fmu_state_checksum(state, size);
+    memcpy(state, &h, sizeof h);
+}
+
+/* 0 if the size bytes at state are a state of this FMU for instance I; else
+ * logs why (prefixed by fn) and returns nonzero. Reads at most size bytes. */
+static int state_error(Instance *I, const char *fn, const void *state, size_t size) {
+    StateHeader h;
+    char guid[sizeof h.guid], why[512];
+    if (!state || size != STATE_SIZE) {
+        fmu_log(I, fmi2Error, "logStatusError",
+                "%s: %lu bytes are not a state of this FMU (%lu expected); the previous state is kept", fn,
+                (unsigned long)size, (unsigned long)STATE_SIZE);
+        return 1;
+    }
+    memcpy(&h, state, sizeof h);
+    memset(guid, 0, sizeof guid);
+    snprintf(guid, sizeof guid, "%s", MODEL_GUID);
+    if (memcmp(h.magic, STATE_MAGIC, 8) != 0 || memcmp(h.guid, guid, sizeof guid) != 0
+        || h.size != model_size()) {
+        fmu_log(I, fmi2Error, "logStatusError",
+                "%s: not a state of this FMU (format %s, GUID %s); the previous state is kept", fn, STATE_MAGIC,
+                MODEL_GUID);
+        return 1;
+    }
+    if (h.checksum != fmu_state_checksum(state, size)) {
+        fmu_log(I, fmi2Error, "logStatusError",
+                "%s: the state's checksum does not match its bytes (corrupted in storage or transfer); "
+                "the previous state is kept", fn);
+        return 1;
+    }
+    if (h.type != (int32_t)I->type) {
+        fmu_log(I, fmi2Error, "logStatusError",
+                "%s: the state was written by a %s instance, this one is %s; the previous state is kept", fn,
+                h.type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation",
+                I->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+        return 1;
+    }
+    if (h.phase < PHASE_INSTANTIATED || h.phase > PHASE_TERMINATED
+        || (I->type == fmi2CoSimulation && (h.phase == PHASE_EVENT || h.phase == PHASE_CONT))
+        || (I->type == fmi2ModelExchange && h.phase == PHASE_STEP)) {
+        fmu_log(I, fmi2Error, "logStatusError", "%s: phase %d is not a phase of a %s instance; the previous "
+                "state is kept", fn, (int)h.phase, I->type == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
+        return 1;
+    }
+    if (!finite_(h.time)) {
+        char r[40];
+        fmu_log(I, fmi2Error, "logStatusError", "%s: time = %s s is not finite; the previous state is kept", fn,
+                fmu_repr(h.time, r));
+        return 1;
+    }
+    why[0] = '\0';
+    if (model_check_state((const char *)state + sizeof h, why, sizeof why) != 0) {
+        fmu_log(I, fmi2Error, "logStatusError", "%s: %s; the previous state is kept", fn, why);
+        return 1;
+    }
+    return 0;
+}
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    StateHeader *h;
+    StateHeader h;
+    unsigned char *p;
     CHECK_INST(c, "fmi2GetFMUstate");
     if (!FMUstate) return fmi2Error;
-    h = (StateHeader *)(*FMUstate ? *FMUstate : malloc(sizeof(StateHeader) + model_size()));
-    if (!h) return fmi2Error;
-    memset(h, 0, sizeof *h);
-    memcpy(h->magic, STATE_MAGIC, 8);
-    snprintf(h->guid, sizeof h->guid, "%s", MODEL_GUID);
-    h->time = INST(c)->time;
-    h->phase = (int)INST(c)->phase;
-    h->size = model_size();
-    memcpy(h + 1, INST(c)->model, model_size());
-    *FMUstate = h;
+    p = (unsigned char *)(*FMUstate ? *FMUstate : malloc(STATE_SIZE));
+    if (!p) return fmi2Error;
+    memset(&h, 0, sizeof h);
+    memcpy(h.magic, STATE_MAGIC, 8);
+    snprintf(h.guid, sizeof h.guid, "%s", MODEL_GUID);
+    h.time = INST(c)->time;
+    h.phase = (int32_t)INST(c)->phase;
+    h.type = (int32_t)INST(c)->type;
+    h.size = model_size();
+    memcpy(p, &h, sizeof h);
+    memcpy(p + sizeof h, INST(c)->model, model_size());
+    fmu_state_seal(p, STATE_SIZE);
+    *FMUstate = p;
     return fmi2OK;
 }
 
-static int state_ok(const StateHeader *h) {
-    return h && memcmp(h->magic, STATE_MAGIC, 8) == 0 && strcmp(h->guid, MODEL_GUID) == 0
-        && h->size == model_size();
-}
-
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    const StateHeader *h = (const StateHeader *)FMUstate;
+    StateHeader h;
     CHECK_INST(c, "fmi2SetFMUstate");
-    if (!state_ok(h)) {
-        fmu_log(INST(c), fmi2Error, "logStatusError",
-                "fmi2SetFMUstate: not a state of this FMU (GUID %s); the previous state is kept", MODEL_GUID);
-        return fmi2Error;
-    }
-    INST(c)->time = h->time;
-    INST(c)->phase = (Phase)h->phase;
-    memcpy(INST(c)->model, h + 1, model_size());
+    if (state_error(INST(c), "fmi2SetFMUstate", FMUstate, FMUstate ? STATE_SIZE : 0)) return fmi2Error;
+    memcpy(&h, FMUstate, sizeof h);
+    INST(c)->time = h.time;
+    INST(c)->phase = (Phase)h.phase;
+    memcpy(INST(c)->model, (const unsigned char *)FMUstate + sizeof h, model_size());
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    (void)c;
+    CHECK_INST(c, "fmi2FreeFMUstate");
     if (FMUstate && *FMUstate) { free(*FMUstate); *FMUstate = NULL; }
     return fmi2OK;
 }
@@ -269,58 +429,57 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     (void)FMUstate;
     CHECK_INST(c, "fmi2SerializedFMUstateSize");
     if (!size) return fmi2Error;
-    *size = sizeof(StateHeader) + model_size();
+    *size = STATE_SIZE;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size) {
     CHECK_INST(c, "fmi2SerializeFMUstate");
-    if (!state_ok((const StateHeader *)FMUstate) || size < sizeof(StateHeader) + model_size()
-        || !serializedState) return fmi2Error;
-    memcpy(serializedState, FMUstate, sizeof(StateHeader) + model_size());
+    if (!serializedState || size < STATE_SIZE) {
+        fmu_log(INST(c), fmi2Error, "logStatusError",
+                "fmi2SerializeFMUstate: the buffer has %lu bytes, the state needs %lu", (unsigned long)size,
+                (unsigned long)STATE_SIZE);
+        return fmi2Error;
+    }
+    if (state_error(INST(c), "fmi2SerializeFMUstate", FMUstate, FMUstate ? STATE_SIZE : 0)) return fmi2Error;
+    memcpy(serializedState, FMUstate, STATE_SIZE);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    StateHeader h;
     CHECK_INST(c, "fmi2DeSerializeFMUstate");
-    if (!serializedState || !FMUstate || size != sizeof(StateHeader) + model_size()) {
-        fmu_log(INST(c), fmi2Error, "logStatusError",
-                "fmi2DeSerializeFMUstate: %lu bytes are not a serialized state of this FMU (%lu expected)",
-                (unsigned long)size, (unsigned long)(sizeof(StateHeader) + model_size()));
+    if (!FMUstate) return fmi2Error;
+    if (state_error(INST(c), "fmi2DeSerializeFMUstate", serializedState, serializedState ? size : 0))
         return fmi2Error;
-    }
-    memcpy(&h, serializedState, sizeof h);
-    if (!state_ok(&h)) {
-        fmu_log(INST(c), fmi2Error, "logStatusError",
-                "fmi2DeSerializeFMUstate: not a serialized state of this FMU (GUID %s)", MODEL_GUID);
-        return fmi2Error;
-    }
-    if (!*FMUstate) *FMUstate = malloc(size);
+    if (!*FMUstate) *FMUstate = malloc(STATE_SIZE);
     if (!*FMUstate) return fmi2Error;
-    memcpy(*FMUstate, serializedState, size);
+    memcpy(*FMUstate, serializedState, STATE_SIZE);
     return fmi2OK;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    CHECK_INST(c, "fmi2GetDirectionalDerivative");
+    ALLOW(c, "fmi2GetDirectionalDerivative", -1, PH_RUNNING);
+    if ((nUnknown && (!vUnknown_ref || !dvUnknown)) || (nKnown && (!vKnown_ref || !dvKnown))) return fmi2Error;
     return model_directional(INST(c), vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
 }
 
 /* ------------------------------------------------------- Model Exchange */
 
+#define ME fmi2ModelExchange
+#define ME_READ (PH(PHASE_INIT) | PH(PHASE_EVENT) | PH(PHASE_CONT) | PH(PHASE_TERMINATED))
+
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
-    CHECK_INST(c, "fmi2EnterEventMode");
+    ALLOW(c, "fmi2EnterEventMode", ME, PH(PHASE_EVENT) | PH(PHASE_CONT));
     INST(c)->phase = PHASE_EVENT;
     return fmi2OK;
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
-    CHECK_INST(c, "fmi2NewDiscreteStates");
+    ALLOW(c, "fmi2NewDiscreteStates", ME, PH(PHASE_EVENT));
     if (!info) return fmi2Error;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
@@ -332,7 +491,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
 }
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
-    CHECK_INST(c, "fmi2EnterContinuousTimeMode");
+    ALLOW(c, "fmi2EnterContinuousTimeMode", ME, PH(PHASE_EVENT));
     INST(c)->phase = PHASE_CONT;
     return fmi2OK;
 }
@@ -340,54 +499,61 @@ fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    CHECK_INST(c, "fmi2CompletedIntegratorStep");
+    ALLOW(c, "fmi2CompletedIntegratorStep", ME, PH(PHASE_CONT));
     if (enterEventMode) *enterEventMode = fmi2False;
     if (terminateSimulation) *terminateSimulation = fmi2False;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
-    CHECK_INST(c, "fmi2SetTime");
+    char r[40];
+    ALLOW(c, "fmi2SetTime", ME, PH(PHASE_EVENT) | PH(PHASE_CONT));
+    if (!finite_(time)) {
+        fmu_log(INST(c), fmi2Error, "logStatusError", "fmi2SetTime: time = %s s is not finite", fmu_repr(time, r));
+        return fmi2Error;
+    }
     INST(c)->time = time;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    CHECK_INST(c, "fmi2SetContinuousStates");
+    ALLOW(c, "fmi2SetContinuousStates", ME, PH(PHASE_CONT));
     if (nx != MODEL_NX || (nx && !x)) return fmi2Error;
     return model_set_states(INST(c), x, nx);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
-    CHECK_INST(c, "fmi2GetDerivatives");
+    ALLOW(c, "fmi2GetDerivatives", ME, ME_READ);
     if (nx != MODEL_NX || (nx && !derivatives)) return fmi2Error;
     return model_derivatives(INST(c), derivatives, nx);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
     (void)eventIndicators;
-    CHECK_INST(c, "fmi2GetEventIndicators");
+    ALLOW(c, "fmi2GetEventIndicators", ME, ME_READ);
     return ni == 0 ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    CHECK_INST(c, "fmi2GetContinuousStates");
+    ALLOW(c, "fmi2GetContinuousStates", ME, ME_READ);
     if (nx != MODEL_NX || (nx && !x)) return fmi2Error;
     return model_get_states(INST(c), x, nx);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
-    CHECK_INST(c, "fmi2GetNominalsOfContinuousStates");
+    ALLOW(c, "fmi2GetNominalsOfContinuousStates", ME, ME_READ | PH(PHASE_INSTANTIATED));
     if (nx != MODEL_NX || (nx && !x_nominal)) return fmi2Error;
     return model_nominals(INST(c), x_nominal, nx);
 }
 
 /* ---------------------------------------------------------- Co-Simulation */
 
+#define CS fmi2CoSimulation
+
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[]) {
     (void)vr; (void)order; (void)value;
-    CHECK_INST(c, "fmi2SetRealInputDerivatives");
+    ALLOW(c, "fmi2SetRealInputDerivatives", CS, PH(PHASE_INIT) | PH(PHASE_STEP));
     if (nvr == 0) return fmi2OK;
     fmu_log(INST(c), fmi2Error, "logStatusError",
             "fmi2SetRealInputDerivatives: inputs are held over a step (canInterpolateInputs = false)");
@@ -397,7 +563,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
     (void)vr; (void)order; (void)value;
-    CHECK_INST(c, "fmi2GetRealOutputDerivatives");
+    ALLOW(c, "fmi2GetRealOutputDerivatives", CS, PH(PHASE_STEP) | PH(PHASE_TERMINATED));
     if (nvr == 0) return fmi2OK;
     fmu_log(INST(c), fmi2Error, "logStatusError",
             "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder = 0)");
@@ -407,41 +573,43 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
-    CHECK_INST(c, "fmi2DoStep");
+    ALLOW(c, "fmi2DoStep", CS, PH(PHASE_STEP));
     return model_do_step(INST(c), currentCommunicationPoint, communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
-    CHECK_INST(c, "fmi2CancelStep");
-    return fmi2Error;   /* doStep always completes synchronously */
+    ALLOW(c, "fmi2CancelStep", CS, PH(PHASE_STEP));
+    fmu_log(INST(c), fmi2Error, "logStatusError",
+            "fmi2CancelStep: there is no step to cancel (fmi2DoStep completes synchronously)");
+    return fmi2Error;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     (void)s; (void)value;
-    CHECK_INST(c, "fmi2GetStatus");
+    ALLOW(c, "fmi2GetStatus", CS, PH_ANY);
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
-    CHECK_INST(c, "fmi2GetRealStatus");
+    ALLOW(c, "fmi2GetRealStatus", CS, PH_ANY);
     if (s == fmi2LastSuccessfulTime && value) { *value = INST(c)->time; return fmi2OK; }
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)s; (void)value;
-    CHECK_INST(c, "fmi2GetIntegerStatus");
+    ALLOW(c, "fmi2GetIntegerStatus", CS, PH_ANY);
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    CHECK_INST(c, "fmi2GetBooleanStatus");
+    ALLOW(c, "fmi2GetBooleanStatus", CS, PH_ANY);
     if (s == fmi2Terminated && value) { *value = fmi2False; return fmi2OK; }
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)s; (void)value;
-    CHECK_INST(c, "fmi2GetStringStatus");
+    ALLOW(c, "fmi2GetStringStatus", CS, PH_ANY);
     return fmi2Discard;
 }

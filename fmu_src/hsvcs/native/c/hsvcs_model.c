@@ -121,6 +121,8 @@ typedef struct {
 #define W_(I) ((Work *)(I)->work)
 #define LIN_(I) ((double *)((char *)(I)->work + LIN_OFFSET))
 
+static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi);
+
 size_t model_size(void) { return sizeof(Model); }
 size_t model_cache_size(void) { return sizeof(Cache); }
 
@@ -140,6 +142,90 @@ void model_reset(Instance *I) {
     snprintf(m->profile, sizeof m->profile, "%s", PROFILE_START);
     snprintf(m->heating, sizeof m->heating, "%s", HEATING_START);
     m->cfg = -1;
+}
+
+/* 1 if the char array s[len] holds a terminated string */
+static int terminated(const char *s, size_t len) { return memchr(s, '\0', len) != NULL; }
+
+static int finite_d(double v) { return fabs(v) <= DBL_BIG; }
+
+static int is_flag(int v) { return v == 0 || v == 1; }
+
+/* The checks of a state that comes back from the host, field by field, in
+ * the order of Model. Accepted exactly what model_reset, model_exit_init,
+ * model_do_step and the setters can produce: the inputs and (before a
+ * successful initialization) the parameters as the host set them -- they are
+ * checked at every use, as after fmi2SetReal --, everything else finite,
+ * within its range and consistent with the configuration it names. */
+int model_check_state(const void *state, char *why, size_t len) {
+    Model mm;
+    const Model *m = &mm;
+    char r[40];
+    int i, n_cfg;
+    memcpy(&mm, state, sizeof mm);      /* aligned copy: state is a byte buffer */
+    if (!terminated(m->config, sizeof m->config)) { snprintf(why, len, "field 'config' is not a terminated string"); return 1; }
+    if (!terminated(m->profile, sizeof m->profile)) { snprintf(why, len, "field 'profile' is not a terminated string"); return 1; }
+    if (!terminated(m->heating, sizeof m->heating)) { snprintf(why, len, "field 'heating' is not a terminated string"); return 1; }
+    if (!terminated(m->init_error, sizeof m->init_error)) {
+        snprintf(why, len, "field 'init_error' is not a terminated string");
+        return 1;
+    }
+    if (m->set_mask >> (P_TSTEP + 1)) {
+        snprintf(why, len, "field 'set_mask' = %u has bits above %d set", m->set_mask, P_TSTEP);
+        return 1;
+    }
+    if (m->cfg < -1 || m->cfg >= NCFG) {
+        snprintf(why, len, "field 'cfg' = %d is not -1 or a configuration index 0..%d", m->cfg, NCFG - 1);
+        return 1;
+    }
+    n_cfg = m->cfg >= 0 ? HSV_CONFIGS[m->cfg].n : 0;
+    if (m->cfg >= 0 ? m->n != n_cfg : (m->n < 0 || m->n > NMAX)) {
+        snprintf(why, len, "field 'n' = %d modes is not the %d of configuration %d", m->n, n_cfg, m->cfg);
+        return 1;
+    }
+    if (m->cfg >= 0 && (m->order < IPAR_LO[1] || m->order > IPAR_HI[1])) {
+        snprintf(why, len, "field 'order' = %d is outside %d..%d", m->order, IPAR_LO[1], IPAR_HI[1]);
+        return 1;
+    }
+    if (m->cfg >= 0)
+        for (i = 0; i < NRPAR; i++)
+            if (!finite_d(m->rpar[i])) {
+                snprintf(why, len, "parameter '%s' = %s of an initialized model is not finite", RPAR_NAME[i],
+                         fmu_repr(m->rpar[i], r));
+                return 1;
+            }
+    for (i = 0; i < NX; i++)
+        if (!finite_d(m->x[i])) {
+            snprintf(why, len, "state x[%d] = %s is not finite", i + 1, fmu_repr(m->x[i], r));
+            return 1;
+        }
+    if (!is_flag(m->has_held) || !is_flag(m->y_ok) || !is_flag(m->out_error_logged)) {
+        snprintf(why, len, "flags has_held = %d, y_ok = %d, out_error_logged = %d must be 0 or 1", m->has_held,
+                 m->y_ok, m->out_error_logged);
+        return 1;
+    }
+    for (i = 0; i < NWARN; i++)
+        if (!is_flag(m->warned[i])) {
+            snprintf(why, len, "flag warned[%d] = %d must be 0 or 1", i, m->warned[i]);
+            return 1;
+        }
+    if (m->cfg < 0 && (m->has_held || m->y_ok)) {
+        snprintf(why, len, "a model that is not initialized (cfg = -1) has no held condition or outputs");
+        return 1;
+    }
+    if (m->has_held) {
+        static const int IDX[3] = {IN_MACH, IN_Q, IN_A};
+        for (i = 0; i < 3; i++) {
+            const int k = IDX[i];
+            const double v = m->held[i];
+            if (!finite_d(v) || outside(v, IN_HAS_LO[k], IN_HAS_HI[k], IN_LO_OPEN[k], IN_HI_OPEN[k], IN_LO[k], IN_HI[k])) {
+                snprintf(why, len, "the held condition %s = %s is not finite or outside the range of input '%s'",
+                         IN_NAME[k], fmu_repr(v, r), IN_NAME[k]);
+                return 1;
+            }
+        }
+    }
+    return 0;
 }
 
 /* ---------------------------------------------------------- the system */
@@ -524,17 +610,26 @@ static double stability_margin(Instance *I) {
     MarginCache *mc = &C_(I)->margin;
     const double *in = m->inp;
     double r;
+    int rc;
     if (m->cfg < 0 || !inputs_ok(m)) return NAN;
     if (mc->ok && mc->cfg == m->cfg && mc->order == m->order && mc->key[0] == in[IN_MACH]
         && mc->key[1] == in[IN_Q] && mc->key[2] == in[IN_A] && mc->key[3] == in[IN_T])
         return mc->margin;
-    if (max_real_eig(2 * m->n, ensure_system(I)->A, &r, LIN_(I)) == 0) mc->margin = -r;
+    rc = max_real_eig(2 * m->n, ensure_system(I)->A, &r, LIN_(I));
+    if (rc == 0) mc->margin = -r;
     else {
         mc->margin = NAN;
         if (!m->out_error_logged) {
+            char r4[4][40];
             m->out_error_logged = 1;
-            fmu_log(I, fmi2Warning, "logStatusWarning",
-                    "stability_margin: the QR iteration did not converge; the output is NaN");
+            if (rc == EIG_NOT_FINITE)
+                fmu_log(I, fmi2Warning, "logStatusWarning",
+                        "stability_margin: the system matrix A at mach = %s, q_inf = %s Pa, a_inf = %s m/s, "
+                        "delta_T = %s K is not finite (overflow); the output is NaN", fmu_repr(in[IN_MACH], r4[0]),
+                        fmu_repr(in[IN_Q], r4[1]), fmu_repr(in[IN_A], r4[2]), fmu_repr(in[IN_T], r4[3]));
+            else
+                fmu_log(I, fmi2Warning, "logStatusWarning",
+                        "stability_margin: the QR iteration did not converge; the output is NaN");
         }
     }
     mc->key[0] = in[IN_MACH]; mc->key[1] = in[IN_Q]; mc->key[2] = in[IN_A]; mc->key[3] = in[IN_T];
@@ -610,6 +705,12 @@ fmi2Status model_set_real(Instance *I, fmi2ValueReference vr, fmi2Real v) {
         return fmi2OK;
     }
     if (vr >= VR_X1 && vr < VR_X1 + NX) {
+        if (!is_finite(v)) {
+            char r[40];
+            fmu_log(I, fmi2Error, "logStatusError", "fmi2SetReal: x[%u] = %s is not finite; the state is kept",
+                    (unsigned)(vr - VR_X1 + 1), fmu_repr(v, r));
+            return fmi2Error;
+        }
         m->x[vr - VR_X1] = v; m->y_ok = 0; return fmi2OK;
     }
     return bad_vr(I, "fmi2SetReal", vr);
@@ -754,15 +855,17 @@ static int grid_spacing(Instance *I, double h, double *dT) {
     quintic_weights(0.5, wt);
     for (i = 0; i <= GRID_MAX_HALVINGS; i++) {
         double err = 0.0;
-        for (q = 0; q < nchecks; q++) {
+        /* a node that overflows (h long at a check temperature near buckling)
+         * fails the candidate, as its non-finite error does in the Python stepper */
+        for (q = 0; q < nchecks && err <= GRID_TOL; q++) {
             const double k = floor(checks[q] / cand);
             memset(w->E1, 0, sizeof(double) * sz);
-            for (o = 0; o < 6; o++) {
-                if ((rc = exact_at(I, h, ref, (k + (o - 2)) * cand, w->E2)) != 0) return rc;
-                for (e = 0; e < sz; e++) w->E1[e] += wt[o] * w->E2[e];
+            for (o = 0, rc = 0; o < 6 && rc == 0; o++) {
+                rc = exact_at(I, h, ref, (k + (o - 2)) * cand, w->E2);
+                for (e = 0; e < sz && rc == 0; e++) w->E1[e] += wt[o] * w->E2[e];
             }
-            if ((rc = exact_at(I, h, ref, (k + 0.5) * cand, w->E2)) != 0) return rc;
-            err = fmax(err, row_error(n2, nc, w->E1, w->E2));
+            if (rc == 0) rc = exact_at(I, h, ref, (k + 0.5) * cand, w->E2);
+            err = rc != 0 ? HUGE_VAL : fmax(err, row_error(n2, nc, w->E1, w->E2));
         }
         if (err <= GRID_TOL) { *dT = cand; break; }
         cand *= 0.5;
@@ -896,9 +999,10 @@ static int taylor_step(Instance *I, double h, double *xn) {
         if (col > norm) norm = col;
     }
     norm *= h;
-    if (!(norm < HUGE_VAL)) return 1;
+    /* the number of substeps in double: compared before it becomes an int */
+    if (!(norm <= TAYLOR_THETA * TAYLOR_MAX_SUBSTEPS)) return 1;
     nsub = norm <= TAYLOR_THETA ? 1 : (int)ceil(norm / TAYLOR_THETA);
-    if (nsub > TAYLOR_MAX_SUBSTEPS) return 1;
+    if (nsub < 1 || nsub > TAYLOR_MAX_SUBSTEPS) return 1;
     hs = h / nsub;
     norm /= nsub;
     for (i = 0; i < n; i++) om[i] = hs * d[i];
@@ -950,16 +1054,44 @@ static fmi2Status step_error(Instance *I, double t, double h, const char *why) {
     return fmi2Error;
 }
 
+/* "h = .. s at mach = .., q_inf = .. Pa, a_inf = .. m/s, delta_T = .. K": what
+ * the host asked for, for the messages of a step that cannot be taken */
+static const char *step_request(const Model *m, double h, char *buf, size_t len) {
+    char r[5][40];
+    snprintf(buf, len, "h = %s s at mach = %s, q_inf = %s Pa, a_inf = %s m/s, delta_T = %s K", fmu_repr(h, r[0]),
+             fmu_repr(m->inp[IN_MACH], r[1]), fmu_repr(m->inp[IN_Q], r[2]), fmu_repr(m->inp[IN_A], r[3]),
+             fmu_repr(m->inp[IN_T], r[4]));
+    return buf;
+}
+
+static int all_finite(const double *v, size_t len) {
+    size_t i;
+    for (i = 0; i < len; i++) if (!is_finite(v[i])) return 0;
+    return 1;
+}
+
+/* 1 if A and B of the current inputs are finite (a huge q_inf or delta_T can
+ * overflow them) */
+static int system_finite(Instance *I) {
+    const SysCache *s = ensure_system(I);
+    const size_t n2 = (size_t)(2 * M_(I)->n);
+    return all_finite(s->A, n2 * n2) && all_finite(s->B, n2 * NU);
+}
+
 /* SlaveCore.step: one communication step [t, t + h] with the inputs held */
 fmi2Status model_do_step(Instance *I, double t, double h) {
     Model *m = M_(I);
-    char why[4096], r1[40];
+    char why[4096], r1[40], req[400];
     double *xn = W_(I)->v[7], s2 = 0.0;
     const double cond[3] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A]};
     const int n2 = 2 * m->n;
     int i, rc = 0, warned, exact = 0;
     if (!(h > 0.0 && h <= DBL_BIG)) {
         snprintf(why, sizeof why, MSG_BAD_H, fmu_repr(h, r1));
+        return step_error(I, t, h, why);
+    }
+    if (!is_finite(t) || !is_finite(t + h)) {
+        snprintf(why, sizeof why, "the communication point t = %s s and t + h must be finite", fmu_repr(t, r1));
         return step_error(I, t, h, why);
     }
     if (m->cfg < 0) {
@@ -969,6 +1101,11 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     }
     if (!inputs_ok(m)) {
         input_errors(m, why, sizeof why);
+        return step_error(I, t, h, why);
+    }
+    if (!system_finite(I)) {
+        snprintf(why, sizeof why, "%s: the system matrices A, B overflow (are not finite)",
+                 step_request(m, h, req, sizeof req));
         return step_error(I, t, h, why);
     }
     warned = warnings(I);
@@ -991,8 +1128,13 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
         }
     }
     if (rc != 0) {
-        snprintf(why, sizeof why, "the discretization exp([[A, B], [0, 0]] h) failed (code %d: "
-                 "overflow or a singular Pade denominator)", rc);
+        step_request(m, h, req, sizeof req);
+        if (rc == ZOH_TOO_LARGE)
+            snprintf(why, sizeof why, "%s: |A h| is too large for the step matrix exp([[A, B], [0, 0]] h) "
+                     "(more than %d squarings)", req, ZOH_MAX_SQUARINGS);
+        else
+            snprintf(why, sizeof why, "%s: the step matrix exp([[A, B], [0, 0]] h) is not finite (code %d: "
+                     "overflow or a singular Pade denominator)", req, rc);
         return step_error(I, t, h, why);
     }
     for (i = 0; i < n2; i++) s2 += xn[i] * xn[i];
@@ -1013,6 +1155,14 @@ fmi2Status model_get_states(Instance *I, double *x, size_t nx) {
 }
 
 fmi2Status model_set_states(Instance *I, const double *x, size_t nx) {
+    size_t i;
+    char r[40];
+    for (i = 0; i < nx; i++)
+        if (!is_finite(x[i])) {
+            fmu_log(I, fmi2Error, "logStatusError", "fmi2SetContinuousStates: x[%u] = %s is not finite; the "
+                    "states are kept", (unsigned)(i + 1), fmu_repr(x[i], r));
+            return fmi2Error;
+        }
     memcpy(M_(I)->x, x, sizeof(double) * nx);
     M_(I)->y_ok = 0;
     return fmi2OK;

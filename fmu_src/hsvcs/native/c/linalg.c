@@ -34,11 +34,23 @@ static void mul_top(int n, int N, const double *X, const double *Y, double *out)
     }
 }
 
+/* 1 if all len entries are finite */
+static int finite_all(const double *v, size_t len) {
+    size_t i;
+    for (i = 0; i < len; i++) if (!(fabs(v[i]) <= 1.7976931348623157e308)) return 0;
+    return 1;
+}
+
 /* power-of-two balancing of the leading ns indices of the N x N matrix M
- * (only rows/columns < ns are scaled): M <- D^-1 M D, d returns diag(D) */
-static void balance(int N, int ns, double *M, double *d) {
-    int i, j, done = 0, sweeps = 0;
+ * (only rows/columns < ns are scaled): M <- D^-1 M D, d returns diag(D).
+ * M must be finite (LINALG_NOT_FINITE otherwise, M untouched): the norms are
+ * then finite and every loop is bounded (100 sweeps; a factor 4 per pass of
+ * the inner loops, at most BAL_MAX_PASSES passes: 4^1100 spans any double). */
+#define BAL_MAX_PASSES 1100
+static int balance(int N, int ns, double *M, double *d) {
+    int i, j, k, done = 0, sweeps = 0;
     for (i = 0; i < N; i++) d[i] = 1.0;
+    if (!finite_all(M, (size_t)N * N)) return LINALG_NOT_FINITE;
     while (!done && sweeps++ < 100) {
         done = 1;
         for (i = 0; i < ns; i++) {
@@ -48,12 +60,13 @@ static void balance(int N, int ns, double *M, double *d) {
                 c += fabs(M[(size_t)j * N + i]);
                 r += fabs(M[(size_t)i * N + j]);
             }
-            if (c == 0.0 || r == 0.0) continue;
+            if (c == 0.0 || r == 0.0 || !(c + r <= 1.7976931348623157e308)) continue;
             g = r / 2.0;
             s = c + r;
-            while (c < g) { f *= 2.0; c *= 4.0; }
+            for (k = 0; c < g && k < BAL_MAX_PASSES; k++) { f *= 2.0; c *= 4.0; }
             g = r * 2.0;
-            while (c >= g) { f /= 2.0; c /= 4.0; }
+            for (k = 0; c >= g && k < BAL_MAX_PASSES; k++) { f /= 2.0; c /= 4.0; }
+            if (!(f > 0.0 && f <= 1.7976931348623157e308)) continue;
             if ((c + r) / f < 0.95 * s) {
                 done = 0;
                 d[i] *= f;
@@ -62,6 +75,7 @@ static void balance(int N, int ns, double *M, double *d) {
             }
         }
     }
+    return 0;
 }
 
 /* LU with partial pivoting of the n x n matrix Q (leading block of a row of
@@ -129,7 +143,7 @@ int zoh_discretize(int n, int m, const double *A, const double *B, double h,
         for (j = 0; j < n; j++) M[(size_t)i * N + j] = A[(size_t)i * n + j] * h;
         for (j = 0; j < m; j++) M[(size_t)i * N + n + j] = B[(size_t)i * m + j] * h;
     }
-    balance(N, n, M, d);
+    if (balance(N, n, M, d) != 0) return LINALG_NOT_FINITE;
     /* scale the input columns by powers of two down to the state block's norm
      * (the input rows are zero, so any diagonal scaling is a similarity) */
     for (j = 0; j < n; j++) {
@@ -140,7 +154,7 @@ int zoh_discretize(int n, int m, const double *A, const double *B, double h,
     for (j = n; j < N; j++) {
         double c = 0.0, f = 1.0;
         for (i = 0; i < n; i++) c += fabs(M[(size_t)i * N + j]);
-        while (norm > 0.0 && c * f > norm && f > 1e-300) f *= 0.5;
+        for (q = 0; norm > 0.0 && c * f > norm && f > 1e-300 && q < BAL_MAX_PASSES; q++) f *= 0.5;
         d[j] = f;
         for (i = 0; i < n; i++) M[(size_t)i * N + j] *= f;
     }
@@ -150,12 +164,15 @@ int zoh_discretize(int n, int m, const double *A, const double *B, double h,
         for (i = 0; i < n; i++) c += fabs(M[(size_t)i * N + j]);
         if (c > norm) norm = c;
     }
-    if (!(norm < HUGE_VAL)) return -1;
+    if (!(norm < HUGE_VAL)) return LINALG_NOT_FINITE;
     for (q = 0; q < PADE_NDEG - 1; q++) if (norm <= PADE_THETA[q]) break;
     deg = PADE_DEGREE[q];
     b = PADE_COEF[q];
     if (q == PADE_NDEG - 1 && norm > PADE_THETA[q]) {
-        while (norm * scale > PADE_THETA[q]) { scale *= 0.5; s++; }
+        while (norm * scale > PADE_THETA[q]) {
+            if (s >= ZOH_MAX_SQUARINGS) return ZOH_TOO_LARGE;
+            scale *= 0.5; s++;
+        }
     }
     for (i = 0; i < (int)nN; i++) T[i] = M[i] * scale;     /* top n rows of M / 2^s */
 
@@ -230,7 +247,7 @@ int max_real_eig(int n, const double *A, double *result, double *work) {
     double best = -HUGE_VAL, hnorm = 0.0;
     int i, j, k, l, u, iter = 0, total = 0;
     memcpy(H, A, sizeof(double) * (size_t)n * n);
-    balance(n, n, H, dd);
+    if (balance(n, n, H, dd) != 0) return EIG_NOT_FINITE;
     /* Householder reduction to upper Hessenberg form */
     for (k = 0; k < n - 2; k++) {
         double beta;
@@ -259,7 +276,7 @@ int max_real_eig(int n, const double *A, double *result, double *work) {
         for (i = k + 2; i < n; i++) H[(size_t)i * n + k] = 0.0;
     }
     for (i = 0; i < n * n; i++) if (fabs(H[i]) > hnorm) hnorm = fabs(H[i]);
-    if (!(hnorm < HUGE_VAL)) return -1;
+    if (!(hnorm < HUGE_VAL)) return EIG_NOT_FINITE;
     if (hnorm == 0.0) { *result = 0.0; return 0; }
 #define HH(r, c) H[(size_t)(r) * n + (c)]
     u = n - 1;

@@ -43,3 +43,7 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
     }
     return fmi2OK;
 }
+int model_check_state(const void *state, char *why, size_t len) {
+    (void)state; (void)why; (void)len;   /* one double u: the input as set, any value */
+    return 0;
+}
