@@ -16,13 +16,34 @@
  *    during a call that returned fmi2OK/fmi2Warning/fmi2Discard, and to
  *    fmi2Warning when a warning was logged during a call that returned fmi2OK.
  *
- * No global mutable state: everything lives in the per-instance Shim struct.
- * C99 + POSIX (dlopen/dladdr).  Build:
+ * Unloading.  pythonfmu 0.7's library keeps its interpreter state in a static
+ * std::shared_ptr<PyState> and also resets it from an ELF destructor
+ * (onLibraryUnload -> finalizePythonInterpreter).  At process exit the C++ static
+ * destructors (exit handlers) run first and free the PyState; the ELF destructor
+ * then resets the destroyed shared_ptr and decrements the freed control block: a
+ * use-after-free write into the heap (valgrind: "Invalid read of size 4" in
+ * finalizePythonInterpreter from _dl_fini, the block freed in __run_exit_handlers),
+ * seen later as "free(): corrupted unsorted chunks" (rc 134) in another library's
+ * finalizer.  The shim therefore
+ *  - opens the inner library with RTLD_NODELETE and makes itself resident (a host's
+ *    dlclose unloads nothing: the interpreter is never finalized, nor re-initialized,
+ *    while the process runs, so the FMU can be loaded and unloaded any number of times);
+ *  - registers, once, an exit handler that calls the inner library's exported
+ *    finalizePythonInterpreter before the static destructors run (exit handlers run
+ *    in reverse order of registration, and the inner library registered its
+ *    destructors when it was loaded, before): the PyState is released while the
+ *    shared_ptr is alive, and the later static destructor and ELF destructor find it
+ *    empty.  pythonfmu finalizes the interpreter on its own thread, as designed.
+ *
+ * Global state: only that once-only exit hook (a mutex-guarded flag and the inner
+ * library's finalizer); everything else lives in the per-instance Shim struct.
+ * C99 + POSIX (dlopen/dladdr, pthread).  Build:
  *   gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -I<fmi2 headers> \
- *       fmi2_shim.c -o <id>.so -ldl
+ *       fmi2_shim.c -o <id>.so -ldl -lpthread
  */
 #define _GNU_SOURCE 1
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -203,6 +224,49 @@ static char *shim_inner_path(void)
     return path;
 }
 
+/* --------------------------------------------------------------------------
+ * process exit (see the header comment)
+ * ------------------------------------------------------------------------ */
+
+typedef void ShimFinalizer(void);
+static pthread_mutex_t shim_exit_lock = PTHREAD_MUTEX_INITIALIZER;
+static int shim_exit_armed;              /* guarded by shim_exit_lock */
+static ShimFinalizer *shim_inner_finalize; /* set once, before the handler is registered */
+
+static void shim_at_exit(void)
+{
+    if (shim_inner_finalize != NULL) shim_inner_finalize();
+}
+
+/* Once per process (per copy of this shim): keep this object resident, so that the
+ * exit handler stays mapped and runs at exit only, and register it.  ``lib`` is the
+ * loaded inner library; without its finalizer (another pythonfmu version) nothing
+ * is registered.  Returns 0, or -1 (with a message) if this shim cannot stay loaded. */
+static int shim_arm_exit(void *lib, const fmi2CallbackFunctions *cb, fmi2String instanceName)
+{
+    Dl_info info;
+    int rc = 0;
+    pthread_mutex_lock(&shim_exit_lock);
+    if (!shim_exit_armed) {
+        if (dladdr((const void *)&shim_anchor, &info) == 0 || info.dli_fname == NULL ||
+            dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) == NULL) {
+            shim_log(cb, instanceName, fmi2Error,
+                     "cannot keep the FMU's library loaded (dlopen RTLD_NODELETE failed)");
+            rc = -1;
+        } else {
+            *(void **)(&shim_inner_finalize) = dlsym(lib, "finalizePythonInterpreter");
+            if (shim_inner_finalize != NULL && atexit(shim_at_exit) != 0) {
+                shim_log(cb, instanceName, fmi2Error, "cannot register the exit handler");
+                rc = -1;
+            } else {
+                shim_exit_armed = 1;
+            }
+        }
+    }
+    pthread_mutex_unlock(&shim_exit_lock);
+    return rc;
+}
+
 static void shim_free(Shim *s)
 {
     size_t i;
@@ -247,7 +311,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
     dlerror();
-    s->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    s->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
     if (s->lib == NULL) {
         err = dlerror();
         shim_log(functions, instanceName, fmi2Error, "cannot load %s: %s", path,
@@ -269,6 +333,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
     free(path);
+    if (shim_arm_exit(s->lib, functions, instanceName) != 0) {
+        shim_free(s);
+        return NULL;
+    }
 
     s->innerCb.logger = shim_logger;
     s->innerCb.allocateMemory = functions->allocateMemory;

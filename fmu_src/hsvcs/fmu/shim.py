@@ -110,7 +110,13 @@ def wrap_fmu(fmu_path: Path, model_identifier: str | None = None, cc: str = "gcc
 
     with tempfile.TemporaryDirectory() as tmp:
         shim = Path(tmp) / f"{mid}.so"
-        compile_c([SHIM_SOURCE], shim, flags=("-fPIC", "-shared", "-fvisibility=hidden"), cc=cc)
+        compile_c(
+            [SHIM_SOURCE],
+            shim,
+            flags=("-fPIC", "-shared", "-fvisibility=hidden"),
+            libs=("-ldl", "-lpthread"),
+            cc=cc,
+        )
         shim_bytes = shim.read_bytes()
 
         fd, tmp_zip = tempfile.mkstemp(

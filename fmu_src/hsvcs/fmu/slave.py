@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from enum import IntEnum
 from pathlib import Path
 from typing import Any
@@ -31,9 +31,9 @@ from ..model import limits
 from ..model.config import ConfigError, resolve_config_name, shipped_configs
 from ..model.system import INPUT_NAMES, ReducedModel, load_model
 from ..model.system import output_names as model_output_names
-from .heating import AerodynamicHeating, ProfileTemperatures
-from .monitor import ValidityMonitor
-from .stepper import HeldInputStepper
+from .heating import HEATING_WARNINGS, AerodynamicHeating, ProfileTemperatures
+from .monitor import WARNING_KINDS, ValidityMonitor
+from .stepper import HeldInputStepper, StepMatrixOverflow
 from .variables import (  # noqa: F401  (re-exported: the FMU's public constants)
     A_85KFT,
     DEFAULT_EXPERIMENT,
@@ -274,10 +274,15 @@ class LoadedModel:
         if self._margin is None or self._margin[0] != (T, s):
             ss = self.ss
             c = np.atleast_1d(np.asarray(T, dtype=float))
-            A = (ss.AB0 + np.tensordot(c, self._thermal, 1) + np.tensordot(np.array(s), ss.ABj, 1))[
-                :, : self.ns
-            ]
-            self._margin = ((T, s), float(-np.linalg.eigvals(A).real.max()))
+            with np.errstate(over="ignore", invalid="ignore"):
+                A = (
+                    ss.AB0
+                    + np.tensordot(c, self._thermal, 1)
+                    + np.tensordot(np.array(s), ss.ABj, 1)
+                )[:, : self.ns]
+            # inputs so large that A overflows: no margin (NaN), as for invalid inputs
+            m = float(-np.linalg.eigvals(A).real.max()) if np.isfinite(A).all() else math.nan
+            self._margin = ((T, s), m)
         return self._margin[1]
 
 
@@ -519,6 +524,13 @@ class SlaveCore:
                     "the modal state is overflowing (|x| > 1e154: the "
                     "response of an unstable system has grown without bound)",
                 )
+        except StepMatrixOverflow:
+            if L is not None and warned_before is not None:
+                L.monitor.restore(warned_before)
+            assert L is not None
+            return self._reject(
+                t, h, f"{self._overflow_cause(L, h)} makes the step matrix overflow"
+            )
         except Exception as e:  # never let an exception reach pythonfmu
             if L is not None and warned_before is not None:
                 L.monitor.restore(warned_before)
@@ -534,6 +546,46 @@ class SlaveCore:
                 heat.commit(field, elapsed)
             warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
         return Status.WARNING if warned else Status.OK
+
+    def _overflow_cause(self, L: LoadedModel, h: float) -> str:
+        """Which of h and the inputs made the step matrix overflow (an error path only):
+        h if the step at the start inputs overflows too; else each input that overflows
+        it alone (the others at their start values, h at most the default step); else
+        all the inputs away from their start values together, with h."""
+        h_ref = min(h, DEFAULT_EXPERIMENT.step_size)
+        start = {s.name: float(s.start) for s in self.input_specs}
+        names = (
+            ("delta_T", "mach", "q_inf", "a_inf") if L.heat is None else ("mach", "q_inf", "a_inf")
+        )
+        field = None if L.heat is None else L.heat.coefficients
+
+        def overflows(step: float, values: Mapping[str, float]) -> bool:
+            cond = (values["mach"], values["q_inf"], values["a_inf"])
+            try:
+                L.stepper.exact(
+                    step, values["delta_T"] if field is None else field, L.ss.scalars(*cond)
+                )
+            except (StepMatrixOverflow, ArithmeticError, ValueError):
+                return True
+            return False
+
+        def said(name: str) -> str:
+            unit = self.spec_by_name[name].unit
+            return f"input '{name}' = {self.inp[self.input_index[name]]!r}" + (
+                f" {unit}" if unit else ""
+            )
+
+        step_h = f"communication step size h = {h!r} s"
+        if overflows(h, start):
+            return step_h
+        actual = {n: self.inp[self.input_index[n]] for n in start}
+        alone = [
+            n for n in names if actual[n] != start[n] and overflows(h_ref, {**start, n: actual[n]})
+        ]
+        if not alone:
+            alone = [n for n in names if actual[n] != start[n]]
+            return ", ".join([*map(said, alone), step_h]) + " together"
+        return ", ".join(map(said, alone))
 
     # -- FMU state ------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
@@ -564,6 +616,7 @@ class SlaveCore:
                 "not an HSVControlSurface FMU state of this version"
                 + (f" ({s['error']})" if "error" in s else "")
             )
+        check_state(s, self.spec_by_name)  # all of it before anything changes
         params, over = dict(s["params"]), set(s["overridden"])
         if params != self.params or over != self.overridden:
             self.params, self.overridden, self._dirty = params, over, True
@@ -587,13 +640,104 @@ class SlaveCore:
         self.inputs_changed()
 
 
+STATE_KEYS = frozenset(
+    ("format", "version", "time", "x", "inputs", "held", "held_delta_T", "params")
+    + ("overridden", "initialized", "warned", "heating")
+)
+MAX_STATE_BYTES = 1 << 24  # a state is a few kB (the field: a few hundred numbers)
+
+
+def _number(what: str, v: Any, finite: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"the FMU state's {what} = {v!r} is not a number")
+    if finite and not math.isfinite(v):
+        raise ValueError(f"the FMU state's {what} = {v!r} is not finite")
+    return float(v)
+
+
+def _numbers(what: str, v: Any, max_len: int) -> None:
+    if not isinstance(v, list) or len(v) > max_len:
+        raise ValueError(f"the FMU state's {what} is not a list of at most {max_len} numbers")
+    for i, e in enumerate(v):
+        _number(f"{what}[{i}]", e)
+
+
+def _flags(what: str, v: Any, kinds: Collection[str]) -> None:
+    if not isinstance(v, dict) or not set(v) <= set(kinds):
+        raise ValueError(f"the FMU state's {what} is not a map of {', '.join(kinds)} to booleans")
+    for k, e in v.items():
+        if not isinstance(e, bool):
+            raise ValueError(f"the FMU state's {what}[{k!r}] = {e!r} is not a boolean")
+
+
+def check_state(s: Mapping[str, Any], specs: Mapping[str, VarSpec]) -> None:
+    """Check a decoded FMU state field by field, as the native FMU's deserializer does
+    (the keys, every number finite, the sizes, the parameters' values and kinds, the
+    held condition within the inputs' ranges); raises ValueError naming the field. The
+    sizes that depend on the model (x, the field) are checked when it is loaded."""
+    if set(s) != STATE_KEYS:
+        raise ValueError(
+            f"the FMU state's keys {sorted(s)} are not those of format {STATE_FORMAT!r} "
+            f"version {STATE_VERSION}"
+        )
+    _number("time", s["time"])
+    _numbers("x", s["x"], 2 * limits.N_MODES_MAX)
+    inputs = [n for n, v in specs.items() if v.causality == "input"]
+    if not isinstance(s["inputs"], dict) or set(s["inputs"]) != set(inputs):
+        raise ValueError(f"the FMU state's inputs are not the FMU's ({', '.join(inputs)})")
+    for k, v in s["inputs"].items():
+        _number(f"input {k!r}", v, finite=False)  # as by fmi2SetReal: checked at the next step
+    if not isinstance(s["initialized"], bool):
+        raise ValueError(f"the FMU state's initialized = {s['initialized']!r} is not a boolean")
+    over = s["overridden"]
+    if (
+        not isinstance(over, list)
+        or not all(isinstance(k, str) for k in over)
+        or len(set(over)) != len(over)
+        or not set(over) <= set(PARAMETER_NAMES)
+    ):
+        raise ValueError(f"the FMU state's overridden = {over!r} are not parameter names")
+    params = s["params"]
+    if not isinstance(params, dict) or set(params) != set(PARAMETER_NAMES):
+        raise ValueError("the FMU state's params are not the FMU's parameters")
+    if not isinstance(params["config"], str):
+        raise ValueError(f"the FMU state's parameter 'config' = {params['config']!r} is not text")
+    try:
+        check_parameters(params, set(over) | set(PARAMETER_NAMES), specs)
+    except ValueError as e:
+        raise ValueError(f"the FMU state's {e}") from None
+    if s["held"] is not None:
+        held = s["held"]
+        if not isinstance(held, list) or len(held) != 3:
+            raise ValueError(f"the FMU state's held = {held!r} is not (mach, q_inf, a_inf)")
+        for name, v in zip(("mach", "q_inf", "a_inf"), held, strict=True):
+            if not specs[name].range.contains(_number(f"held {name!r}", v)):
+                raise ValueError("the FMU state's held " + specs[name].range.message(repr(name), v))
+    if s["held_delta_T"] is not None:
+        t = _number("held_delta_T", s["held_delta_T"])
+        if not specs["delta_T"].range.contains(t):
+            raise ValueError("the FMU state's " + specs["delta_T"].range.message("held_delta_T", t))
+    _flags("warned", s["warned"], WARNING_KINDS)
+    heat = s["heating"]
+    if heat is not None:
+        if not isinstance(heat, dict) or set(heat) != {"field", "elapsed", "warned"}:
+            raise ValueError("the FMU state's heating is not (field, elapsed, warned)")
+        _numbers("heating field", heat["field"], 1 << 16)
+        if _number("heating elapsed", heat["elapsed"]) < 0.0:
+            raise ValueError(f"the FMU state's heating elapsed = {heat['elapsed']!r} s is < 0")
+        _flags("heating warned", heat["warned"], HEATING_WARNINGS)
+
+
 def state_to_bytes(state: Mapping[str, Any]) -> bytes:
     """Serialize an FMU state (JSON; floats round-trip exactly)."""
     return json.dumps(state, allow_nan=True, separators=(",", ":")).encode("utf-8")
 
 
 def state_from_bytes(data: bytes) -> dict[str, Any]:
-    """Inverse of :func:`state_to_bytes`; raises ValueError on foreign data."""
+    """Inverse of :func:`state_to_bytes`; raises ValueError on foreign data (the fields
+    are checked by :func:`check_state` when the state is set)."""
+    if len(data) > MAX_STATE_BYTES:
+        raise ValueError(f"{len(data)} bytes are too many for an FMU state")
     state = json.loads(bytes(data).decode("utf-8"))
     if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
         raise ValueError("not a serialized HSVControlSurface FMU state")

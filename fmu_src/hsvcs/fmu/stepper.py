@@ -76,6 +76,10 @@ def _row_error(approx: np.ndarray, exact: np.ndarray) -> float:
     return float((np.abs(approx - exact).max(axis=1) / scale).max())
 
 
+class StepMatrixOverflow(FloatingPointError):
+    """The exact step matrix of (h, T, s) is not finite (inputs or h far too large)."""
+
+
 class HeldInputStepper:
     """Advance ``x`` over held-input steps (module docstring).
 
@@ -135,22 +139,26 @@ class HeldInputStepper:
 
     # -- exact step matrices ------------------------------------------------------
     def exact(self, h: float, T: float | tuple[float, ...], s: Sequence[float]) -> np.ndarray:
-        """Exact step matrix [Phi | Gamma] (ns, nc) at (T, s) for step h [s]."""
+        """Exact step matrix [Phi | Gamma] (ns, nc) at (T, s) for step h [s]; raises
+        :class:`StepMatrixOverflow` if it is not finite (numpy's overflow warnings are
+        not shown: the caller says which input caused it)."""
         c = self._coef
-        c[0] = h
-        if self.n_thermal == 1:
-            c[1] = h * T  # type: ignore[operator]
-        else:
-            c[1 : 1 + self.n_thermal] = T
-            c[1 : 1 + self.n_thermal] *= h
-        cs = self._c_s
-        cs[:] = s
-        cs *= h
-        self._M[: self.ns] = np.dot(c, self._pieces).reshape(self.ns, self.nc)
-        E = scipy.linalg.expm(self._M)[: self.ns] * self._unscale
+        with np.errstate(over="ignore", invalid="ignore"):
+            c[0] = h
+            if self.n_thermal == 1:
+                c[1] = h * T  # type: ignore[operator]
+            else:
+                c[1 : 1 + self.n_thermal] = T
+                c[1 : 1 + self.n_thermal] *= h
+            cs = self._c_s
+            cs[:] = s
+            cs *= h
+            self._M[: self.ns] = np.dot(c, self._pieces).reshape(self.ns, self.nc)
+            finite = bool(np.isfinite(self._M).all())
+            E = scipy.linalg.expm(self._M)[: self.ns] * self._unscale if finite else self._M
         self.n_expm += 1
-        if not np.isfinite(E).all():
-            raise FloatingPointError(f"the step matrix at delta_T = {T!r} K, h = {h!r} s overflows")
+        if not finite or not np.isfinite(E).all():
+            raise StepMatrixOverflow(f"the step matrix at delta_T = {T!r} K, h = {h!r} s overflows")
         return E
 
     # -- T grid (a pure function of the model and h) ---------------------------------

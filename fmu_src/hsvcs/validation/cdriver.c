@@ -1,6 +1,6 @@
 /* hsvcs-cdriver: a plain C FMI 2.0 co-simulation host for the cross-check (hsvcs.validation.hostrun).
  *
- *   cdriver JOB_FILE OUT_FILE
+ *   cdriver [--cycles N] JOB_FILE OUT_FILE
  *
  * JOB_FILE (written by hsvcs.validation.hostrun, whitespace separated):
  *   line 1: unzipped-FMU-folder modelIdentifier guid start step n_steps
@@ -14,7 +14,13 @@
  * read the outputs after initialization (row 0); then for each k set u(t_k),
  * doStep(t_k, step) and read the outputs (row k + 1, at t_{k+1}). Messages of the FMU
  * go to stderr. Exit code 0 on success. Needs only libc and libdl: it checks that the
- * native FMU runs without Python. */
+ * native FMU runs without Python.
+ *
+ * --cycles N (1..1000): the whole run N times in this process, each one loading the
+ * FMU's library (dlopen), instantiating, running, terminating, freeing the instance and
+ * unloading the library (dlclose), as a host does that runs a batch; each cycle's
+ * OUT_FILE must equal the first one's byte for byte (else exit code 5). The process
+ * then returns from main (exit handlers and library finalizers run). */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -48,17 +54,21 @@ static int fail(const char *what, fmi2Status st)
     return 4;
 }
 
-int main(int argc, char **argv)
+#define MAX_VARS 100000L   /* inputs or outputs of a job */
+#define MAX_STEPS 100000000L
+
+/* One run of the job (see the header comment): 0 on success, else the exit code. */
+static int run_once(const char *job_path, const char *out_path)
 {
     char dir[4096], mid[512], guid[512], path[4700], uri[4200], tag[4];
     double start, step;
     long nsteps;
     FILE *job, *out;
-    if (argc != 3) { fprintf(stderr, "usage: cdriver JOB_FILE OUT_FILE\n"); return 2; }
-    job = fopen(argv[1], "r");
+    job = fopen(job_path, "r");
     if (!job || fscanf(job, "%4095s %511s %511s %lf %lf %ld", dir, mid, guid, &start, &step,
-                       &nsteps) != 6) {
-        fprintf(stderr, "cdriver: cannot read the job file %s\n", argv[1]);
+                       &nsteps) != 6 || nsteps < 0 || nsteps > MAX_STEPS) {
+        fprintf(stderr, "cdriver: cannot read the job file %s (or n_steps outside [0, %ld])\n",
+                job_path, MAX_STEPS);
         return 2;
     }
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, mid);
@@ -97,8 +107,9 @@ int main(int argc, char **argv)
             if (st > fmi2Warning) return fail("setting a parameter", st);
         } else if (strcmp(tag, "I") == 0 || strcmp(tag, "O") == 0) {
             unsigned n, k, *v;
-            if (fscanf(job, "%u", &n) != 1) return 2;
+            if (fscanf(job, "%u", &n) != 1 || n > MAX_VARS) return 2;
             v = (unsigned *)malloc(sizeof(unsigned) * (n ? n : 1));
+            if (!v) return 2;
             for (k = 0; k < n; k++) if (fscanf(job, "%u", &v[k]) != 1) return 2;
             if (tag[0] == 'I') { nin = n; in_vr = v; } else { nout = n; out_vr = v; break; }
         } else {
@@ -109,8 +120,9 @@ int main(int argc, char **argv)
     if (!in_vr || !out_vr) { fprintf(stderr, "cdriver: the job has no I or O line\n"); return 2; }
     double *u = (double *)malloc(sizeof(double) * (nin ? nin : 1));
     double *y = (double *)malloc(sizeof(double) * (nout ? nout : 1));
-    out = fopen(argv[2], "w");
-    if (!out) { fprintf(stderr, "cdriver: cannot write %s\n", argv[2]); return 2; }
+    if (!u || !y) { fprintf(stderr, "cdriver: out of memory\n"); return 2; }
+    out = fopen(out_path, "w");
+    if (!out) { fprintf(stderr, "cdriver: cannot write %s\n", out_path); return 2; }
     for (long k = 0; k <= nsteps; k++) {
         const double t = start + (double)k * step;
         for (unsigned j = 0; j < nin; j++)
@@ -138,9 +150,63 @@ int main(int argc, char **argv)
         fprintf(out, "\n");
     }
     fclose(out);
-    terminate(c);
+    st = terminate(c);
+    if (st > fmi2Warning) return fail("fmi2Terminate", st);
     free_instance(c);
     free(u); free(y); free(in_vr); free(out_vr);
     fclose(job);
+    if (dlclose(lib) != 0) { fprintf(stderr, "cdriver: dlclose failed: %s\n", dlerror()); return 3; }
+    return 0;
+}
+
+/* 1 if the files a and b have the same bytes (and can be read). */
+static int same_file(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    int ca = 0, cb = 0, same = fa && fb;
+    while (same) {
+        ca = fgetc(fa);
+        cb = fgetc(fb);
+        if (ca != cb) same = 0;
+        else if (ca == EOF) break;
+    }
+    if (fa) fclose(fa);
+    if (fb) fclose(fb);
+    return same;
+}
+
+int main(int argc, char **argv)
+{
+    long cycles = 1, k;
+    int a = 1, rc;
+    char again[4200];
+    if (argc == 5 && strcmp(argv[1], "--cycles") == 0) {
+        char *end = NULL;
+        cycles = strtol(argv[2], &end, 10);
+        if (end == argv[2] || *end != '\0' || cycles < 1 || cycles > 1000) {
+            fprintf(stderr, "cdriver: --cycles %s: expected an integer in [1, 1000]\n", argv[2]);
+            return 2;
+        }
+        a = 3;
+    } else if (argc != 3) {
+        fprintf(stderr, "usage: cdriver [--cycles N] JOB_FILE OUT_FILE\n");
+        return 2;
+    }
+    if (snprintf(again, sizeof again, "%s.again", argv[a + 1]) >= (int)sizeof again) {
+        fprintf(stderr, "cdriver: OUT_FILE path too long\n");
+        return 2;
+    }
+    for (k = 0; k < cycles; k++) {
+        rc = run_once(argv[a], k == 0 || cycles == 1 ? argv[a + 1] : again);
+        if (rc != 0) {
+            fprintf(stderr, "cdriver: cycle %ld of %ld failed\n", k + 1, cycles);
+            return rc;
+        }
+        if (k > 0 && !same_file(argv[a + 1], again)) {
+            fprintf(stderr, "cdriver: cycle %ld wrote other results than cycle 1\n", k + 1);
+            return 5;
+        }
+    }
+    if (cycles > 1) remove(again);
     return 0;
 }
