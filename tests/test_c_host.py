@@ -81,9 +81,9 @@ def test_with_libpython_preloaded_it_runs_and_equals_fmpy(host):
         LD_PRELOAD=str(LIBPYTHON), PATH=str(Path(sys.executable).parent) + ":/usr/bin:/bin"
     )
     r = run_host(host, env)
-    # pythonfmu 0.7's finalizer may abort the process at exit (use after free, seen as
-    # "free(): corrupted unsorted chunks", rc 134), after the results are out (docs/fmu.md)
-    assert r.returncode in (0, -6, 134), r.stdout + r.stderr
+    # rc 134 ("free(): corrupted unsorted chunks") before the shim ran pythonfmu's
+    # finalizer ahead of its static destructors (docs/fmu.md, "Hosts")
+    assert r.returncode == 0, r.stdout + r.stderr
     rows = np.loadtxt(host["out"], ndmin=2)
     assert rows.shape == (STEPS + 1, 2)
     md, vr = host["md"], host["vr"]

@@ -43,8 +43,6 @@ for name, case in cases.items():
             res["raised"] = f"{type(e).__name__}: {e}"
     res["printed"] = buf.getvalue()
     print(json.dumps(res), flush=True)
-import os
-os._exit(0)  # skip pythonfmu's finalizer (it may corrupt the heap at exit; docs/fmu.md)
 """
 
 T_STEP = [0.0, 0.02, 0.0201, 0.05]  # an input changes at t = 0.02 s

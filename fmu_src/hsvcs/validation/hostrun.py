@@ -266,12 +266,6 @@ def main(argv: list[str] | None = None) -> int:
     rows = RUNNERS[a.host](a.fmu, ex)
     _write_csv(a.out, ["time", *ex.outputs], rows)
     print(json.dumps({"seconds": time.perf_counter() - t0}), flush=True)
-    if a.host != "cdriver":
-        # a pythonfmu FMU's library may corrupt the heap while the interpreter shuts down
-        # (a use-after-free in its finalizer, docs/fmu.md "Hosts"): the results are
-        # written, so leave without running the finalizers
-        sys.stderr.flush()
-        os._exit(0)
     return 0
 
 
