@@ -66,7 +66,11 @@ def run_host(host: dict, env: dict[str, str]) -> subprocess.CompletedProcess:
 
 
 def clean_env(**kw: str) -> dict[str, str]:
-    return {"HOME": os.environ.get("HOME", "/root"), "OPENBLAS_NUM_THREADS": "1", **kw}
+    # OpenBLAS's kernel choice passes through (OPENBLAS_CORETYPE, OPENBLAS_L2_SIZE): the host
+    # and the in-process fmpy reference run the same code and must run the same kernels to
+    # agree bit for bit (another kernel rounds the last bits differently)
+    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
+    return {"HOME": os.environ.get("HOME", "/root"), **blas, "OPENBLAS_NUM_THREADS": "1", **kw}
 
 
 def test_without_libpython_the_fmu_cannot_load_and_says_why(host):
