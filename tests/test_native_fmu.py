@@ -942,3 +942,232 @@ def test_missing_toolchain_fails_with_what_to_install(monkeypatch):
     monkeypatch.setattr(build.shutil, "which", lambda name: None)
     with pytest.raises(build.ToolchainError, match="install.*gcc cmake"):
         build.check_toolchain()
+
+
+# ------------------------------------------ robustness (issue 17; docs/native_fmu.md)
+
+HEADER = 104  # StateHeader: magic 8, GUID 64, time 8, phase 4, type 4, size 8, checksum 8
+CHECKSUM_AT = 96
+
+
+def _fnv1a64(data: bytes) -> int:
+    """FNV-1a, 64 bit (the published offset basis and prime), written out here."""
+    h = 0xCBF29CE484222325
+    for byte in data:
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _reseal(blob: bytearray) -> bytes:
+    """The state with its checksum recomputed: every byte but the checksum field."""
+    h = _fnv1a64(bytes(blob[:CHECKSUM_AT]) + bytes(blob[CHECKSUM_AT + 8 :]))
+    blob[CHECKSUM_AT : CHECKSUM_AT + 8] = h.to_bytes(8, sys.byteorder)
+    return bytes(blob)
+
+
+def _status(fn, *args) -> int:
+    try:
+        return fn(*args)
+    except FMICallException as e:
+        return e.status
+
+
+def _snapshot(inst: Inst) -> list[float]:
+    names = [*real_outputs(inst.b), *(f"x[{k}]" for k in range(1, 5))]
+    return inst.get(names)
+
+
+def _mutations(blob: bytes) -> dict[str, tuple[bytes, str]]:
+    """Corrupted copies of a serialized state and a fragment of the message each gives."""
+    body_flip = bytearray(blob)
+    body_flip[HEADER + 700] ^= 0x10
+    unterminated = bytearray(blob)  # config[256] follows the 9 doubles of the inputs
+    unterminated[HEADER + 72 : HEADER + 72 + 256] = b"x" * 256
+    bad_magic = bytearray(blob)
+    bad_magic[0] ^= 0xFF
+    return {
+        "body bit flip": (bytes(body_flip), "checksum does not match"),
+        "unterminated string, resealed": (
+            _reseal(unterminated),
+            "field 'config' is not a terminated",
+        ),
+        "truncated": (blob[:-1], f"{len(blob) - 1} bytes are not a state"),
+        "extended": (blob + b"\0", f"{len(blob) + 1} bytes are not a state"),
+        "bad magic, resealed": (_reseal(bad_magic), "not a state of this FMU"),
+    }
+
+
+def test_a_serialized_state_carries_the_fnv1a_checksum_of_its_bytes(native):
+    inst = Inst(native, params={"config": "square"})
+    assert inst.step() == OK
+    blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    assert len(blob) == HEADER + int.from_bytes(blob[88:96], sys.byteorder)  # size field
+    assert blob[:8] == b"hsvnst03"
+    assert _reseal(bytearray(blob)) == blob  # our FNV-1a of its bytes is the stored one
+
+
+@pytest.mark.parametrize("kind", list(_mutations(b"\0" * 4000)))
+def test_a_corrupted_state_is_an_error_and_the_instance_keeps_its_state(native, kind):
+    ref = Inst(native, params={"config": "taper_085"}, name="ref")
+    inst = Inst(native, params={"config": "taper_085"}, inputs={"alpha": 0.01})
+    ref.set(alpha=0.01)
+    for _ in range(5):
+        assert inst.step() == OK and ref.step() == OK
+    blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    bad, fragment = _mutations(blob)[kind]
+    assert inst.step() == OK and ref.step() == OK  # move on: a restore would be visible
+    before = _snapshot(inst)
+    inst.new_messages()
+    with pytest.raises(FMICallException):
+        inst.fmu.deSerializeFMUstate(bad)
+    msgs = inst.new_messages()
+    assert any(s == ERROR and fragment in m and "previous state is kept" in m for s, m in msgs), (
+        msgs
+    )
+    assert _snapshot(inst) == before
+    assert inst.step() == OK and ref.step() == OK  # and it continues as if nothing happened
+    assert _snapshot(inst) == _snapshot(ref)
+
+
+def test_a_state_of_the_other_interface_type_is_refused(native):
+    cs = Inst(native, params={"config": "square"})
+    me = Inst(native, params={"config": "square"}, me=True, name="me")
+    blob = cs.fmu.serializeFMUstate(cs.fmu.getFMUstate())
+    with pytest.raises(FMICallException):
+        me.fmu.deSerializeFMUstate(blob)
+    assert any("written by a Co-Simulation instance" in m for _, m in me.messages), me.messages
+
+
+def _equilibrium(models, config: str, u: np.ndarray) -> np.ndarray:
+    """x of the static equilibrium A x + B u = 0 at the condition of the inputs u."""
+    A, B, _, _ = models[config].state_space(*u[5:9])
+    return np.linalg.solve(A, -B @ u[:5])
+
+
+@pytest.mark.parametrize("held", [False, True])
+@pytest.mark.parametrize("h", [4e6, 1e9])
+def test_a_very_long_step_reaches_the_static_equilibrium(native, models, held, h):
+    """h >= 4e6 s overflowed the substep count (int) of issue 17: zero substeps, fmi2OK
+    and a state that did not move. Exactly, a stable system settles at x = -A^-1 B u
+    (Phi = exp(A h) underflows to 0 for h far beyond the slowest decay time)."""
+    config = "square"
+    inst = Inst(native, params={"config": config}, inputs={"alpha": 0.01})
+    if held:
+        assert inst.step() == OK
+    u = np.array(inst.get(list(SIGNALS)))
+    assert inst.step(h) == OK, inst.messages
+    n = models[config].n
+    x = np.array(inst.get([f"x[{k}]" for k in range(1, 2 * n + 1)]))
+    ref = _equilibrium(models, config, u)
+    A = models[config].state_space(*u[5:9])[0]
+    # the static problem A x = -B u has relative condition number cond(A) (about 2e7
+    # here): the reference solve and the FMU's limit exp(A h) -> 0 of Gamma =
+    # A^-1 (exp(A h) - I) B, two backward-stable evaluations, agree to a small multiple
+    # of cond(A) eps. The bug of issue 17 (state unchanged, x = 0) is off by 100 %.
+    tol = 10.0 * np.linalg.cond(A) * np.finfo(float).eps
+    assert np.abs(x - ref).max() <= tol * np.abs(ref).max(), (np.abs(x - ref).max(), tol)
+    assert inst.t == h + (1e-3 if held else 0.0)
+
+
+@pytest.mark.parametrize(
+    ("inputs", "h", "held", "fragment"),
+    [
+        ({}, 1e303, False, "h = 1e+303 s at mach = 12.0"),
+        ({}, 1e303, True, "h = 1e+303 s at mach = 12.0"),
+        ({}, 1e308, False, "h = 1e+308 s"),
+        ({}, 1e17, True, "more than 64 squarings"),
+        ({"q_inf": 1e100}, 1e-3, False, "q_inf = 1e+100 Pa"),
+        ({"delta_T": 1e154}, 1e-3, False, "delta_T = 1e+154 K"),
+        ({"delta_T": 1e308}, 1e-3, True, "delta_T = 1e+308 K: the system matrices A, B overflow"),
+        (
+            {"delta_T": -1e308},
+            1e-3,
+            False,
+            "delta_T = -1e+308 K: the system matrices A, B overflow",
+        ),
+    ],
+)
+def test_a_step_that_cannot_be_taken_is_an_error_saying_why(native, inputs, h, held, fragment):
+    inst = Inst(native, params={"config": "square"}, inputs={"alpha": 0.01})
+    if held:
+        assert inst.step() == OK
+    t0 = inst.t
+    before = _snapshot(inst)
+    kept = dict(zip(inputs, inst.get(list(inputs)), strict=True))
+    inst.set(**inputs)
+    inst.new_messages()
+    assert inst.step(h) == ERROR
+    msgs = [m for s, m in inst.new_messages() if s == ERROR]
+    assert any(fragment in m and "the state is kept" in m for m in msgs), msgs
+    inst.set(**kept)
+    assert _snapshot(inst) == before and inst.t == t0
+    margin = inst.get(["stability_margin"])[0]  # bounded too (balancing with inf norms hung)
+    assert math.isfinite(margin)
+
+
+def test_stability_margin_of_an_overflowing_system_is_nan_with_a_warning(native):
+    inst = Inst(native, params={"config": "square"}, inputs={"delta_T": 1e308})
+    assert math.isnan(inst.get(["stability_margin"])[0])
+    assert any(s == WARNING and "is not finite" in m for s, m in inst.messages), inst.messages
+
+
+def _fn(inst: Inst, name: str, *argtypes):
+    f = getattr(inst.fmu.dll, name)
+    f.argtypes, f.restype = [ctypes.c_void_p, *argtypes], ctypes.c_int
+    return lambda *a: f(inst.fmu.component, *a)
+
+
+def test_calls_the_fmi_state_machine_forbids_are_errors(native):
+    inst = Inst(native, init=False)
+    assert _status(inst.fmu.exitInitializationMode) == ERROR  # without enter
+    assert _status(inst.fmu.terminate) == ERROR  # before initialization
+    assert inst.step() == ERROR  # before initialization
+    inst.initialize({"config": "square"})
+    assert _status(inst.fmu.setupExperiment) == ERROR  # only when instantiated
+    assert _status(inst.fmu.enterInitializationMode) == ERROR
+    assert inst.step() == OK
+    inst.fmu.terminate()
+    vr = [native["vr"]["alpha"].valueReference]
+    assert _status(inst.fmu.setReal, vr, [0.1]) == ERROR  # an input after terminate
+    assert inst.step() == ERROR  # a step after terminate
+    msgs = [m for s, m in inst.messages if s == ERROR]
+    assert sum("not allowed in terminated" in m for m in msgs) == 2, msgs
+    assert inst.get(["alpha"]) == [0.0]  # reading stays allowed
+    inst.fmu.reset()  # and reset leads back
+    inst.initialize({"config": "square"})
+    assert inst.step() == OK
+
+
+def test_calls_of_the_other_interface_type_are_errors(native):
+    cs = Inst(native, params={"config": "square"})
+    me = Inst(native, params={"config": "square"}, me=True, name="me")
+    x = (ctypes.c_double * 30)()
+    assert _fn(cs, "fmi2EnterContinuousTimeMode")() == ERROR
+    assert _fn(cs, "fmi2GetContinuousStates", ctypes.c_void_p, ctypes.c_size_t)(x, 30) == ERROR
+    assert _fn(cs, "fmi2SetTime", ctypes.c_double)(0.5) == ERROR
+    assert (
+        _fn(me, "fmi2DoStep", ctypes.c_double, ctypes.c_double, ctypes.c_int)(0.0, 1e-3, 1) == ERROR
+    )
+    assert any("Model Exchange function" in m for _, m in cs.messages), cs.messages
+    assert any("Co-Simulation function" in m for _, m in me.messages), me.messages
+    assert _fn(cs, "fmi2DoStep", ctypes.c_double, ctypes.c_double, ctypes.c_int)(0.0, 1e-3, 1) == OK
+
+
+def test_bad_instantiation_arguments_give_null_and_a_double_free_is_harmless(native):
+    inst = Inst(native, params={"config": "square"})
+    f = inst.fmu.fmi2Instantiate
+    cb = ctypes.byref(inst._callbacks)
+    guid, res = native["md"].guid.encode(), b"file:///tmp"
+    assert f(b"x", 7, guid, res, cb, 0, 0) is None  # unknown fmuType
+    assert f(None, 1, guid, res, cb, 0, 0) is None
+    assert f(b"", 1, guid, res, cb, 0, 0) is None
+    assert f(b"x", 1, b"{not the GUID}", res, cb, 0, 0) is None
+    msgs = " ".join(m for _, m in inst.messages)
+    assert "fmuType must be" in msgs and "instanceName must be a non-empty string" in msgs, msgs
+    other = f(b"other", 1, guid, res, cb, 0, 0)
+    assert other is not None
+    free = inst.fmu.dll.fmi2FreeInstance
+    free.argtypes, free.restype = [ctypes.c_void_p], None
+    free(other)
+    free(other)  # detected through the list of live instances: nothing is read or freed
+    inst.free()

@@ -1132,9 +1132,15 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
         if (rc == ZOH_TOO_LARGE)
             snprintf(why, sizeof why, "%s: |A h| is too large for the step matrix exp([[A, B], [0, 0]] h) "
                      "(more than %d squarings)", req, ZOH_MAX_SQUARINGS);
+        else if (rc == LINALG_NOT_FINITE)
+            snprintf(why, sizeof why, "%s: [A, B] h overflows (is not finite), so the step matrix "
+                     "exp([[A, B], [0, 0]] h) cannot be formed", req);
+        else if (rc == -2)
+            snprintf(why, sizeof why, "%s: the Pade denominator of the step matrix exp([[A, B], [0, 0]] h) "
+                     "is singular", req);
         else
-            snprintf(why, sizeof why, "%s: the step matrix exp([[A, B], [0, 0]] h) is not finite (code %d: "
-                     "overflow or a singular Pade denominator)", req, rc);
+            snprintf(why, sizeof why, "%s: the step matrix exp([[A, B], [0, 0]] h) overflows (is not "
+                     "finite)", req);
         return step_error(I, t, h, why);
     }
     for (i = 0; i < n2; i++) s2 += xn[i] * xn[i];
