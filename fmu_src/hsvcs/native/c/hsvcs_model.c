@@ -86,6 +86,8 @@ typedef struct {
     double T;                                      /* delta_T of A */
     double A[NX * NX], B[NX * NU], C[NY * NX], D[NY * NU];
     double Gs[NMAX * NMAX];                        /* the aerodynamic stiffness of the modes */
+    int finite_rest, finite_stiff;                 /* A and B finite: besides, in the stiffness block */
+    double kt1_max, k_gs_max;                      /* max |KT1|, max |K| + max |G_stiff| */
 } SysCache;
 typedef struct { int ok, cfg, order; double h, dT; } GridCache;        /* dT = 0: no grid */
 typedef struct {
@@ -342,6 +344,31 @@ static SysCache *ensure_condition(Instance *I) {
         && s->key[1] == in[IN_Q] && s->key[2] == in[IN_A]) return s;
     assemble(&HSV_CONFIGS[m->cfg], m->order, in[IN_MACH], in[IN_Q], in[IN_A], in[IN_T], 0,
              s->A, s->B, s->C, s->D, s->Gs);
+    {   /* which parts are finite (a huge q_inf or delta_T overflows them): the
+         * top rows of A are [0 I], the bottom rows [-stiffness, -damping]. The
+         * tests "<= DBL_BIG" are false for NaN too. */
+        const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+        const int n = c->n, n2 = 2 * n;
+        int i, j, rest = 1, stiff = 1, gs_ok = 1;
+        double kt1 = 0.0, k = 0.0, gs = 0.0;
+        for (i = n; i < n2; i++) {
+            const double *row = s->A + (size_t)i * n2, *b = s->B + (size_t)i * NU;
+            for (j = 0; j < n; j++) stiff &= fabs(row[j]) <= DBL_BIG;
+            for (j = n; j < n2; j++) rest &= fabs(row[j]) <= DBL_BIG;
+            for (j = 0; j < NU; j++) rest &= fabs(b[j]) <= DBL_BIG;
+        }
+        for (i = 0; i < n * n; i++) {
+            const double a1 = fabs(c->KT1[i]), a2 = fabs(c->K[i]), a3 = fabs(s->Gs[i]);
+            kt1 = a1 > kt1 ? a1 : kt1;
+            k = a2 > k ? a2 : k;
+            gs = a3 > gs ? a3 : gs;
+            gs_ok &= a3 <= DBL_BIG;
+        }
+        s->finite_rest = rest;
+        s->finite_stiff = stiff;
+        s->kt1_max = kt1;
+        s->k_gs_max = gs_ok ? k + gs : HUGE_VAL;   /* a non-finite G_stiff: the entries decide */
+    }
     s->key[0] = in[IN_MACH]; s->key[1] = in[IN_Q]; s->key[2] = in[IN_A]; s->T = in[IN_T];
     s->cfg = m->cfg;
     s->order = m->order;
@@ -359,10 +386,14 @@ static const SysCache *ensure_system(Instance *I) {
     if (s->T != T) {
         const HsvConfig *c = &HSV_CONFIGS[m->cfg];
         const int n = c->n, n2 = 2 * n;
-        int i, j;
+        int i, j, stiff = 1;
         for (i = 0; i < n; i++)
-            for (j = 0; j < n; j++)
-                s->A[(size_t)(n + i) * n2 + j] = -((c->K[i * n + j] + T * c->KT1[i * n + j]) + s->Gs[i * n + j]);
+            for (j = 0; j < n; j++) {
+                const double v = -((c->K[i * n + j] + T * c->KT1[i * n + j]) + s->Gs[i * n + j]);
+                s->A[(size_t)(n + i) * n2 + j] = v;
+                stiff &= fabs(v) <= DBL_BIG;
+            }
+        s->finite_stiff = stiff;
         s->T = T;
     }
     return s;
@@ -1064,18 +1095,16 @@ static const char *step_request(const Model *m, double h, char *buf, size_t len)
     return buf;
 }
 
-static int all_finite(const double *v, size_t len) {
-    size_t i;
-    for (i = 0; i < len; i++) if (!is_finite(v[i])) return 0;
-    return 1;
-}
-
 /* 1 if A and B of the current inputs are finite (a huge q_inf or delta_T can
- * overflow them) */
+ * overflow them; kept with the cached system) */
 static int system_finite(Instance *I) {
-    const SysCache *s = ensure_system(I);
-    const size_t n2 = (size_t)(2 * M_(I)->n);
-    return all_finite(s->A, n2 * n2) && all_finite(s->B, n2 * NU);
+    const SysCache *s = ensure_condition(I);
+    const double T = M_(I)->inp[IN_T];
+    if (!s->finite_rest) return 0;
+    /* every stiffness entry -((K + T KT1) + G_stiff) is then below DBL_BIG / 2 (a
+     * bound: the held steps need not form A); else the entries decide */
+    if (fabs(T) * s->kt1_max + s->k_gs_max < 0.5 * DBL_BIG) return 1;
+    return ensure_system(I)->finite_stiff;
 }
 
 /* SlaveCore.step: one communication step [t, t + h] with the inputs held */
