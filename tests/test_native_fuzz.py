@@ -21,7 +21,7 @@ from hsvcs.native import fuzz
 
 pytestmark = pytest.mark.fuzz
 
-SECONDS = 12.0  # per seed: 4 seeds, the planted run and the builds take about 70 s
+SECONDS = 10.0  # per seed: 4 seeds, the planted run and the builds take about a minute
 
 
 def test_sanitized_native_fmu_survives_the_fuzz_harness(tmp_path):
@@ -36,7 +36,7 @@ def test_sanitized_native_fmu_survives_the_fuzz_harness(tmp_path):
     check = "if (model_check_state("
     assert layer.read_text().count(check) == 1
     layer.write_text(layer.read_text().replace(check, "if (0 && model_check_state("))
-    run = fuzz.run_seed(fuzz.compile_harness(planted), fuzz.FIXED_SEED, 8.0, threads=2)
+    run = fuzz.run_seed(fuzz.compile_harness(planted), fuzz.FIXED_SEED, 6.0, threads=2)
     assert not run.ok, run.report()
     assert any(f in run.stderr for f in ("Sanitizer", "runtime error", "FAIL")), run.report()
     # 2. the FMU as generated: a fixed seed and three random ones

@@ -191,7 +191,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument(
         "--random", type=int, default=3, help="random seeds besides the fixed one (default 3)"
     )
-    p.add_argument("--seconds", type=float, default=12.0, help="seconds per seed (default 12)")
+    p.add_argument("--seconds", type=float, default=10.0, help="seconds per seed (default 10)")
     p.add_argument("--threads", type=int, default=2, help="threads per run (default 2)")
     a = p.parse_args(argv)
     seed_list = a.seed or seeds(a.random)

@@ -419,8 +419,9 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     return fmi2OK;
 }
 
+/* the state's memory is the host's to release whatever the instance: c is not read */
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    CHECK_INST(c, "fmi2FreeFMUstate");
+    (void)c;
     if (FMUstate && *FMUstate) { free(*FMUstate); *FMUstate = NULL; }
     return fmi2OK;
 }
