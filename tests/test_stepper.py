@@ -164,6 +164,29 @@ def test_modal_outputs_do_not_depend_on_eigensolver_signs(monkeypatch):
     assert np.abs(ref).max() > 0
 
 
+def test_mode_signs_do_not_depend_on_rounding():
+    """Another CPU or LAPACK build returns the modes to within rounding, not bit for bit.
+    The square plate's modes with a node at the tip (2, 5, 8, ...) have mirror-image
+    points of equal |deflection|, so "the first point of largest |deflection|" must not
+    be decided by the last bits: perturbing every mode by a few hundred eps (relative,
+    random, 20 seeds) leaves every sign as it was."""
+    model = system.load_model("square")
+    surface = model.surface
+    field, tip = surface.phi.v, surface.ritz.tip
+    ref = system.normalize_mode_signs(model.modes, tip, field)
+    w = field.T @ ref
+    nodal = np.abs(tip @ ref) < system.TIP_SIGN_THRESHOLD * np.abs(w).max(axis=0)
+    assert nodal.sum() >= 3  # the case under test is there
+    eps = np.finfo(float).eps
+    rng = np.random.default_rng(17)
+    for _ in range(20):
+        noisy = ref * (1.0 + 300 * eps * rng.standard_normal(ref.shape))
+        signed = system.normalize_mode_signs(
+            noisy * rng.choice([-1.0, 1.0], ref.shape[1]), tip, field
+        )
+        assert np.array_equal(np.sign(np.sum(signed * ref, axis=0)), np.ones(ref.shape[1]))
+
+
 # -- the coordinator's messages (FMU-independent; the FMU tests run them through fmpy) -----
 
 

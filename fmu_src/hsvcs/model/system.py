@@ -271,6 +271,11 @@ def _per_scalar(op: PistonOperators, p: int, scalar: str) -> np.ndarray:
 #: a mode whose tip deflection is below this fraction of its largest deflection is signed
 #: by its largest deflection instead (see :func:`normalize_mode_signs`)
 TIP_SIGN_THRESHOLD = 1e-6
+SIGN_TIE = 1e-9
+"""Points whose |deflection| is within this fraction of a mode's largest are tied for
+"largest": a symmetric plate's mode has mirror-image points of equal magnitude, which
+rounding (about n_ritz * eps ~ 1e-14 relative) orders differently on another CPU or
+LAPACK build; the first of the tied points decides the sign."""
 
 
 def normalize_mode_signs(modes: np.ndarray, tip: np.ndarray, field: np.ndarray) -> np.ndarray:
@@ -280,14 +285,16 @@ def normalize_mode_signs(modes: np.ndarray, tip: np.ndarray, field: np.ndarray) 
     mid-chord point (``tip @ mode``) is positive; where it is below
     TIP_SIGN_THRESHOLD of the mode's largest |deflection| over ``field`` (the
     basis at the quadrature points, shape (n_ritz, n_points)), the deflection
-    at the first point of largest |deflection| is positive instead.
+    at the first point of largest |deflection| (to within :data:`SIGN_TIE`) is positive
+    instead.
     """
     out = np.array(modes, dtype=float)
     w = field.T @ out  # (n_points, n) deflections
     for k in range(out.shape[1]):
         t = float(tip @ out[:, k])
-        i = int(np.argmax(np.abs(w[:, k])))
-        ref = t if abs(t) > TIP_SIGN_THRESHOLD * abs(w[i, k]) else float(w[i, k])
+        a = np.abs(w[:, k])
+        i = int(np.flatnonzero(a >= (1.0 - SIGN_TIE) * a.max())[0])
+        ref = t if abs(t) > TIP_SIGN_THRESHOLD * a[i] else float(w[i, k])
         if ref < 0.0:
             out[:, k] = -out[:, k]
     return out
