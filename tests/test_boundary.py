@@ -86,8 +86,10 @@ def test_vectorized_boundary_equals_generic_scalar_search():
     for p in fb.points:
         ref = find_instability(PlateFlutterSystem(m, p.t_ref_k), 2.0, 100.0, 64)
         assert p.kind == ref.kind
-        assert p.mach == pytest.approx(ref.mach, rel=1e-12)
-        assert p.frequency_hz == pytest.approx(ref.frequency_hz, rel=1e-9)
+        # the vectorized grid is the scalar search's grid: one brentq on one bracket of one
+        # function, the same code path (exact)
+        assert p.mach == ref.mach
+        assert p.frequency_hz == ref.frequency_hz
 
 
 @pytest.mark.parametrize("t", [60.0, 140.0])
@@ -134,14 +136,20 @@ def test_above_buckling_temperature_result_is_buckled(n_modes):
 
 def test_spurious_top_mode_instability_of_full_basis_is_flagged():
     """docs/model.md §7: tapered plates with the full 25-term basis show a spurious
-    kHz instability below the physical flutter; it must be flagged."""
+    kHz instability below the physical flutter; it must be flagged (without the
+    classification of issue 18, it is the first root to cross)."""
     with pytest.warns(PoorlyResolvedInstabilityWarning, match="poorly resolved"):
-        p = flutter_point(model("taper_075", 0), 0.0)
+        p = flutter_point(model("taper_075", 0), 0.0, skip_single_mode=False)
     assert not p.well_resolved and p.frequency_hz > 1000.0
     assert min(p.dominant_modes) >= 12
+    assert p.instability == "single_mode"
     with warnings.catch_warnings():
         warnings.simplefilter("error", PoorlyResolvedInstabilityWarning)
         assert flutter_point(model("taper_075"), 0.0).well_resolved
+        # by default it is listed apart and the coalescence of the 15-mode model is reported
+        full = flutter_point(model("taper_075", 0), 0.0)
+    assert full.instability == "coalescence" and full.well_resolved
+    assert [r.mach for r in full.outside_theory][0] == pytest.approx(p.mach, rel=1e-12)
 
 
 # --- thesis trends (docs/model.md §2, §5, §12) ------------------------------------------
@@ -215,7 +223,8 @@ def test_trajectory_margin_csv(tmp_path):
     assert len(rows) == 41 and {"margin", "kind", "mach_flutter", "t_ref_degf"} <= set(rows[0])
     for i in (0, 20, 40):
         ref = flutter_point(m, res.t_ref_k[i]).mach
-        assert res.margin[i] == pytest.approx(ref / 12.0 - 1.0, rel=1e-9)
+        # both are flutter_boundary on the same bracket: the same code path (exact)
+        assert res.margin[i] == ref / 12.0 - 1.0
         assert float(rows[i]["margin"]) == pytest.approx(res.margin[i], rel=1e-6)
     assert np.all(np.diff(res.margin) < 0)
     # the margin turns negative where the critical T_ref at Mach 12 is passed (~19 s)

@@ -29,7 +29,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from ..model.aero import PistonTheoryWarning, check_validity, warn_validity
+from ..model.aero import PistonTheoryWarning, check_validity, order_coefficients, warn_validity
 from ..model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from ..model.limits import (
     ALTITUDE,
@@ -42,12 +42,13 @@ from ..model.limits import (
     RangeError,
     check_array,
 )
-from ..model.system import ReducedModel
+from ..model.system import ReducedModel, refined_model
 from .flutter import (
     DEFAULT_TOL,
     CriticalParameterResult,
     InstabilityResult,
     Loci,
+    SkippedRoot,
     critical_parameter,
     find_instability,
     loci,
@@ -71,7 +72,103 @@ __all__ = [
     "plate_loci",
     "resolved_modes",
     "flutter_margin",
+    "Convergence",
+    "negative_weight_mach",
+    "MACH_RTOL",
+    "FREQUENCY_RTOL",
 ]
+
+MACH_RTOL = 0.01
+"""A result is converged when its flutter Mach (or critical T_ref) changes by less than this
+(relative) under refinement (terms + 2, :func:`hsvcs.model.system.refined_model`) ..."""
+FREQUENCY_RTOL = 0.02
+"""... and its frequency by less than this."""
+
+
+def negative_weight_mach(model: ReducedModel) -> float | None:
+    """Lowest Mach at which the piston-theory weight ``f = 1 + k1 M s + k2 M^2 s^2`` turns
+    negative somewhere on the plate (s = -tau_w behind mid-chord), or None if never.
+
+    Order 2 (k2 = 0): ``M = 1 / (k1 tau_w) = 2 / ((gamma + 1) tau_w)`` (24.8 for the
+    thesis' 3.36 % wedge). Order 3 (k2 = k1 / 2): ``f = 1 - k1 x + k1 x^2 / 2`` with
+    x = M tau_w has discriminant k1^2 - 2 k1 < 0 for gamma < 3, so f > 0 always (None);
+    order 1: f = 1 (None). Above it a rear-localized mode can have negative aerodynamic
+    damping of its own (docs/model.md, "Classification")."""
+    d, tau = model.config.discretization, model.config.airfoil.thickness_ratio
+    _, k1, k2 = order_coefficients(d.piston_order, d.gamma)
+    if tau <= 0.0 or k1 == 0.0:
+        return None
+    # f(x) = 1 - k1 x + k2 x^2 on the rear face, x = M tau_w > 0
+    if k2 == 0.0:
+        return 1.0 / (k1 * tau)
+    disc = k1 * k1 - 4.0 * k2
+    if disc < 0.0:
+        return None
+    return (k1 - math.sqrt(disc)) / (2.0 * k2 * tau)
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How much a result changes when the basis is refined (terms + 2, its own retained
+    modes; :func:`hsvcs.model.system.refined_model`).
+
+    terms, n_modes : the refined basis. value : the refined flutter Mach (or critical
+    T_ref [K]); frequency_hz : its frequency. value_change, frequency_change : relative
+    changes |refined - this| / |refined| (0 when both have none, e.g. both stable;
+    inf when the kinds differ). ``converged``: value_change < MACH_RTOL (1 %) and
+    frequency_change < FREQUENCY_RTOL (2 %).
+    """
+
+    terms: int
+    n_modes: int
+    kind: str
+    value: float | None
+    frequency_hz: float | None
+    value_change: float
+    frequency_change: float
+
+    @property
+    def converged(self) -> bool:
+        return self.value_change < MACH_RTOL and self.frequency_change < FREQUENCY_RTOL
+
+    @classmethod
+    def compare(
+        cls,
+        refined: ReducedModel,
+        kind: str,
+        value: float | None,
+        frequency: float | None,
+        kind_r: str,
+        value_r: float | None,
+        frequency_r: float | None,
+    ) -> Convergence:
+        def change(a: float | None, b: float | None) -> float:
+            if a is None and b is None:
+                return 0.0
+            if a is None or b is None:
+                return math.inf
+            if b == 0.0:
+                return 0.0 if a == 0.0 else math.inf
+            return abs(a - b) / abs(b)
+
+        dv = change(value, value_r) if kind == kind_r else math.inf
+        df = change(frequency, frequency_r) if kind == kind_r else math.inf
+        return cls(
+            refined.config.discretization.terms, refined.n, kind_r, value_r, frequency_r, dv, df
+        )
+
+    def as_dict(self) -> dict:
+        fin = lambda x: x if math.isfinite(x) else None
+        return {
+            "terms": self.terms,
+            "n_modes": self.n_modes,
+            "kind": self.kind,
+            "value": self.value,
+            "frequency_hz": self.frequency_hz,
+            "value_change": fin(self.value_change),
+            "frequency_change": fin(self.frequency_change),
+        }
+
 
 MACH_MAX = 100.0
 """Default upper end of the Mach search; no instability below it is reported as "stable"."""
@@ -160,6 +257,26 @@ class FlutterPoint:
     result: InstabilityResult
     unresolved_share: float = 0.0
     piston_theory_issues: tuple[str, ...] = ()
+    negative_weight_mach: float | None = None
+    convergence: Convergence | None = None
+
+    @property
+    def instability(self) -> str:
+        """ "coalescence", "divergence", "buckled" or "stable" (:func:`hsvcs.analysis.flutter.
+        classify_root`; single-mode roots are never the reported point)."""
+        return self.result.instability
+
+    @property
+    def outside_theory(self) -> tuple[SkippedRoot, ...]:
+        """The single-mode aerodynamic-damping instabilities below the reported point: each
+        above :attr:`negative_weight_mach`, where the piston-theory weight is negative on the
+        rear face, i.e. outside the theory's range (docs/model.md, "Classification")."""
+        return self.result.skipped
+
+    @property
+    def converged(self) -> bool | None:
+        """None without a convergence estimate (``flutter_boundary(convergence=True)``)."""
+        return None if self.convergence is None else self.convergence.converged
 
     @property
     def kind(self) -> str:
@@ -186,17 +303,28 @@ class FlutterPoint:
         return self.unresolved_share <= 0.5
 
     def as_dict(self) -> dict:
-        """JSON-ready: t_ref_k, kind, mach, frequency_hz, altitude_m,
-        dominant_modes (1-based), well_resolved."""
+        """JSON-ready: t_ref_k, kind, instability, mach, frequency_hz, altitude_m,
+        dominant_modes (1-based), well_resolved, piston_theory_valid, outside_theory
+        (single-mode instabilities below, each mach, frequency_hz, mode, ...),
+        negative_weight_mach, convergence (or None) and converged."""
+        weight = self.negative_weight_mach
         return {
             "t_ref_k": self.t_ref_k,
             "kind": self.kind,
+            "instability": self.instability,
             "mach": self.mach,
             "frequency_hz": self.frequency_hz,
             "altitude_m": self.altitude_m,
             "dominant_modes": [k + 1 for k in self.dominant_modes],
             "well_resolved": self.well_resolved,
             "piston_theory_valid": not self.piston_theory_issues,
+            "outside_theory": [
+                {**r.as_dict(), "negative_weight": weight is not None and r.mach > weight}
+                for r in self.outside_theory
+            ],
+            "negative_weight_mach": weight,
+            "convergence": None if self.convergence is None else self.convergence.as_dict(),
+            "converged": self.converged,
         }
 
 
@@ -257,6 +385,9 @@ def flutter_boundary(
     block: int = 8,
     chunk: int = 32,
     workers: int = 1,
+    *,
+    skip_single_mode: bool = True,
+    convergence: bool = False,
 ) -> FlutterBoundary:
     """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
 
@@ -272,6 +403,12 @@ def flutter_boundary(
     search (no-flow limit, geometric grid below ``mach_min``). Emits
     :class:`PoorlyResolvedInstabilityWarning` for instabilities dominated by
     the top modes of the basis.
+
+    ``skip_single_mode`` (default): the reported point is the first coalescence flutter
+    or divergence; single-mode aerodynamic-damping instabilities below it (only possible
+    above :func:`negative_weight_mach`) are listed in ``outside_theory``.
+    ``convergence``: also solve the refined model (:func:`hsvcs.model.system.refined_model`)
+    and attach each point's :class:`Convergence`.
     """
     T, alt = np.broadcast_arrays(
         np.atleast_1d(check_array("t_ref", t_ref, DELTA_T)),
@@ -308,8 +445,9 @@ def flutter_boundary(
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
+        skip = {"skip_single_mode": skip_single_mode}
         if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
-            res = find_instability(system, mach_min, mach_max, n_grid, rtol, tol)
+            res = find_instability(system, mach_min, mach_max, n_grid, rtol, tol, **skip)
         elif not unstable.any():
             res = InstabilityResult(
                 "stable",
@@ -322,7 +460,9 @@ def flutter_boundary(
             )
         else:
             k = int(np.argmax(unstable))
-            res = find_instability(system, machs[k - 1], machs[k], 2, rtol, tol)
+            res = find_instability(
+                system, machs[k - 1], machs[k], 2, rtol, tol, **skip, continue_grid=machs[k:]
+            )
             res = replace(
                 res,
                 grid_machs=machs[done],
@@ -331,7 +471,12 @@ def flutter_boundary(
             )
         issues = () if res.mach is None else tuple(check_validity(res.mach, tau_w))
         pt = FlutterPoint(
-            float(T[i]), float(alt[i]), res, _resolution(model, res.participation), issues
+            float(T[i]),
+            float(alt[i]),
+            res,
+            _resolution(model, res.participation),
+            issues,
+            negative_weight_mach(model),
         )
         _check_resolution(model, pt)
         points.append(pt)
@@ -349,6 +494,33 @@ def flutter_boundary(
             ),
             stacklevel=2,
         )
+    if convergence:
+        fine = refined_model(model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fb = flutter_boundary(
+                fine,
+                T,
+                alt,
+                mach_min,
+                mach_max,
+                n_grid,
+                rtol,
+                tol,
+                block,
+                chunk,
+                workers,
+                skip_single_mode=skip_single_mode,
+            )
+        points = [
+            replace(
+                p,
+                convergence=Convergence.compare(
+                    fine, p.kind, p.mach, p.frequency_hz, q.kind, q.mach, q.frequency_hz
+                ),
+            )
+            for p, q in zip(points, fb.points, strict=True)
+        ]
     return FlutterBoundary(tuple(points), model.config.name)
 
 
@@ -382,6 +554,11 @@ class CriticalTemperature:
     frequency_hz: float | None
     t_max: float
     result: CriticalParameterResult = field(repr=False)
+    convergence: Convergence | None = None
+
+    @property
+    def converged(self) -> bool | None:
+        return None if self.convergence is None else self.convergence.converged
 
     def as_dict(self) -> dict:
         return {
@@ -391,6 +568,8 @@ class CriticalTemperature:
             "t_ref_k": self.t_ref_k,
             "frequency_hz": self.frequency_hz,
             "t_max_k": self.t_max,
+            "convergence": None if self.convergence is None else self.convergence.as_dict(),
+            "converged": self.converged,
         }
 
 
@@ -403,12 +582,16 @@ def critical_t_ref(
     n_grid: int = 41,
     rtol: float = 1e-4,
     tol: float = DEFAULT_TOL,
+    *,
+    convergence: bool = False,
 ) -> CriticalTemperature:
     """Critical T_ref [K] at Mach ``mach`` and altitude [m] (docs/model.md §9 reversed).
 
     Brackets on ``linspace(t_min, t_max, n_grid)`` and refines with brentq
     (:func:`hsvcs.analysis.flutter.critical_parameter`). ``t_max`` defaults to 1.5 x
     the model's buckling T_ref (500 K when the profile cannot buckle it).
+    ``convergence``: attach the :class:`Convergence` of the critical T_ref and frequency
+    (the refined model searched over the same range).
     """
     mach = MACH_INPUT.check("mach", mach)
     altitude_m = ALTITUDE.check("altitude_m", altitude_m)
@@ -426,8 +609,17 @@ def critical_t_ref(
         lambda T: model.state_matrix(mach, q, a, T), t_min, t_max, n_grid, rtol, tol, n_dof=model.n
     )
     kind = {"unstable_at_min": "unstable_cold"}.get(res.kind, res.kind)
+    conv = None
+    if convergence:
+        fine = refined_model(model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = critical_t_ref(fine, mach, altitude_m, t_min, t_max, n_grid, rtol, tol)
+        conv = Convergence.compare(
+            fine, kind, res.value, res.frequency_hz, r.kind, r.t_ref_k, r.frequency_hz
+        )
     return CriticalTemperature(
-        float(mach), float(altitude_m), kind, res.value, res.frequency_hz, float(t_max), res
+        float(mach), float(altitude_m), kind, res.value, res.frequency_hz, float(t_max), res, conv
     )
 
 
@@ -450,6 +642,7 @@ class TrajectoryMargin:
     frequency_hz: np.ndarray
     margin: np.ndarray
     mach_max: float
+    convergence: Convergence | None = None  # the point whose flutter Mach changes most
 
 
 def flutter_margin(kind: str, mach_flutter: float | None, mach: float) -> float:
@@ -490,7 +683,9 @@ def trajectory_margin(
     Times must not decrease (:func:`check_times`). Repeated (T_ref, altitude) pairs are
     solved once. The Mach search runs to
     at least 1.5 x the largest flight Mach, so a point flown above ``mach_max``
-    cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`.
+    cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`; with
+    ``convergence=True`` the result's ``convergence`` is that of the point whose flutter
+    Mach changes most under refinement.
     """
     t = check_times("time_s", time_s)
     M, h, T = (
@@ -509,11 +704,15 @@ def trajectory_margin(
     pairs, inverse = np.unique(np.column_stack([T, h]), axis=0, return_inverse=True)
     inverse = inverse.ravel()
     fb = flutter_boundary(model, pairs[:, 0], pairs[:, 1], mach_max=mach_max, **kwargs)
+    conv = None
+    estimates = [p.convergence for p in fb.points if p.convergence is not None]
+    if estimates:
+        conv = max(estimates, key=lambda c: (c.value_change, c.frequency_change))
     kinds = [fb[int(j)].kind for j in inverse]
     mf = fb.mach[inverse]
     margin = np.array([flutter_margin(k, m, mi) for k, m, mi in zip(kinds, mf, M, strict=True)])
     mf[np.array([k == "buckled" for k in kinds])] = 0.0
-    return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max)
+    return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max, conv)
 
 
 def plate_loci(

@@ -28,6 +28,16 @@ count as stable, and round-off cannot fake a crossing on the Mach grid. The
 crossing itself is refined on the plain growth rate g(M) = max Re(lambda),
 so at the reported point g = 0 to the root-finder tolerance, g < 0 just
 below and g > 0 just above.
+
+Classification (:func:`classify_root`)
+--------------------------------------
+Every critical root is labelled "divergence" (real root), "single_mode" (a
+complex root whose eigenvector is dominated, participation >= DOMINANCE, by one
+coordinate whose own damping, the diagonal entry of Mass^-1 C, is lost: negative or
+below DAMPING_FLOOR of the median; a one-degree-of-freedom negative-damping instability) or "coalescence" (any other
+complex root: two or more modes merge). ``find_instability(...,
+skip_single_mode=True)`` reports the first coalescence or divergence and lists
+the single-mode crossings below it apart (``InstabilityResult.skipped``).
 """
 
 from __future__ import annotations
@@ -35,7 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -45,6 +55,9 @@ __all__ = [
     "StateSpaceFamily",
     "CallableSystem",
     "InstabilityResult",
+    "RootClass",
+    "SkippedRoot",
+    "classify_root",
     "CriticalParameterResult",
     "CriticalRoot",
     "Loci",
@@ -144,14 +157,20 @@ def growth_rate(system, machs, tol: float = 0.0) -> np.ndarray:
     return shifted_growth(lam, tol)[0]
 
 
-def _critical_root(A: np.ndarray, n_dof: int, tol: float):
-    """Critical eigenvalue/vector of one matrix and the displacement participation."""
+def _critical_root(A: np.ndarray, n_dof: int, tol: float, skip: float | None = None):
+    """Critical eigenvalue/vector of one matrix and the displacement participation
+    (``skip``: a dominance; single-mode roots, :func:`classify_root`, are not candidates)."""
     lam, V = np.linalg.eig(A)
     scale = np.abs(lam).max()
-    gmax = lam.real.max()
+    re = lam.real
+    if skip is not None:
+        single = _labels(A, lam, V, n_dof, skip)[0]
+        if not single.all():
+            re = np.where(single, -np.inf, re)
+    gmax = re.max()
     # among roots tied (to tol) with the largest real part, take the one with
     # the largest imaginary part (the Im >= 0 member of a conjugate pair)
-    cand = np.flatnonzero(lam.real >= gmax - max(tol, 1e3 * _EPS) * scale)
+    cand = np.flatnonzero(re >= gmax - max(tol, 1e3 * _EPS) * scale)
     i = cand[np.argmax(lam.imag[cand])]
     v = V[:, i]
     q = v[:n_dof]
@@ -163,6 +182,122 @@ def _critical_root(A: np.ndarray, n_dof: int, tol: float):
     participation = w / w.sum() if w.sum() > 0 else w
     is_complex = abs(lam[i].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny)
     return complex(lam[i]), v, participation, is_complex
+
+
+DOMINANCE = 0.5
+"""Participation share above which one coordinate dominates a root (:func:`classify_root`)."""
+
+DAMPING_FLOOR = 0.1
+"""A coordinate's own damping counts as lost below this fraction of the median |own
+damping| of all coordinates of the same matrix (:func:`classify_root`)."""
+
+Label = Literal["coalescence", "divergence", "single_mode"]
+
+
+@dataclass(frozen=True)
+class RootClass:
+    """Label of an unstable (or critical) root (:func:`classify_root`).
+
+    label : "coalescence" (two or more modes merge), "divergence" (real root) or
+        "single_mode" (one coordinate's own damping is negative and dominates the root).
+    mode : the dominant displacement coordinate (0-based; the cold mode in modal form).
+    share : its participation |q_k|^2 / sum |q_j|^2 [-].
+    own_damping : that coordinate's own damping c_k = -A[n + k, n + k] = (Mass^-1 C)_kk [1/s]
+        (in mass-normalized modal coordinates the modal damping C_kk: aerodynamic plus
+        structural).
+    """
+
+    label: Label
+    mode: int
+    share: float
+    own_damping: float
+
+    def as_dict(self) -> dict:
+        return {
+            "class": self.label,
+            "mode": self.mode + 1,
+            "share": self.share,
+            "own_damping_per_s": self.own_damping,
+        }
+
+
+def _labels(
+    A: np.ndarray, lam: np.ndarray, V: np.ndarray, n_dof: int, dominance: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorized :func:`classify_root` over the roots (last axis) of one or a stack of
+    matrices: (single_mode, complex, dominant coordinate, share, own damping)."""
+    q = V[..., :n_dof, :]
+    w = np.abs(q) ** 2
+    tot = w.sum(axis=-2)
+    share_all = w / np.where(tot > 0, tot, 1.0)[..., None, :]
+    k = np.argmax(share_all, axis=-2)
+    share = np.take_along_axis(share_all, k[..., None, :], axis=-2)[..., 0, :]
+    diag = -np.diagonal(A, axis1=-2, axis2=-1)[..., n_dof:]
+    own = np.take_along_axis(diag, k, axis=-1)
+    floor = DAMPING_FLOOR * np.median(np.abs(diag), axis=-1, keepdims=True)
+    scale = np.abs(lam).max(axis=-1, keepdims=True)
+    cplx = np.abs(lam.imag) > math.sqrt(_EPS) * np.maximum(scale, np.finfo(float).tiny)
+    single = cplx & (share >= dominance) & (own < floor)
+    return single, cplx, k, share, own
+
+
+def classify_root(
+    A: np.ndarray,
+    eigenvalue: complex,
+    eigenvector: np.ndarray,
+    n_dof: int | None = None,
+    dominance: float = DOMINANCE,
+) -> RootClass:
+    """Label the root ``eigenvalue`` (state ``eigenvector``) of the state matrix ``A``.
+
+    * "divergence": a real root (|Im| <= sqrt(eps) max|lambda|);
+    * "single_mode": complex, one displacement coordinate k holds at least ``dominance``
+      of the participation and its own damping c_k = -A[n + k, n + k] is lost: negative,
+      or below DAMPING_FLOOR (10 %) of the median |c_j| of all coordinates (the root is
+      that coordinate's one-degree-of-freedom negative-damping instability; the weak
+      coupling of a root that is almost all one mode makes it cross a little before
+      c_k reaches zero, 2 % in Mach on the plates of tests/test_classification.py);
+    * "coalescence": every other complex root (two or more modes merging: the energy
+      comes from the coupling, not from one mode's own damping).
+
+    ``n_dof`` defaults to N // 2 (state [q; q_t]). Usable on any root of any
+    :class:`StateSpaceFamily`, e.g. a tracked branch at one Mach.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[-1] // 2 if n_dof is None else int(n_dof)
+    lam_all = np.linalg.eigvals(A)
+    v = np.asarray(eigenvector, dtype=complex)[:, None]
+    lam = np.array([complex(eigenvalue)])
+    _, _, k, share, own = _labels(A, lam, v, n, dominance)
+    # complex: against the scale of all roots of A (as the search's critical root)
+    scale = float(np.abs(lam_all).max())
+    label: Label = "coalescence"
+    if not abs(lam[0].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny):
+        label = "divergence"
+    elif share[0] >= dominance and own[0] < DAMPING_FLOOR * np.median(np.abs(np.diag(A)[n:])):
+        label = "single_mode"
+    return RootClass(label, int(k[0]), float(share[0]), float(own[0]))
+
+
+@dataclass(frozen=True)
+class SkippedRoot:
+    """A single-mode instability below the reported one (``skip_single_mode=True``).
+
+    mach : where that branch crosses Re = 0 (refined like the reported root);
+    frequency_hz, eigenvalue : its root there; classification : its :class:`RootClass`.
+    """
+
+    mach: float
+    frequency_hz: float
+    eigenvalue: complex
+    classification: RootClass
+
+    def as_dict(self) -> dict:
+        return {
+            "mach": self.mach,
+            "frequency_hz": self.frequency_hz,
+            **self.classification.as_dict(),
+        }
 
 
 @dataclass(frozen=True)
@@ -289,6 +424,115 @@ def _first_crossing(
     )
 
 
+MAX_SKIPPED = 12
+"""At most this many single-mode branches are refined and listed (lowest Mach first)."""
+
+
+def _brent(fun: Callable[[float], float], lo: float, hi: float, rtol: float) -> float:
+    ref = max(abs(lo), abs(hi))
+    return float(
+        brentq(
+            fun,
+            lo,
+            hi,
+            xtol=max(0.5 * rtol * min(abs(lo), abs(hi)), 4 * _EPS * ref),
+            rtol=max(0.5 * rtol, 4 * _EPS),
+            maxiter=200,
+        )
+    )
+
+
+def _beyond_single_mode(
+    stack_fn: Callable[[np.ndarray], np.ndarray],
+    first: SkippedRoot,
+    grid: np.ndarray,
+    n_dof: int,
+    rtol: float,
+    tol: float,
+    dominance: float,
+) -> tuple[_Crossing, list[SkippedRoot]]:
+    """Continue a search past the single-mode crossing ``first``: the first crossing,
+    on the grid points above ``first.mach``, of the largest real part over the roots
+    that are not single-mode (:func:`classify_root`), refined by brentq; and every
+    single-mode branch (by its dominant coordinate) that crosses below it, refined
+    likewise. Eigenvectors are needed at each point (one stacked eig call)."""
+    m0 = first.mach
+    pts = np.concatenate([[m0], grid[grid > m0 * (1 + 4 * _EPS)]])
+    n_eig = [pts.size]
+
+    def analyse(ms: np.ndarray):
+        A = stack_fn(ms)
+        lam, V = np.linalg.eig(A)
+        single, cplx, k, share, _ = _labels(A, lam, V, n_dof, dominance)
+        return A, lam, single, cplx & (share >= dominance), k
+
+    def filtered(ms: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
+        _, lam, single, _, _ = analyse(ms)
+        g = np.where(single, -np.inf, lam.real).max(axis=-1)
+        return g - shift * np.abs(lam).max(axis=-1), g
+
+    def branch(ms: np.ndarray, mode: int) -> np.ndarray:
+        _, lam, _, dominated, k = analyse(ms)
+        g = np.where(dominated & (k == mode), lam.real, -np.inf).max(axis=-1)
+        return g - tol * np.abs(lam).max(axis=-1)
+
+    A_all, lam_all, single_all, dominated_all, k_all = analyse(pts)
+    scale = np.abs(lam_all).max(axis=-1)
+    g_all = np.where(single_all, -np.inf, lam_all.real).max(axis=-1)
+    h_all = g_all - tol * scale
+    unstable = h_all > 0.0
+    end = int(np.argmax(unstable)) if unstable.any() else pts.size
+    skipped = [first]
+    seen = {first.classification.mode}
+    for j in range(1, min(end + 1, pts.size)):
+        new = single_all[j] & (lam_all[j].real > tol * scale[j]) & (lam_all[j].imag >= 0)
+        for i in np.flatnonzero(new):
+            mode = int(k_all[j, i])
+            if mode in seen or len(skipped) >= MAX_SKIPPED:
+                continue
+            seen.add(mode)
+            lo, hi = float(pts[j - 1]), float(pts[j])
+            b_lo = float(branch(np.array([lo]), mode)[0])
+            if np.isfinite(b_lo) and b_lo < 0.0:
+
+                def fb(x: float, mode: int = mode) -> float:
+                    n_eig[0] += 1
+                    v = float(branch(np.array([x]), mode)[0])
+                    return v if np.isfinite(v) else -1.0
+
+                at = _brent(fb, lo, hi, rtol)
+            else:  # the branch had no dominant root at the grid point below: report the grid
+                at = hi
+            A_s = stack_fn(np.array([at]))[0]
+            lam_s, V_s = np.linalg.eig(A_s)
+            _, _, k_s, _, _ = _labels(A_s, lam_s, V_s, n_dof, dominance)
+            cand = np.flatnonzero((k_s == mode) & (lam_s.imag >= 0))
+            if cand.size == 0:
+                continue
+            i_s = cand[np.argmax(lam_s.real[cand])]
+            cls = classify_root(A_s, lam_s[i_s], V_s[:, i_s], n_dof, dominance)
+            skipped.append(SkippedRoot(at, abs(lam_s[i_s].imag) / (2 * math.pi), lam_s[i_s], cls))
+    skipped.sort(key=lambda r: r.mach)
+    if end == pts.size:
+        return _Crossing(None, None, None, None, False, None, False, n_eig[0], pts, h_all), skipped
+    if end == 0:  # another root is unstable at the single-mode crossing itself
+        lam_c, v, part, cplx = _critical_root(A_all[0], n_dof, tol, dominance)
+        return _Crossing(m0, lam_c, v, part, cplx, (m0, m0), False, n_eig[0], pts, h_all), skipped
+    lo, hi = float(pts[end - 1]), float(pts[end])
+    shift = tol if g_all[end - 1] >= 0.0 else 0.0
+
+    def hf(x: float) -> float:
+        n_eig[0] += 1
+        return float(filtered(np.array([x]), shift)[0][0])
+
+    root = _brent(hf, lo, hi, rtol)
+    lam_c, v, part, cplx = _critical_root(stack_fn(np.array([root]))[0], n_dof, tol, dominance)
+    return (
+        _Crossing(root, lam_c, v, part, cplx, (lo, hi), False, n_eig[0] + 1, pts, h_all),
+        skipped,
+    )
+
+
 Kind = Literal["flutter", "divergence", "buckled", "stable"]
 
 
@@ -347,10 +591,19 @@ class InstabilityResult(CriticalRoot):
     below_mach_min: bool = False
     grid_machs: np.ndarray | None = field(default=None, repr=False)
     grid_growth: np.ndarray | None = field(default=None, repr=False)
+    classification: RootClass | None = None
+    skipped: tuple[SkippedRoot, ...] = ()
+
+    @property
+    def instability(self) -> str:
+        """The critical root's label (:func:`classify_root`): "coalescence", "divergence",
+        "single_mode"; or the kind ("buckled", "stable") when there is no crossing."""
+        return self.kind if self.classification is None else self.classification.label
 
     def as_dict(self) -> dict:
         """JSON-ready summary: kind, mach, frequency_hz, eigenvalue (re, im),
-        participation (list), below_mach_min."""
+        participation (list), below_mach_min, instability (the label), skipped
+        (single-mode crossings below, each mach, frequency_hz, class, mode, share)."""
         lam = self.eigenvalue
         return {
             "kind": self.kind,
@@ -361,6 +614,8 @@ class InstabilityResult(CriticalRoot):
             if self.participation is None
             else [float(x) for x in self.participation],
             "below_mach_min": self.below_mach_min,
+            "instability": self.instability,
+            "skipped": [r.as_dict() for r in self.skipped],
         }
 
     def dominant_modes(self, threshold: float = 0.05) -> list[int]:
@@ -392,6 +647,10 @@ def find_instability(
     n_grid: int = 48,
     rtol: float = 1e-4,
     tol: float = DEFAULT_TOL,
+    *,
+    skip_single_mode: bool = False,
+    continue_grid: np.ndarray | None = None,
+    dominance: float = DOMINANCE,
 ) -> InstabilityResult:
     """Lowest Mach of instability by the p-method.
 
@@ -406,7 +665,12 @@ def find_instability(
        branch, so the bracket is safe. The first crossing can be missed only if
        the system goes unstable and back within one grid step: raise n_grid.
     4. Classification by the critical root: complex -> "flutter", real ->
-       "divergence".
+       "divergence"; and its label (:func:`classify_root`) in ``classification``.
+    5. ``skip_single_mode``: if that root is a single-mode instability, it is listed
+       in ``skipped`` and the search goes on above it on the grid points of
+       ``continue_grid`` (default: its own grid) ignoring single-mode roots, so the
+       result is the first coalescence or divergence (or "stable"), with every
+       single-mode branch that crosses below it in ``skipped``.
 
     `system` implements StateSpaceFamily (or is a callable machs -> stack).
     """
@@ -482,7 +746,34 @@ def find_instability(
             grid_growth=cr.grid_growth,
         )
     lam = cr.eigenvalue
-    assert lam is not None  # a crossing was found
+    assert lam is not None and cr.value is not None  # a crossing was found
+    cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance)
+    skipped: tuple[SkippedRoot, ...] = ()
+    if skip_single_mode and cls.label == "single_mode" and not below:
+        first = SkippedRoot(cr.value, abs(lam.imag) / (2 * math.pi), lam, cls)
+        more = grid if continue_grid is None else np.asarray(continue_grid, dtype=float)
+        A1 = stack_fn(np.array([cr.value]))[0]
+        cr2, found = _beyond_single_mode(
+            stack_fn, first, more, nd(A1.shape[-1]), rtol, tol, dominance
+        )
+        n_eig += cr2.n_eig
+        top = math.inf if cr2.value is None else cr2.value
+        skipped = tuple(r for r in found if r.mach <= top)
+        if cr2.value is None:
+            return InstabilityResult(
+                "stable",
+                None,
+                None,
+                rtol=rtol,
+                n_eig=n_eig,
+                grid_machs=cr.grid,
+                grid_growth=cr.grid_growth,
+                skipped=skipped,
+            )
+        cr = replace(cr2, grid=cr.grid, grid_growth=cr.grid_growth)
+        lam = cr.eigenvalue
+        assert lam is not None and cr.value is not None
+        cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance)
     kind: Kind = "flutter" if cr.is_complex else "divergence"
     return InstabilityResult(
         kind,
@@ -495,7 +786,22 @@ def find_instability(
         n_eig=n_eig,
         grid_machs=cr.grid,
         grid_growth=cr.grid_growth,
+        classification=cls,
+        skipped=skipped,
     )
+
+
+def _classify_at(
+    stack_fn: Callable[[np.ndarray], np.ndarray],
+    mach: float,
+    lam: complex,
+    v: np.ndarray | None,
+    nd: Callable[[int], int],
+    dominance: float,
+) -> RootClass:
+    A = stack_fn(np.array([mach]))[0]
+    assert v is not None
+    return classify_root(A, lam, v, nd(A.shape[-1]), dominance)
 
 
 @dataclass(frozen=True)

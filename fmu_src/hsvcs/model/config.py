@@ -144,9 +144,51 @@ class Discretization:
 
     terms: int = 5  # N, deflection polynomials per direction (N^2 terms)
     stress_terms: int = 5  # N_F, stress-function polynomials per direction
-    n_modes: int = 15  # retained cold modes; 0 = keep the full Ritz basis
+    # retained cold modes; 0 = keep the full Ritz basis; "auto" = the cold modes whose
+    # frequencies change by less than AUTO_MODES_RTOL when the basis is refined (terms + 2,
+    # docs/model.md, "Convergence"). The Python default (thesis Table 1) is 15; a TOML file
+    # that does not set it gets "auto" (:func:`from_mapping`), the shipped thesis files 15.
+    n_modes: int | str = 15
     piston_order: int = 2  # 1, 2 or 3
     gamma: float = 1.4  # ratio of specific heats
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Structural damping: modal damping ratio ``zeta`` [-] of the cold modes (docs/model.md,
+    "Structural damping"). One value for every retained mode, or one per mode (a list at
+    least as long as the retained modes). It enters as ``C = diag(2 zeta_k omega_k)`` in the
+    mass-normalized modal coordinates; NASTRAN's structural damping g is ``2 zeta``.
+
+    The thesis has no structural damping: the shipped thesis configurations set 0.
+    """
+
+    zeta: float | tuple[float, ...] = 0.0
+
+    def ratios(self, n: int) -> np.ndarray:
+        """zeta_k [-] of the first ``n`` cold modes; RangeError when a list has fewer
+        than ``n`` values."""
+        z = self.zeta
+        if isinstance(z, tuple):
+            if len(z) < n:
+                raise ConfigError(
+                    f"damping.zeta has {len(z)} values but the model keeps {n} modes "
+                    "(allowed: one value, or at least one per retained mode)"
+                )
+            return np.array(z[:n], dtype=float)
+        return np.full(n, float(z))
+
+    def describe(self) -> str:
+        """``zeta = 0 (thesis: no structural damping)``, ``zeta = 0.01`` or the list."""
+        z = self.zeta
+        if isinstance(z, tuple):
+            if len(set(z)) == 1:
+                z = z[0]
+            else:
+                return "zeta = [" + ", ".join(f"{v:g}" for v in z) + "] per cold mode"
+        if z == 0.0:
+            return "zeta = 0 (as the thesis: no structural damping)"
+        return f"zeta = {z:g} (g = 2 zeta = {2 * z:g})"
 
 
 @dataclass(frozen=True)
@@ -160,6 +202,7 @@ class SurfaceConfig:
     heating: Heating = field(default_factory=Heating)
     discretization: Discretization = field(default_factory=Discretization)
     thermal: Thermal = field(default_factory=Thermal)
+    damping: Damping = field(default_factory=Damping)
 
     @property
     def pivot(self) -> float:
@@ -172,13 +215,15 @@ class SurfaceConfig:
 
         Accepted keys are the field names of the sections (``taper``,
         ``sweep``, ``plate_thickness``, ``pivot``, ``n_modes``, ``terms``,
-        ``stress_terms``, ``piston_order``, ``profile``, ``amplitude`` ...).
+        ``stress_terms``, ``piston_order``, ``profile``, ``amplitude``, ``zeta`` ...).
         """
         sections = {s: getattr(self, s) for s in _SECTIONS}
         changes: dict[str, dict[str, Any]] = {s: {} for s in _SECTIONS}
         for key, value in overrides.items():
             if value is None:
                 continue
+            if key == "zeta" and isinstance(value, list):
+                value = tuple(value)
             for s, obj in sections.items():
                 if key in {f.name for f in fields(obj)}:
                     changes[s][key] = value
@@ -198,7 +243,14 @@ _SECTIONS = {
     "heating": Heating,
     "discretization": Discretization,
     "thermal": Thermal,
+    "damping": Damping,
 }
+
+AUTO = "auto"
+"""``n_modes = "auto"``: retained modes chosen by measurement (:data:`AUTO_MODES_RTOL`)."""
+AUTO_MODES_RTOL = 0.005
+"""n_modes = "auto" keeps the cold modes whose frequencies change by less than this
+(relative) when the Ritz basis is refined to terms + 2."""
 
 
 def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
@@ -242,6 +294,9 @@ RANGES: dict[str, Range] = {
     "thermal.transition_reynolds": Range(0.0, None, lo_open=True),
 }
 
+DAMPING_RATIO = Range(0.0, 1.0, hi_open=True, why="modal damping ratio; g = 2 zeta")
+"""damping.zeta, each value (the FMU parameter damping_ratio, the CLI's --damping-ratio)."""
+
 
 def _range_check(key: str, value: Any) -> None:
     try:
@@ -257,6 +312,8 @@ def validate(cfg: SurfaceConfig) -> None:
         for f in fields(obj):
             key = f"{section}.{f.name}"
             v = getattr(obj, f.name)
+            if key == "discretization.n_modes" and v == AUTO:
+                continue
             if key in RANGES and not (key == "airfoil.pivot" and v is None):
                 _range_check(key, v)
     p, h, d = cfg.planform, cfg.heating, cfg.discretization
@@ -289,12 +346,26 @@ def validate(cfg: SurfaceConfig) -> None:
         )
         _check("heating.eta", list(h.eta), bool(np.all(np.diff(eta) > 0)), "strictly increasing")
         _check("heating.eta", list(h.eta), bool(eta[0] >= 0 and eta[-1] <= 1), "values in [0, 1]")
+    if d.n_modes != AUTO:
+        _check(
+            "discretization.n_modes",
+            d.n_modes,
+            isinstance(d.n_modes, int) and d.n_modes <= d.terms**2,
+            f"an integer in [0, terms^2 = {d.terms**2}] (0 = full Ritz basis) or 'auto'",
+        )
+    z = cfg.damping.zeta
+    values = z if isinstance(z, tuple) else (z,)
     _check(
-        "discretization.n_modes",
-        d.n_modes,
-        d.n_modes <= d.terms**2,
-        f"an integer in [0, terms^2 = {d.terms**2}] (0 = full Ritz basis)",
+        "damping.zeta",
+        list(values) if isinstance(z, tuple) else z,
+        len(values) >= 1,
+        "one value or a list",
     )
+    for i, v in enumerate(values):
+        try:
+            DAMPING_RATIO.check("damping.zeta" + (f"[{i}]" if isinstance(z, tuple) else ""), v)
+        except RangeError as exc:
+            raise ConfigError(str(exc)) from None
 
 
 def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> SurfaceConfig:
@@ -310,6 +381,10 @@ def from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> SurfaceC
                 raise ConfigError(
                     f"{source}: unknown key '{section}.{key}'; allowed: {', '.join(sorted(known))}"
                 )
+        if section == "discretization" and "n_modes" not in values:
+            values["n_modes"] = AUTO  # a user's file: retained modes by measurement
+        if section == "damping" and isinstance(values.get("zeta"), list):
+            values["zeta"] = tuple(values["zeta"])
         if section == "heating":
             for k in ("eta", "tau"):
                 if k in values:

@@ -123,7 +123,10 @@ def with_terms(cfg: SurfaceConfig, terms: int) -> SurfaceConfig:
     return replace(
         cfg,
         discretization=replace(
-            d, terms=terms, stress_terms=terms, n_modes=min(d.n_modes, terms**2)
+            d,
+            terms=terms,
+            stress_terms=terms,
+            n_modes=d.n_modes if isinstance(d.n_modes, str) else min(d.n_modes, terms**2),
         ),
     )
 

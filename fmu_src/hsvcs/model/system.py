@@ -1,7 +1,9 @@
 """The reduced model and the linear system at a flight condition (docs/model.md §7, §8).
 
-``M q_tt + CA q_t + (K + T_ref KT1 + KA) q = QI + QA`` projected on the first
-``n_modes`` mass-normalized cold modes.  State ``x = [q; q_t]`` (2n), inputs
+``M q_tt + (CS + CA) q_t + (K + T_ref KT1 + KA) q = QI + QA`` projected on the first
+``n_modes`` mass-normalized cold modes, with the structural (modal) damping
+``CS = diag(2 zeta_k omega_k)`` of ``[damping] zeta`` (NASTRAN's g = 2 zeta).
+State ``x = [q; q_t]`` (2n), inputs
 ``u = [alpha, alpha_dot, alpha_ddot, h_dot, h_ddot]`` (rad, rad/s, rad/s^2,
 m/s, m/s^2), outputs ``y = [tip_displacement, Q_1..Q_n, lift, pivot_moment]``
 (m, N/kg^(1/2), N, N m).  The modes are mass-normalized (M = I up to rounding),
@@ -20,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .aero import PistonForces, PistonOperators, order_coefficients
-from .config import SurfaceConfig, load_config
+from .config import AUTO, AUTO_MODES_RTOL, ConfigError, SurfaceConfig, load_config
 from .limits import Range
 from .structure import natural_modes
 from .surface import Operators, SurfaceMatrices, build_surface
@@ -66,6 +68,20 @@ class ReducedModel:
     modes: np.ndarray  # (n_ritz, n) mass-normalized cold mode shapes
     omega: np.ndarray  # (n,) cold circular frequencies [rad/s]
     ops: Operators  # modal operators (M = I, K = diag(omega^2))
+    damping: np.ndarray | None = None  # (n,) structural damping 2 zeta_k |omega_k| [1/s]
+    n_modes_setting: int | str | None = None  # the n_modes it was reduced with (0, N, "auto")
+
+    @property
+    def structural_damping(self) -> np.ndarray:
+        """CS = diag(2 zeta_k |omega_k|) in modal coordinates [1/s] (n, n); zero without
+        ``[damping]``."""
+        c = np.zeros(self.n) if self.damping is None else self.damping
+        return np.diag(c)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """zeta_k [-] of the retained modes (``[damping] zeta``)."""
+        return self.config.damping.ratios(self.n)
 
     @property
     def config(self) -> SurfaceConfig:
@@ -105,7 +121,7 @@ class ReducedModel:
         t_ref: float | np.ndarray,
         order: int | None = None,
     ) -> np.ndarray:
-        """First-order state matrix A = [[0, I], [-(K + T KT1 + KA), -CA]] (M = I).
+        """First-order state matrix A = [[0, I], [-(K + T KT1 + KA), -(CS + CA)]] (M = I).
 
         Arguments broadcast; the result has shape (*broadcast, 2n, 2n), so a
         whole Mach sweep is one call (used by the p-method).
@@ -122,6 +138,9 @@ class ReducedModel:
         A[..., :n, n:] = np.eye(n)
         A[..., n:, :n] = -Kt
         A[..., n:, n:] = -f.CA
+        if self.damping is not None:
+            idx = np.arange(n, 2 * n)
+            A[..., idx, idx] -= self.damping
         return A
 
     def thermal_state_matrix(self) -> np.ndarray:
@@ -210,6 +229,7 @@ class AffineStateSpace:
         AB0 = np.zeros((ns, nc))
         AB0[:n, n:ns] = np.eye(n)
         AB0[n:, :n] = -ops.K
+        AB0[n:, n:ns] = -model.structural_damping
         AB0[n:, ns + U_ALPHA_DDOT] = ops.inertial[:, 1]
         AB0[n:, ns + U_H_DDOT] = ops.inertial[:, 0]
         ABT = thermal_pieces(ops.KT1, nc)
@@ -300,17 +320,83 @@ def normalize_mode_signs(modes: np.ndarray, tip: np.ndarray, field: np.ndarray) 
     return out
 
 
-def reduce(surface: SurfaceMatrices, n_modes: int | None = None) -> ReducedModel:
-    """Project on the first ``n_modes`` cold modes (None: from the config; 0 = all),
-    signed by :func:`normalize_mode_signs`. Raises :class:`hsvcs.model.limits.RangeError`
+def refined_config(cfg: SurfaceConfig) -> SurfaceConfig:
+    """The configuration with its Ritz bases refined by two terms per direction (terms + 2,
+    stress_terms + 2, at most TERMS_MAX), everything else equal: the refinement of the
+    convergence estimates and of ``n_modes = "auto"`` (docs/model.md, "Convergence")."""
+    from dataclasses import replace
+
+    from .limits import TERMS_MAX
+
+    d = cfg.discretization
+    return replace(
+        cfg,
+        discretization=replace(
+            d, terms=min(d.terms + 2, TERMS_MAX), stress_terms=min(d.stress_terms + 2, TERMS_MAX)
+        ),
+    )
+
+
+_REFINED: dict[SurfaceConfig, SurfaceMatrices] = {}
+
+
+def refined_surface(surface: SurfaceMatrices) -> SurfaceMatrices:
+    """:func:`build_surface` of :func:`refined_config` (kept for the process: n_modes = "auto"
+    and the convergence estimate of the same model share it)."""
+    cfg = refined_config(surface.config)
+    if cfg not in _REFINED:
+        if len(_REFINED) > 8:
+            _REFINED.clear()
+        _REFINED[cfg] = build_surface(cfg)
+    return _REFINED[cfg]
+
+
+def auto_modes(surface: SurfaceMatrices, rtol: float = AUTO_MODES_RTOL) -> int:
+    """``n_modes = "auto"``: the number of leading cold modes whose frequencies change by
+    less than ``rtol`` (relative) when the Ritz basis is refined to terms + 2 (at least 1).
+
+    A Ritz frequency converges from above, so the first mode that changes by more than
+    ``rtol`` ends the count (a mode the coarse basis misses enters the refined spectrum
+    below it and shifts the rest, which fails the test too)."""
+    n_ritz = surface.ritz.n
+    coarse = natural_modes(surface.ritz.K, surface.ritz.M)[0]
+    fine_s = refined_surface(surface)
+    fine = natural_modes(fine_s.ritz.K, fine_s.ritz.M, min(n_ritz, fine_s.ritz.n))[0]
+    change = np.abs(coarse - fine) / np.abs(fine)
+    bad = np.flatnonzero(~(change < rtol))
+    return max(1, int(bad[0]) if bad.size else n_ritz)
+
+
+def reduce(surface: SurfaceMatrices, n_modes: int | str | None = None) -> ReducedModel:
+    """Project on the first ``n_modes`` cold modes (None: from the config; 0 = all;
+    ``"auto"``: :func:`auto_modes`), signed by :func:`normalize_mode_signs`, with the
+    structural damping of ``[damping] zeta``. Raises :class:`hsvcs.model.limits.RangeError`
     naming n_modes and its range [0, n_ritz]."""
     n = surface.config.discretization.n_modes if n_modes is None else n_modes
     n_ritz = surface.ritz.n
-    allowed = Range(0, n_ritz, integer=True, why="0 = full Ritz basis; at most terms^2")
+    if n == AUTO:
+        n = auto_modes(surface)
+    allowed = Range(0, n_ritz, integer=True, why="0 = full Ritz basis; at most terms^2; or 'auto'")
     n = allowed.check("n_modes", n) or n_ritz
     omega, modes = natural_modes(surface.ritz.K, surface.ritz.M, n)
     modes = normalize_mode_signs(modes, surface.ritz.tip, surface.phi.v)
-    return ReducedModel(surface, modes, omega, surface.ritz.project(modes))
+    try:
+        zeta = surface.config.damping.ratios(n)
+    except ConfigError as exc:
+        raise ConfigError(f"{surface.config.name}: {exc}") from None
+    damping = 2.0 * zeta * np.abs(omega) if np.any(zeta) else None
+    setting = surface.config.discretization.n_modes if n_modes is None else n_modes
+    return ReducedModel(surface, modes, omega, surface.ritz.project(modes), damping, setting)
+
+
+def refined_model(model: ReducedModel) -> ReducedModel:
+    """The same model on the refined basis (:func:`refined_config`: terms + 2) with its own
+    retained modes: "auto" measures them again, 0 keeps the full (refined) basis, a
+    count keeps the same count."""
+    setting = model.n_modes_setting
+    if setting is None:
+        setting = model.n
+    return reduce(refined_surface(model.surface), setting)
 
 
 def load_model(config: str | Path | SurfaceConfig | None = None, **overrides: Any) -> ReducedModel:
