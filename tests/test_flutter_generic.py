@@ -14,6 +14,7 @@ from hsvcs.analysis.flutter import (
     loci,
     stability_exponents,
 )
+from tolerance import eigenvalue, rounding, solved
 
 
 class Oscillators:
@@ -53,11 +54,13 @@ def test_protocol_and_stacked_eigs():
     machs = np.linspace(0.5, 5, 7)
     lam = stability_exponents(sys_, machs)
     assert lam.shape == (7, 4)
+    A = sys_.state_matrices(machs)
     for i, M in enumerate(machs):
         c, k = 1.0 - 0.1 * M, 4.0
         ref = (-c + np.sqrt(complex(c * c - 4 * k))) / 2
-        assert np.min(np.abs(lam[i] - ref)) < 1e-12
-        assert np.all(np.diff(lam[i].real) <= 1e-15)  # sorted by decreasing real part
+        # geev's rounding (Bauer-Fike) plus the closed form's (a few roundings of |ref|)
+        assert np.min(np.abs(lam[i] - ref)) <= eigenvalue(A[i]) + rounding(8) * abs(ref)
+        assert np.all(np.diff(lam[i].real) <= 0.0)  # sorted by decreasing real part (exact)
 
 
 def test_flutter_with_branch_switch():
@@ -66,10 +69,14 @@ def test_flutter_with_branch_switch():
     sys_ = Oscillators([0.2, 2.0], [0.0, 0.6], [1.0, 4.0], [0.0, 0.0])
     r = find_instability(sys_, 0.5, 10.0, n_grid=10, rtol=1e-10)
     assert r.kind == "flutter"
+    # here and below: brentq guarantees |dM| <= rtol M (1e-10); 10x that for the rounding
+    # of the growth rate near the root (eps ||A|| / |dg/dM| ~ 1e-15 M)
     assert r.mach == pytest.approx(1 / 0.3, rel=1e-9)
     assert r.frequency_hz == pytest.approx(2 / (2 * math.pi), rel=1e-9)
     assert r.eigenvalue.imag > 0
-    np.testing.assert_allclose(r.participation, [0.0, 1.0], atol=1e-12)
+    # decoupled oscillators: the other block's share is eigenvector rounding, eps cond(V)
+    A = sys_.state_matrices([r.mach])[0]
+    np.testing.assert_allclose(r.participation, [0.0, 1.0], atol=solved(np.linalg.eig(A)[1]))
     assert r.dominant_modes() == [1]
     assert abs(r.growth_rate) < 1e-8
     g = growth_rate(sys_, [r.mach * (1 - 1e-6), r.mach * (1 + 1e-6)])
@@ -163,14 +170,20 @@ def test_loci_tracks_branches_through_frequency_crossing(tmp_path):
     machs = np.linspace(0.0, 4.0, 41)
     L = loci(sys_, machs)
     assert L.real.shape == (41, 4)
+    tol = max(eigenvalue(A) for A in sys_.state_matrices(machs))  # geev's rounding
     for j in range(4):
-        assert np.ptp(L.real[:, j]) < 1e-9  # each tracked branch keeps its damping
+        assert np.ptp(L.real[:, j]) <= 2 * tol  # each tracked branch keeps its damping
     up = L.upper_branches()
     assert len(up) == 2
     reals = sorted(L.real[0, up])
     assert reals == pytest.approx([-0.3, -0.1])
-    jb = [j for j in up if abs(L.real[0, j] + 0.3) < 1e-9][0]
-    np.testing.assert_allclose(L.frequency_hz[:, jb], (0.5 + machs / 4) / (2 * math.pi), rtol=1e-9)
+    jb = [j for j in up if abs(L.real[0, j] + 0.3) <= tol][0]
+    np.testing.assert_allclose(
+        L.frequency_hz[:, jb],
+        (0.5 + machs / 4) / (2 * math.pi),
+        rtol=rounding(4),
+        atol=tol / (2 * math.pi),
+    )
     from hsvcs.analysis.plots import plot_loci
 
     png = plot_loci(L, tmp_path / "loci.png", title="test")

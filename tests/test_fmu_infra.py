@@ -272,7 +272,7 @@ def test_dependencies_match_the_model(built, model):
 # ---------------------------------------------------------------------------
 
 FRESH = r"""
-import importlib.abc, json, sys
+import importlib.abc, importlib.util, json, sys
 sys.path[:] = [p for p in sys.path if 'fmu_src' not in p and p not in ('', '.')]
 import numpy, scipy, scipy.linalg, fmpy, fmpy.simulation, fmpy.fmi2, fmpy.model_description
 assert importlib.util.find_spec('hsvcs') is None, 'hsvcs must not be importable in the host'

@@ -3,7 +3,11 @@
 Every FMU is run in a subprocess: pythonfmu FMUs embed the host's Python
 interpreter and must not share this test process' interpreter state.
 
-    /work/main/.venv/bin/python -m pytest /work/shim -q      (-s shows the timings)
+    .venv/bin/python -m pytest tests/test_pythonfmu_shim.py -q
+
+The shim's overhead per FMI call is measured by benchmarks/shim_overhead.py (no timing is
+asserted here), which builds the same probe FMUs with :func:`build_probe_fmus` and runs
+the :data:`BENCH` loop.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 from hsvcs.fmu.shim import INNER_SUFFIX, wrap_fmu  # noqa: E402
+from tolerance import rounding  # noqa: E402
 
 pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")
@@ -218,6 +223,8 @@ sys.stdout.flush()
 print("RESULT " + json.dumps(out))
 """
 
+# setReal / doStep / getReal n times (u = 0.1, h = 1 ms), five repetitions of n; the
+# fastest repetition's time per iteration, and y after each repetition
 BENCH = r"""
 import json, sys, time
 from fmpy import extract, read_model_description
@@ -231,14 +238,15 @@ s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.mo
 s.instantiate(loggingOn=False)
 s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
 u, y, h = [vr["u"]], [vr["y"]], 1e-3
-best = float("inf")
+best, ys, t = float("inf"), [], 0.0
 for rep in range(5):
-    t0 = time.perf_counter(); t = 0.0
+    t0 = time.perf_counter()
     for _ in range(n):
         s.setReal(u, [0.1]); s.doStep(t, h); s.getReal(y); t += h
     best = min(best, (time.perf_counter() - t0) / n)
+    ys.append(s.getReal(y)[0])
 s.terminate(); s.freeInstance()
-print("RESULT " + json.dumps({"us_per_iter": best * 1e6}))
+print("RESULT " + json.dumps({"us_per_iter": best * 1e6, "y": ys}))
 """
 
 
@@ -256,10 +264,9 @@ def run(code: str, *args, timeout: float = 120) -> tuple[dict, str]:
     return json.loads(lines[-1][len("RESULT ") :]), text
 
 
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    """(raw pythonfmu FMU, wrapped copy)."""
-    tmp = tmp_path_factory.mktemp("shim")
+def build_probe_fmus(tmp: Path) -> tuple[Path, Path]:
+    """Build the probe slave with pythonfmu in the folder ``tmp``: (raw pythonfmu FMU,
+    wrapped copy)."""
     (tmp / f"{MID}.py").write_text(SLAVE)
     subprocess.run(
         [
@@ -283,6 +290,12 @@ def fmus(tmp_path_factory):
         shutil.copy(built, p)
     wrap_fmu(wrapped)
     return raw, wrapped
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    """(raw pythonfmu FMU, wrapped copy)."""
+    return build_probe_fmus(tmp_path_factory.mktemp("shim"))
 
 
 def simulate(fmu, umid=0.3, p=1.0, debug=False):
@@ -435,14 +448,14 @@ def test_i_libcosim(fmus):
     assert "SHIMPROBE-ERROR" in text
 
 
-def test_overhead(fmus):
-    n = 3000
+def test_bench_loop_wrapped_equals_unwrapped(fmus):
+    """The loop benchmarks/shim_overhead.py times gives the same outputs through the shim
+    as without it (the same pythonfmu code path: exact), and y' = p u integrated by
+    forward Euler (p = 1, u = 0.1, h = 1 ms): y = 0.1 k n h after repetition k, to the
+    rounding of k n additions of 1e-4 (each within eps/2 of the running sum)."""
+    n = 200
     raw, _ = run(BENCH, fmus[0], n)
     wrapped, _ = run(BENCH, fmus[1], n)
-    d = wrapped["us_per_iter"] - raw["us_per_iter"]
-    print(
-        f"\nsetReal+doStep+getReal per iteration: unwrapped {raw['us_per_iter']:.2f} us, "
-        f"wrapped {wrapped['us_per_iter']:.2f} us, shim overhead {d:+.2f} us "
-        f"({d / 3:+.3f} us per FMI call)"
-    )
-    assert d < 0.25 * raw["us_per_iter"] + 5.0
+    assert wrapped["y"] == raw["y"]
+    exact = [0.1 * k * n * 1e-3 for k in range(1, 6)]
+    assert raw["y"] == pytest.approx(exact, rel=rounding(5 * n), abs=0)

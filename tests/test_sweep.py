@@ -80,9 +80,11 @@ def test_rows_against_direct_analysis(serial):
     model = load_model("square", taper=0.75, sweep=-0.0872665)
     fp = flutter_point(model, 120.0)
     assert row["flutter_kind"] == fp.kind == "flutter"
-    assert row["flutter_mach"] == pytest.approx(fp.mach, rel=1e-12)
-    assert row["margin"] == pytest.approx(fp.mach / 12.0 - 1, rel=1e-12)
-    assert row["critical_t_ref_k"] == pytest.approx(critical_t_ref(model, 12.0).t_ref_k, rel=1e-12)
+    # the sweep runs flutter_boundary / critical_t_ref on the same model: the same code
+    # path (exact)
+    assert row["flutter_mach"] == fp.mach
+    assert row["margin"] == fp.mach / 12.0 - 1
+    assert row["critical_t_ref_k"] == critical_t_ref(model, 12.0).t_ref_k
     assert row["piston_theory_valid"] == (fp.mach * 0.0336 <= 1.0)
 
 
@@ -94,7 +96,7 @@ def test_dask_gives_the_physical_rows(spec, serial):
     cold = _row(rows, 1.0, 0.0, 0.0)
     np.testing.assert_allclose([cold["f1_hz"], cold["f2_hz"]], THESIS_SQUARE_F12, rtol=1e-3)
     for r in rows:
-        assert r["margin"] == pytest.approx(r["flutter_mach"] / r["mach"] - 1.0, rel=1e-12)
+        assert r["margin"] == r["flutter_mach"] / r["mach"] - 1.0  # flutter_margin's formula
     assert rows == serial  # the unit of work is a geometry: same inputs, same function
 
 

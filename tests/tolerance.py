@@ -15,6 +15,9 @@ exact instead (``==`` / ``np.array_equal``), and says so in a comment.
   the worst case dropped (it is pessimistic by orders of magnitude in practice; the tests
   that use it state the amplification they observe).
 - :func:`summed` -- a sum or dot product of ``n`` terms: abs error <= n eps sum |terms|.
+- :func:`eigenvalue` -- an eigenvalue of a diagonalizable ``A`` by a backward-stable QR
+  algorithm (LAPACK geev): abs error <= n eps ||A||_2 cond_2(V) (Bauer-Fike, backward error
+  n eps ||A||, ``V`` the eigenvectors).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ def rounding(k: int) -> float:
 def solved(A: np.ndarray, factor: float = 1.0) -> float:
     """Relative forward-error bound ``factor eps cond_2(A)`` of a backward-stable solve with
     ``A``; ``factor`` counts the independent solves (or other amplification) compared."""
-    return factor * EPS * float(np.linalg.cond(np.asarray(A, dtype=float)))
+    return factor * EPS * float(np.linalg.cond(np.asarray(A, dtype=np.result_type(A, float))))
 
 
 def summed(terms: np.ndarray) -> float:
@@ -40,3 +43,12 @@ def summed(terms: np.ndarray) -> float:
     worst-case recursive-summation bound (pairwise/blocked BLAS summation is tighter)."""
     t = np.abs(np.asarray(terms, dtype=float))
     return t.size * EPS * float(t.sum())
+
+
+def eigenvalue(A: np.ndarray) -> float:
+    """Absolute error bound ``n eps ||A||_2 cond_2(V)`` of every eigenvalue of the
+    diagonalizable ``n x n`` matrix ``A`` computed by a backward-stable QR algorithm
+    (Bauer-Fike with the backward error ``n eps ||A||_2``; ``V`` its eigenvectors)."""
+    A = np.asarray(A, dtype=float)
+    V = np.linalg.eig(A)[1]
+    return A.shape[0] * EPS * float(np.linalg.norm(A, 2)) * float(np.linalg.cond(V))
