@@ -323,3 +323,113 @@ def plot_loci(
     if title:
         suptitle(fig, title)
     return save(fig, path, dpi=dpi)
+
+
+def plot_vg(
+    result: Any,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    g_line: float = 0.03,
+    dpi: int = 120,
+) -> Path:
+    """V-g and V-f of tracked branches (:class:`hsvcs.analysis.vg.VgResult`): damping
+    g = 2 Re / |Im| [-] and frequency [Hz] of every branch against the parameter (Mach, or
+    q_inf [Pa]), one colour per branch labelled by the cold mode it starts from; each
+    branch's Re = 0 crossing marked (star), the g = 0 and g = ``g_line`` lines drawn."""
+    fig = new_figure((8.0, 8.5), layout="constrained")
+    ax_g, ax_f = fig.subplots(2, 1, sharex=True)
+    x = result.values
+    g = np.where(np.isfinite(result.damping_g), result.damping_g, np.nan)
+    f = result.frequency_hz
+    n = g.shape[1]
+    cmap = "tab20" if n > 10 else "tab10"
+    from matplotlib import colormaps
+
+    colors = colormaps[cmap].resampled(max(n, 2))
+    for j, k in enumerate(result.cold_modes):
+        c = colors(j % colors.N)
+        ax_g.plot(x, g[:, j], lw=1.1, color=c, label=f"mode {int(k) + 1} ({f[0, j]:.4g} Hz)")
+        ax_f.plot(x, f[:, j], lw=1.1, color=c)
+    for cr in result.crossings:
+        c = colors(cr.branch % colors.N)
+        ax_g.plot([cr.value], [0.0], "*", ms=11, color=c, mec="k", mew=0.6)
+        ax_f.plot([cr.value], [cr.frequency_hz], "*", ms=11, color=c, mec="k", mew=0.6)
+    first = result.first_crossing
+    if first is not None:
+        for ax in (ax_g, ax_f):
+            ax.axvline(first.value, color="r", ls="--", lw=0.8)
+    ax_g.axhline(0.0, color="k", lw=0.7)
+    ax_g.axhline(g_line, color="r", lw=0.9, ls=":", label=f"g = {g_line:g}")
+    finite = g[np.isfinite(g)]
+    lo = max(float(finite.min()) if finite.size else -0.1, -1.0)
+    hi = min(max(float(finite.max()) if finite.size else 0.0, 2 * g_line), 1.0)
+    pad = 0.05 * (hi - lo)
+    ax_g.set_ylim(lo - pad, hi + pad)
+    ax_g.set_ylabel("damping g = 2 Re / |Im| [-]")
+    ax_f.set_ylabel("frequency [Hz]")
+    ax_f.set_xlabel("Mach number" if result.parameter == "mach" else "dynamic pressure q_inf [Pa]")
+    for ax in (ax_g, ax_f):
+        ax.grid(True, alpha=0.3)
+    fig.legend(loc="outside right upper", fontsize=7)
+    if title:
+        suptitle(fig, title)
+    return save(fig, path, dpi=dpi)
+
+
+def plot_envelope(
+    env: Any,
+    path: str | Path,
+    *,
+    margin: Any = None,
+    trajectory_q: np.ndarray | None = None,
+    dpi: int = 110,
+) -> Path:
+    """The flutter boundary (:class:`hsvcs.analysis.envelope.Envelope`) in Mach-altitude and
+    Mach-q, one curve per T_ref [K], with a trajectory
+    (:class:`hsvcs.analysis.boundary.TrajectoryMargin`) overlaid and its margin against time
+    (points with a negative margin in red)."""
+    panels = 3 if margin is not None else 2
+    fig = new_figure((5.0 * panels, 4.8), layout="constrained")
+    axes = fig.subplots(1, panels)
+    ax_h, ax_q = axes[0], axes[1]
+    for i, t in enumerate(env.t_ref_k):
+        c = f"C{i % 10}"
+        ax_h.plot(
+            env.mach[i], env.altitude_m / 1e3, color=c, marker="o", ms=2.5, label=f"T_ref = {t:g} K"
+        )
+        ax_q.plot(env.mach[i], env.q_pa[i], color=c, marker="o", ms=2.5)
+        mark_outside(ax_h, env.mach[i], env.altitude_m / 1e3, env.outside_piston[i], label=i == 0)
+    if margin is not None:
+        bad = margin.margin < 0
+        ax_h.plot(margin.mach, margin.altitude_m / 1e3, "k-", lw=1.2, label="trajectory")
+        if bad.any():
+            ax_h.plot(
+                margin.mach[bad], margin.altitude_m[bad] / 1e3, "rx", ms=6, label="margin < 0"
+            )
+        if trajectory_q is not None:
+            ax_q.plot(margin.mach, trajectory_q, "k-", lw=1.2)
+            ax_q.plot(margin.mach[bad], trajectory_q[bad], "rx", ms=6)
+        ax_m = axes[2]
+        m = np.where(np.isfinite(margin.margin), margin.margin, np.nan)
+        ax_m.plot(margin.time_s, m, "k.-", lw=1.0)
+        ax_m.plot(margin.time_s[bad], m[bad], "rx", ms=6)
+        ax_m.axhline(0.0, color="r", lw=0.8)
+        ax_m.set_xlabel("time [s]")
+        ax_m.set_ylabel("flutter margin M_flutter / M - 1 [-]")
+        ax_m.set_title("margin along the trajectory (at its own T_ref)", fontsize=9)
+        ax_m.grid(True, alpha=0.3)
+    ax_h.set_xlabel("Mach number")
+    ax_h.set_ylabel("altitude [km]")
+    ax_q.set_xlabel("Mach number")
+    ax_q.set_ylabel("dynamic pressure q_inf [Pa]")
+    ax_q.set_yscale("log")
+    for ax in (ax_h, ax_q):
+        ax.grid(True, alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=min(6, len(env.t_ref_k) + 3), fontsize=7)
+    suptitle(
+        fig,
+        f"{env.model_name}: flutter boundary (unstable to the right of a curve; stable up to "
+        f"Mach {env.mach_max:g} where it ends)",
+    )
+    return save(fig, path, dpi=dpi)

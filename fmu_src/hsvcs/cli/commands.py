@@ -16,10 +16,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..model.aero import summed_piston_warnings
+from ..model.aero import summed_piston_warnings, warn_validity
 from ..model.config import load_config
 from ..model.limits import (
     A_INF,
+    ALTITUDE,
     COUNT,
     MACH_INPUT,
     Q_INF,
@@ -87,15 +88,27 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_flutter(args: argparse.Namespace) -> int:
-    """Flutter / divergence / buckling Mach at constant altitude for each T_ref."""
+    """Flutter / divergence / buckling Mach at constant altitude for each T_ref (with
+    --mach: the flutter dynamic pressure at that Mach and the altitude it corresponds to)."""
     from ..analysis.boundary import MACH_MIN, flutter_boundary
+    from ..analysis.vg import unstable_branch
 
+    if getattr(args, "mach", None) is not None:
+        return _flutter_at_mach(args)
     model = cli_model(args)
     alt = altitude_of(args)
     mach_max = mach_max_of(args)
     fb = flutter_boundary(model, args.t_ref or [0.0], alt, mach_max=mach_max)
+    branches: list[int | None] = []
+    for p in fb.points:  # the tracked branch (cold mode, 1-based) that goes unstable
+        v = p.result.eigenvector
+        b = None
+        if p.mach is not None and v is not None:
+            b = unstable_branch(model, p.t_ref_k, p.mach, v, alt, MACH_MIN) + 1
+        branches.append(b)
     if args.json:
-        print(json.dumps({"results": [p.as_dict() for p in fb.points]}))
+        out = [{**p.as_dict(), "branch": b} for p, b in zip(fb.points, branches, strict=True)]
+        print(json.dumps({"results": out}))
         return 0
     cfg = model.config
     print(
@@ -103,16 +116,141 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         f"{cfg.heating.profile} profile (amplitude {cfg.heating.amplitude:g}), "
         f"piston order {cfg.discretization.piston_order}"
     )
-    print(f"{'T_ref [K]':>10s} {'[degF]':>8s}  {'kind':10s} {'Mach':>9s} {'freq [Hz]':>10s}  modes")
-    for p in fb.points:
+    print(
+        f"{'T_ref [K]':>10s} {'[degF]':>8s}  {'kind':10s} {'Mach':>9s} {'freq [Hz]':>10s}  "
+        "branch  modes"
+    )
+    for p, b in zip(fb.points, branches, strict=True):
         modes = ",".join(str(k + 1) for k in p.dominant_modes) + (
             "" if p.well_resolved else "  (poorly resolved!)"
         )
         modes += "  (outside piston theory's range)" if p.piston_theory_issues else ""
         print(
             f"{p.t_ref_k:10.3f} {K_TO_DEGF * p.t_ref_k:8.2f}  {p.kind:10s} "
-            f"{fmt(p.mach):>9s} {fmt(p.frequency_hz, '.3f'):>10s}  {modes}"
+            f"{fmt(p.mach):>9s} {fmt(p.frequency_hz, '.3f'):>10s}  "
+            f"{'-' if b is None else b:>6}  {modes}"
         )
+    return 0
+
+
+def _flutter_at_mach(args: argparse.Namespace) -> int:
+    """``hsvcs flutter CONFIG --mach M``: flutter q_inf [Pa] and its altitude [m]."""
+    from ..analysis.envelope import flutter_at_mach
+
+    for opt, v in (("--altitude", args.altitude), ("--mach-max", args.mach_max)):
+        if v is not None:
+            raise InputError(
+                f"{opt} does not go with --mach (the search runs over the dynamic pressure, "
+                "each at its own altitude)"
+            )
+    model = cli_model(args)
+    with summed_piston_warnings(1):
+        warn_validity(args.mach, model.config.airfoil.thickness_ratio)
+    res = [flutter_at_mach(model, args.mach, t) for t in args.t_ref or [0.0]]
+    if args.json:
+        print(json.dumps({"results": [r.as_dict() for r in res]}))
+        return 0
+    print(
+        f"{model.config.name}: Mach {args.mach:g}, n_modes {model.n}; dynamic pressure of the "
+        "first instability, each q at the altitude of the standard atmosphere where "
+        "gamma p M^2 / 2 = q"
+    )
+    print(f"{'T_ref [K]':>10s}  {'kind':15s} {'q_inf [Pa]':>12s} {'freq [Hz]':>10s}  altitude")
+    for r in res:
+        print(
+            f"{r.t_ref_k:10.3f}  {r.kind:15s} {fmt(r.q_flutter_pa, '.6g'):>12s} "
+            f"{fmt(r.frequency_hz, '.3f'):>10s}  {r.where}"
+        )
+        if r.kind == "stable":
+            print(f"{'':12s}(stable for q_inf in [{r.q_min_pa:.4g}, {r.q_max_pa:.4g}] Pa)")
+    return 0
+
+
+def cmd_vg(args: argparse.Namespace) -> int:
+    """Every aeroelastic branch tracked over Mach (at an altitude) or over the dynamic
+    pressure (at a Mach): per-branch CSV, JSON, V-g and V-f plots."""
+    from pathlib import Path
+
+    from ..analysis.boundary import MACH_MIN
+    from ..analysis.plots import plot_vg
+    from ..analysis.vg import G_LINE, vg_mach, vg_q, write_vg
+
+    model = cli_model(args)
+    name = model.config.name
+    if args.q_range is not None:
+        if args.mach is None:
+            raise InputError("--q-range needs --mach (the Mach the dynamic pressure varies at)")
+        for opt, v in (("--altitude", args.altitude), ("--mach-max", args.mach_max)):
+            if v is not None:
+                raise InputError(f"{opt} does not go with --q-range")
+        q0, q1 = args.q_range
+        if not q1 > q0:
+            raise InputError(f"--q-range: QMAX = {q1:g} Pa must exceed QMIN = {q0:g} Pa")
+        with summed_piston_warnings(1):
+            warn_validity(args.mach, model.config.airfoil.thickness_ratio)
+        res = vg_q(model, args.t_ref, args.mach, np.linspace(q0, q1, args.n_points))
+        stem = f"vg_{name}_{args.t_ref:g}K_M{args.mach:g}"
+        where = f"Mach {args.mach:g}, q_inf {q0:g}-{q1:g} Pa (each q at its ISA altitude)"
+        unit = " Pa"
+    else:
+        if args.mach is not None:
+            raise InputError("--mach goes with --q-range (a Mach sweep runs to --mach-max)")
+        alt = altitude_of(args)
+        mach_max = mach_max_of(args)
+        if not mach_max > MACH_MIN:
+            raise InputError(f"--mach-max = {mach_max:g} must exceed {MACH_MIN:g}")
+        res = vg_mach(model, args.t_ref, np.linspace(MACH_MIN, mach_max, args.n_points), alt)
+        stem = f"vg_{name}_{args.t_ref:g}K"
+        where = f"altitude {alt:.0f} m, Mach {MACH_MIN:g}-{mach_max:g}"
+        unit = ""
+    out = Path(args.out)
+    files = write_vg(res, out, stem)
+    title = f"{name}: T_ref = {args.t_ref:g} K, {where}; {model.n} branches by cold mode"
+    files.append(plot_vg(res, out / f"{stem}.png", title=title, g_line=G_LINE))
+    first = res.first_crossing
+    print(f"{name}: T_ref = {args.t_ref:g} K, {where}, {model.n} branches")
+    for c in res.crossings:
+        print(
+            f"  branch of cold mode {c.cold_mode + 1:2d} crosses g = 0 at "
+            f"{res.parameter} {c.value:.6g}{unit}, {c.frequency_hz:.4g} Hz"
+        )
+    if first is None:
+        print("  no branch crosses g = 0 in the range")
+    if res.unstable_at_start:
+        print(
+            "  unstable at the first point: cold modes "
+            + ", ".join(str(k + 1) for k in res.unstable_at_start)
+        )
+    if res.ambiguous.any():
+        print(f"  {int(res.ambiguous.sum())} steps stayed ambiguous at the finest step")
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+def cmd_envelope(args: argparse.Namespace) -> int:
+    """Flutter boundary in Mach-altitude and Mach-q for each T_ref, with a trajectory's
+    margin (CSV + PNG)."""
+    from ..analysis.envelope import envelope_with_trajectory, write_envelope
+    from ..analysis.trajectory import read_trajectory
+
+    h0, h1 = args.altitude_range
+    if not h1 > h0:
+        raise InputError(f"--altitude-range: the top {h1:g} m must be above the bottom {h0:g} m")
+    model = cli_model(args)
+    traj = None if args.trajectory is None else read_trajectory(args.trajectory)
+    t_refs = args.t_ref or [0.0]
+    with summed_piston_warnings(len(t_refs) * args.n_altitudes):
+        env, margin = envelope_with_trajectory(
+            model, t_refs, np.linspace(h0, h1, args.n_altitudes), traj, mach_max_of(args)
+        )
+    files = write_envelope(env, args.out, margin, model.config.discretization.gamma)
+    print(
+        f"{model.config.name}: flutter boundary at {len(t_refs)} temperatures x "
+        f"{args.n_altitudes} altitudes ({h0:g}-{h1:g} m), Mach search to {env.mach_max:g}"
+    )
+    if margin is not None:
+        print(f"  trajectory: {margin.time_s.size} points, {smallest_margin(margin)}")
+    print(f"wrote {', '.join(str(f) for f in files)}")
     return 0
 
 
@@ -410,8 +548,82 @@ def build_parser() -> argparse.ArgumentParser:
     add_n_modes(p)
     add_altitude(p)
     add_mach_max(p)
+    p.add_argument(
+        "--mach",
+        type=MACH_INPUT.argtype(),
+        default=None,
+        metavar="M",
+        help=MACH_HELP + ": instead of the flutter Mach, the flutter dynamic pressure [Pa] "
+        "at this Mach and the altitude [m] it corresponds to",
+    )
     p.add_argument("--json", action="store_true", help='print {"results": [...]}')
     p.set_defaults(func=cmd_flutter)
+
+    p = sub.add_parser(
+        "vg",
+        help="V-g / V-f: every aeroelastic branch tracked over Mach or dynamic pressure",
+        description="Every aeroelastic branch tracked by eigenvector correlation (MAC) over "
+        "Mach at an altitude, or over the dynamic pressure at a Mach (--q-range with --mach), "
+        "each labelled by the cold mode it starts from; per-branch CSV, JSON and a V-g / V-f "
+        "PNG with each branch's flutter crossing and a g = 0.03 line.",
+    )
+    add_config(p)
+    add_t_ref(p, "temperature rise T_ref [K] of the heating profile (default 0)", default=0.0)
+    add_n_modes(p)
+    add_altitude(p)
+    add_mach_max(p)
+    p.add_argument(
+        "--q-range",
+        type=Q_INF.argtype(),
+        nargs=2,
+        default=None,
+        metavar=("QMIN", "QMAX"),
+        help="sweep the dynamic pressure [Pa] from QMIN to QMAX at --mach instead of Mach",
+    )
+    p.add_argument(
+        "--mach",
+        type=MACH_INPUT.argtype(),
+        default=None,
+        metavar="M",
+        help=MACH_HELP + " (with --q-range)",
+    )
+    p.add_argument(
+        "--n-points",
+        type=N_POINTS.argtype(),
+        default=99,
+        help="grid points, >= 2 (default 99; ambiguous steps are refined)",
+    )
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_vg)
+
+    p = sub.add_parser(
+        "envelope",
+        help="flutter boundary in Mach-altitude and Mach-q, with a trajectory's margin",
+        description="Flutter boundary in Mach-altitude (and Mach-q) for each T_ref, with a "
+        "trajectory (CSV columns time_s, mach, altitude_m, t_ref_k, as for 'hsvcs margin') "
+        "overlaid and the margin along it: envelope.csv, margin.csv, envelope.png.",
+    )
+    add_config(p)
+    add_t_refs(p)
+    add_n_modes(p)
+    add_mach_max(p)
+    p.add_argument("--trajectory", default=None, metavar="CSV", help="trajectory CSV to overlay")
+    p.add_argument(
+        "--altitude-range",
+        type=ALTITUDE.argtype(),
+        nargs=2,
+        default=(0.0, 40000.0),
+        metavar=("HMIN", "HMAX"),
+        help=f"altitudes [m] of the boundary, in {ALTITUDE.text()} (default 0 40000)",
+    )
+    p.add_argument(
+        "--n-altitudes",
+        type=N_POINTS.argtype(),
+        default=41,
+        help="altitudes, >= 2 (default 41)",
+    )
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_envelope)
 
     p = sub.add_parser("critical", help="critical T_ref at a Mach and altitude")
     add_config(p)
