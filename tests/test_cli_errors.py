@@ -178,7 +178,10 @@ def test_unreachable_scheduler_fails_fast_in_one_line(tmp_path, capsys, monkeypa
             "--no-progress",
         ],
     )
-    assert time.perf_counter() - t0 < 10.0
+    # a guard against a hang, not a performance claim: the 1 s timeout is honoured when the
+    # command ends well before Dask's own connect timeout (distributed.comm.timeouts.connect,
+    # 30 s), with room for importing Dask on a loaded machine
+    assert time.perf_counter() - t0 < 20.0
     line = _one_error_line(err)
     assert rc == 2 and "tcp://127.0.0.1:1" in line and "no Dask scheduler answered" in line
 

@@ -10,11 +10,13 @@ from hsvcs.model.config import SurfaceConfig
 from hsvcs.model.structure import frequencies_hz
 from hsvcs.model.surface import build_surface
 from hsvcs.model.thermal import stresses
+from tolerance import rounding
 
 
 def test_kt1_symmetric(square):
     kt = square.ritz.KT1
-    assert np.abs(kt - kt.T).max() < 1e-12 * np.abs(kt).max()
+    # KT1_ij and KT1_ji are the same sum of n products in another order: n eps (summed)
+    assert np.abs(kt - kt.T).max() <= rounding(square.rule.weight.size) * np.abs(kt).max()
 
 
 @pytest.mark.parametrize("name", ["square", "taper_075_sweep_5", "validation_r050_sweep_10"])
