@@ -47,6 +47,9 @@ P_MAX_PA: float = float(standard_atmosphere(ALTITUDE_MIN_M)[0])
 """Static pressure at the bottom of the standard atmosphere's range [Pa]."""
 P_MIN_PA: float = float(standard_atmosphere(ALTITUDE_MAX_M)[0])
 """Static pressure at the top of the standard atmosphere's range [Pa]."""
+_RANGE = (ALTITUDE_MIN_M, ALTITUDE_MAX_M)
+NEWTON_STEPS = 3
+"""Newton steps that polish ambiance's inversion (its tolerance leaves ~1e-7 in p)."""
 Q_SPAN = 100.0
 """The dynamic-pressure search of :func:`flutter_at_mach` reaches this factor beyond the
 atmosphere's range at each end by default."""
@@ -54,14 +57,19 @@ atmosphere's range at each end by default."""
 
 def altitude_at_pressure(p_pa: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Geometric altitude [m] of the standard atmosphere at static pressure ``p_pa`` [Pa]
-    (ambiance's Newton inversion), and whether it lies inside the atmosphere's range;
-    outside it, the nearest end of the range."""
+    (ambiance's inversion, polished by :data:`NEWTON_STEPS` Newton steps on ln p), and
+    whether it lies inside the atmosphere's range; outside it, the nearest end of the range."""
     p = np.atleast_1d(np.asarray(p_pa, dtype=float))
     if not np.all(np.isfinite(p) & (p > 0)):
         raise RangeError(f"pressure = {p[~(np.isfinite(p) & (p > 0))][0]!r} Pa must be > 0")
     inside = (p >= P_MIN_PA) & (p <= P_MAX_PA)
-    h = Atmosphere.from_pressure(np.clip(p, P_MIN_PA, P_MAX_PA)).h
-    return np.clip(np.asarray(h, dtype=float), ALTITUDE_MIN_M, ALTITUDE_MAX_M), inside
+    target = np.clip(p, P_MIN_PA, P_MAX_PA)
+    h = np.clip(np.asarray(Atmosphere.from_pressure(target).h, dtype=float), *_RANGE)
+    for _ in range(NEWTON_STEPS):  # polish: d ln p / dh = -rho g / p (hydrostatic)
+        atm = Atmosphere(h)
+        dlnp = np.log(atm.pressure / target)
+        h = np.clip(h + dlnp * atm.pressure / (atm.density * atm.grav_accel), *_RANGE)
+    return h, inside
 
 
 @dataclass(frozen=True)
@@ -134,7 +142,7 @@ class FixedMachFlutter:
             return "-"
         if self.inside_atmosphere:
             return f"{self.altitude_m:.1f} m"
-        side = "below" if self.altitude_m <= ALTITUDE_MIN_M else "above"
+        side = "below" if self.altitude_m < 0.5 * (ALTITUDE_MIN_M + ALTITUDE_MAX_M) else "above"
         return (
             f"{side} the standard atmosphere's range [{ALTITUDE_MIN_M:g}, {ALTITUDE_MAX_M:g}] m "
             f"(static pressure {2 * self.q_flutter_pa / (1.4 * self.mach**2):.4g} Pa)"
