@@ -23,6 +23,7 @@ from hsvcs.analysis.typical_section import (
     format_orders,
     hurwitz_polynomials,
 )
+from tolerance import eigenvalue, rounding
 
 
 @pytest.fixture(scope="module")
@@ -55,25 +56,35 @@ def test_protocol(sec):
     assert A.shape == (3, 4, 4)
     # no-flow matrix: uncoupled-frequency check for x_alpha = 0
     s0 = dataclasses.replace(sec, x_alpha=0.0)
-    w = np.sort(np.abs(np.linalg.eigvals(s0.no_flow_matrix()).imag))[::2]
-    np.testing.assert_allclose(w, sorted([s0.omega_h, s0.omega_alpha]), rtol=1e-12)
+    A0 = s0.no_flow_matrix()
+    w = np.sort(np.abs(np.linalg.eigvals(A0).imag))[::2]
+    # geev's rounding (Bauer-Fike: 1.7e-9 rad/s here; observed 3e-14)
+    np.testing.assert_allclose(
+        w, sorted([s0.omega_h, s0.omega_alpha]), rtol=rounding(4), atol=eigenvalue(A0)
+    )
 
 
 def test_characteristic_polynomial_matches_hand_derivation(sec):
     hand = hand_quartic(sec)
     code = characteristic_coefficients(sec)
     for h, c in zip(hand, code, strict=True):
+        # two ways of summing a few products of the section's parameters: rounding(32)
+        # (observed: 2 eps)
         np.testing.assert_allclose(
             np.pad(c.coef, (0, 3 - c.coef.size)),
             np.pad(h.coef, (0, 3 - h.coef.size)),
-            rtol=1e-12,
+            rtol=rounding(32),
             atol=0,
         )
     # and with the eigenvalues of the state matrix at some Mach
     M = 7.3
-    lam = np.linalg.eigvals(sec.state_matrices([M])[0])
+    A = sec.state_matrices([M])[0]
+    lam = np.linalg.eigvals(A)
     coef = np.array([hand[k](M) for k in range(5)])
-    np.testing.assert_allclose(np.poly(lam) * coef[4], coef[::-1], rtol=1e-10)
+    # the coefficients of prod (s - lam_i) carry the roots' relative errors, at most
+    # eigenvalue(A) / min |lam| each, four times (observed: 14 eps)
+    tol = 4 * eigenvalue(A) / np.abs(lam).min() + rounding(16)
+    np.testing.assert_allclose(np.poly(lam) * coef[4], coef[::-1], rtol=tol)
 
 
 def test_hurwitz_determinant_is_linear_in_mach(sec):
@@ -84,7 +95,11 @@ def test_hurwitz_determinant_is_linear_in_mach(sec):
     assert D3.degree() == 1
     _, D3_code = hurwitz_polynomials(sec)
     assert D3_code.degree() == 1
-    np.testing.assert_allclose(D3_code.coef, D3.coef, rtol=1e-10)
+    # products and sums of the coefficients: k eps of the terms' absolute values (the
+    # M^1 coefficient cancels to 1/15 of them; observed: 3 eps)
+    b0, b1, b2, b3, b4 = (P(np.abs(a.coef)) for a in (a0, a1, a2, a3, a4))
+    size = (b1 * b2 * b3 + b0 * b3**2 + b1**2 * b4).coef
+    assert np.all(np.abs(D3_code.coef - D3.coef) <= rounding(32) * size[: D3.coef.size])
     # second order: genuinely nonlinear
     assert hurwitz_polynomials(sec.with_order(2))[1].degree() > 1
 
@@ -97,7 +112,13 @@ def test_first_order_flutter_matches_closed_form(sec):
     )
     f_ref = math.sqrt(A1 / A3) / (2 * math.pi)
     assert 5 < M_ref < 50
-    assert closed_form_flutter_mach(sec) == pytest.approx(M_ref, rel=1e-10)
+    # the two forms of one quotient: a few roundings of each sum's absolute terms
+    num = abs(A1**2 * A4) + abs(A1 * A3 * a2.coef[0]) + abs(A3**2 * a0.coef[0])
+    den = abs(A1 * A3 * a2.coef[1]) + abs(A3**2 * a0.coef[1])
+    num_r = A1**2 * A4 - A1 * A3 * a2.coef[0] + A3**2 * a0.coef[0]
+    den_r = A1 * A3 * a2.coef[1] - A3**2 * a0.coef[1]
+    rel = rounding(16) * (num / abs(num_r) + den / abs(den_r))
+    assert closed_form_flutter_mach(sec) == pytest.approx(M_ref, rel=rel)
     r = find_instability(sec, 1.0, 60.0, rtol=1e-9)
     assert r.kind == "flutter"
     assert r.mach == pytest.approx(M_ref, rel=1e-6)
@@ -156,14 +177,15 @@ def test_steady_lift_and_centre_of_pressure():
     s = TypicalSection.representative(a_h=0.0)  # e.a. at mid-chord
     M, alpha, tau, g = 6.0, 0.01, s.tau, s.gamma
     for order in (1, 2):
+        # closed forms of a few operations each (here and below): rounding(16)
         assert s.with_order(order).steady_lift_coefficient(M, alpha) == pytest.approx(
-            4 * alpha / M, rel=1e-12
+            4 * alpha / M, rel=rounding(16)
         )
     CL3 = s.with_order(3).steady_lift_coefficient(M, alpha)
-    assert CL3 == pytest.approx(4 * alpha / M * (1 + (g + 1) * M**2 * tau**2 / 4), rel=1e-12)
+    assert CL3 == pytest.approx(4 * alpha / M * (1 + (g + 1) * M**2 * tau**2 / 4), rel=rounding(16))
     F0, F1, _ = s.with_order(2).piston_integrals(M)[:, 0]
-    assert -F1 / F0 == pytest.approx((g + 1) * M * tau * 2 * s.b / 8, rel=1e-12)
-    assert s.with_order(1).piston_integrals(M)[1, 0] == pytest.approx(0.0, abs=1e-15)
+    assert -F1 / F0 == pytest.approx((g + 1) * M * tau * 2 * s.b / 8, rel=rounding(16))
+    assert s.with_order(1).piston_integrals(M)[1, 0] == 0.0  # no thickness term: exact
 
 
 def test_aero_matrix_structure(sec):
