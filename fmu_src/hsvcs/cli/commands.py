@@ -41,11 +41,13 @@ from .common import (
     add_t_refs,
     altitude_of,
     cli_model,
+    damping_line,
     fmt,
     load_cli_config,
     mach_max_of,
     smallest_margin,
 )
+from .convergence import convergence_mark, outside_theory_text, warn_unconverged
 
 # -- commands ------------------------------------------------------------------------------
 
@@ -98,7 +100,8 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     model = cli_model(args)
     alt = altitude_of(args)
     mach_max = mach_max_of(args)
-    fb = flutter_boundary(model, args.t_ref or [0.0], alt, mach_max=mach_max)
+    fb = flutter_boundary(model, args.t_ref or [0.0], alt, mach_max=mach_max, convergence=True)
+    warn_unconverged(fb.points, model.config)
     branches: list[int | None] = []
     for p in fb.points:  # the tracked branch (cold mode, 1-based) that goes unstable
         v = p.result.eigenvector
@@ -111,6 +114,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         print(json.dumps({"results": out}))
         return 0
     cfg = model.config
+    print(damping_line(cfg))
     print(
         f"{cfg.name}: altitude {alt:.0f} m, n_modes {model.n}, Mach {MACH_MIN:g}-{mach_max:g}, "
         f"{cfg.heating.profile} profile (amplitude {cfg.heating.amplitude:g}), "
@@ -125,6 +129,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
             "" if p.well_resolved else "  (poorly resolved!)"
         )
         modes += "  (outside piston theory's range)" if p.piston_theory_issues else ""
+        modes += convergence_mark(p) + outside_theory_text(p)
         print(
             f"{p.t_ref_k:10.3f} {K_TO_DEGF * p.t_ref_k:8.2f}  {p.kind:10s} "
             f"{fmt(p.mach):>9s} {fmt(p.frequency_hz, '.3f'):>10s}  "
@@ -260,14 +265,22 @@ def cmd_critical(args: argparse.Namespace) -> int:
 
     model = cli_model(args)
     with summed_piston_warnings(len(args.mach)):
-        res = [critical_t_ref(model, m, altitude_of(args), t_max=args.t_max) for m in args.mach]
+        res = [
+            critical_t_ref(model, m, altitude_of(args), t_max=args.t_max, convergence=True)
+            for m in args.mach
+        ]
+    warn_unconverged(res, model.config, "critical T_ref")
     if args.json:
         print(json.dumps({"results": [r.as_dict() for r in res]}))
         return 0
     print(f"{model.config.name}: altitude {altitude_of(args):.0f} m, n_modes {model.n}")
+    print(damping_line(model.config))
     for r in res:
         t = "-" if r.t_ref_k is None else f"{r.t_ref_k:.3f} K ({K_TO_DEGF * r.t_ref_k:.2f} degF)"
-        print(f"  Mach {r.mach:8.3f}: {r.kind:13s} T_ref {t}, {fmt(r.frequency_hz, '.3f')} Hz")
+        print(
+            f"  Mach {r.mach:8.3f}: {r.kind:13s} T_ref {t}, {fmt(r.frequency_hz, '.3f')} Hz"
+            + convergence_mark(r)
+        )
     return 0
 
 
@@ -275,8 +288,15 @@ def cmd_margin(args: argparse.Namespace) -> int:
     """Flutter margin M_flutter(T_ref)/M - 1 along a trajectory CSV."""
     from ..analysis.trajectory import margin_csv
 
-    res = margin_csv(cli_model(args), args.trajectory, args.out, mach_max=mach_max_of(args))
-    print(f"wrote {args.out}: {res.time_s.size} points, {smallest_margin(res)}")
+    model = cli_model(args)
+    res = margin_csv(model, args.trajectory, args.out, mach_max=mach_max_of(args), convergence=True)
+    print(damping_line(model.config))
+    print(
+        f"wrote {args.out}: {res.time_s.size} points, {smallest_margin(res)}"
+        + convergence_mark(res)
+    )
+    if res.convergence is not None:
+        warn_unconverged([res], model.config, "flutter Mach along the trajectory")
     bad = np.flatnonzero(res.margin < 0)
     print(
         f"unstable from t = {res.time_s[bad[0]]:g} s" if bad.size else "stable along the trajectory"
@@ -810,6 +830,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .heating import add_subcommands as add_heating  # heating, margin --heating
 
     add_heating(sub)
+    from .convergence import add_subcommands as add_converge  # converge, --damping-ratio
+
+    add_converge(sub)
     return parser
 
 

@@ -55,14 +55,43 @@ def add_config(p: argparse.ArgumentParser, terms: bool = True) -> None:
         )
 
 
+def _n_modes_type(text: str) -> int | str:
+    """--n-modes: an integer in N_MODES, or 'auto'."""
+    return "auto" if text.strip().lower() == "auto" else N_MODES.argtype()(text)
+
+
 def add_n_modes(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--n-modes",
-        type=N_MODES.argtype(),
+        type=_n_modes_type,
         default=None,
         metavar="N",
-        help="retained cold modes (default from the config: 15; 0 = full Ritz basis)",
+        help="retained cold modes, or 'auto' (those converged to 0.5 %% at terms + 2; the "
+        "default of a file that does not set n_modes; the thesis configurations keep 15); "
+        "0 = full Ritz basis",
     )
+
+
+def add_damping(p: argparse.ArgumentParser) -> None:
+    """--damping-ratio: the modal damping ratio zeta of every retained mode (replaces the
+    configuration's ``[damping] zeta``)."""
+    from ..model.config import DAMPING_RATIO
+
+    p.add_argument(
+        "--damping-ratio",
+        type=DAMPING_RATIO.argtype(),
+        default=None,
+        metavar="ZETA",
+        help="structural (modal) damping ratio zeta of every retained mode, in "
+        f"{DAMPING_RATIO.text()}; NASTRAN's g = 2 zeta (default from the config: "
+        "[damping] zeta, 0 in the thesis configurations)",
+    )
+
+
+def damping_line(cfg: SurfaceConfig) -> str:
+    """``structural damping: zeta = 0 (as the thesis: no structural damping)``, printed next
+    to every result."""
+    return f"structural damping: {cfg.damping.describe()}"
 
 
 def add_altitude(p: argparse.ArgumentParser) -> None:
@@ -162,6 +191,8 @@ def load_cli_config(args: argparse.Namespace) -> SurfaceConfig:
     cfg = load_config(args.config)
     if getattr(args, "terms", None) is not None:
         cfg = with_terms(cfg, args.terms).with_overrides()
+    if getattr(args, "damping_ratio", None) is not None:
+        cfg = cfg.with_overrides(zeta=args.damping_ratio)
     return cfg
 
 
@@ -170,7 +201,7 @@ def cli_model(args: argparse.Namespace) -> Any:
 
     n_modes = getattr(args, "n_modes", None)
     cfg = load_cli_config(args)
-    if n_modes is not None and n_modes > cfg.discretization.terms**2:
+    if isinstance(n_modes, int) and n_modes > cfg.discretization.terms**2:
         raise InputError(
             f"--n-modes = {n_modes} is outside the allowed range [0, "
             f"{cfg.discretization.terms**2}] (terms^2 of the configuration)"

@@ -351,6 +351,31 @@ def refined_surface(surface: SurfaceMatrices) -> SurfaceMatrices:
     return _REFINED[cfg]
 
 
+_OMEGA: dict[SurfaceConfig, np.ndarray] = {}
+
+
+def _cold_omega(cfg: SurfaceConfig) -> np.ndarray:
+    """Cold circular frequencies [rad/s] of the Ritz basis of ``cfg``: only M and K (no
+    stress functions; the refined basis of :func:`auto_modes`), kept for the process."""
+    from .basis import deflection_basis
+    from .geometry import Planform
+    from .quadrature import default_points, trapezoid_rule
+    from .structure import bending_stiffness, mass_matrix, stiffness_matrix
+
+    if cfg not in _OMEGA:
+        if len(_OMEGA) > 16:
+            _OMEGA.clear()
+        mat, pf, d = cfg.material, cfg.planform, cfg.discretization
+        planform = Planform.from_config(pf)
+        rule = trapezoid_rule(planform, *default_points(d.terms, d.stress_terms))
+        phi = deflection_basis(planform, d.terms, rule.x, rule.y)
+        h = pf.plate_thickness
+        M = mass_matrix(phi, rule, mat.density, h)
+        D = bending_stiffness(mat.youngs_modulus, h, mat.poisson_ratio)
+        _OMEGA[cfg] = natural_modes(stiffness_matrix(phi, rule, D, mat.poisson_ratio), M)[0]
+    return _OMEGA[cfg]
+
+
 def auto_modes(surface: SurfaceMatrices, rtol: float = AUTO_MODES_RTOL) -> int:
     """``n_modes = "auto"``: the number of leading cold modes whose frequencies change by
     less than ``rtol`` (relative) when the Ritz basis is refined to terms + 2 (at least 1).
@@ -360,9 +385,8 @@ def auto_modes(surface: SurfaceMatrices, rtol: float = AUTO_MODES_RTOL) -> int:
     below it and shifts the rest, which fails the test too)."""
     n_ritz = surface.ritz.n
     coarse = natural_modes(surface.ritz.K, surface.ritz.M)[0]
-    fine_s = refined_surface(surface)
-    fine = natural_modes(fine_s.ritz.K, fine_s.ritz.M, min(n_ritz, fine_s.ritz.n))[0]
-    change = np.abs(coarse - fine) / np.abs(fine)
+    fine = _cold_omega(refined_config(surface.config))[:n_ritz]
+    change = np.abs(coarse - fine[: coarse.size]) / np.abs(fine[: coarse.size])
     bad = np.flatnonzero(~(change < rtol))
     return max(1, int(bad[0]) if bad.size else n_ritz)
 
