@@ -1,6 +1,7 @@
 """Build the HSVControlSurface co-simulation FMU (``hsvcs build-fmu``).
 
-    hsvcs build-fmu [--dest models/HSVControlSurface.fmu] [--variables-doc [docs/variables.md]]
+    hsvcs build-fmu [--dest models/HSVControlSurface.fmu] [--config FILE ...]
+                    [--variables-doc [docs/variables.md]]
     hsvcs build-fmu --native [--dest models/] [--config NAME_OR_FILE ...]
 
 (``python build_fmu.py`` in a checkout is the same command, with the checkout's
@@ -13,6 +14,16 @@ installed ``hsvcs`` package (``_hsvcs_fmu``, with the shipped configurations in
 where only numpy and scipy are installed next to Python. The number of exposed
 modes n (Q[k], q_modal[k]; = n of the default configuration) and the package
 version are written to ``resources/hsvcs_fmu.json``.
+
+Every FMU carries the reference scenarios of what it was built with (issue 20), under
+``extra/hsvcs/scenarios/`` for ``hsvcs check-fmu``, and what it carries and implements in
+``extra/hsvcs/fmu.json`` (:func:`hsvcs.validation.scenarios.fmu_info`): the shipped
+scenarios (the square plate's) when it carries the square plate, and for every other
+``--config`` the scenarios at one held condition (pitch_step, near_flutter and, in the
+pythonfmu FMU, aero_heating), computed at build time (about 0.1 to 5 s each; the ones
+whose condition changes every step, fig15 and ascent, take ~12 s each and are left to
+``hsvcs scenarios``). ``--config FILE`` of the pythonfmu FMU also copies the TOML into
+``_hsvcs_fmu/data/`` so that ``config = <its name>`` finds it (file paths work as before).
 """
 
 from __future__ import annotations
@@ -76,6 +87,7 @@ def build_fmu(
     extra_packages: tuple[str, ...] = (),
     extra_files: dict[str, str] | None = None,
     shim: bool = True,
+    data_files: dict[str, Path] | None = None,
 ) -> Path:
     """Build the pythonfmu slave ``script`` into ``dest`` (a .fmu path or a directory).
 
@@ -85,7 +97,8 @@ def build_fmu(
     nor replaces the host's own ``hsvcs`` and the script imports the same package at
     build and at run time; the build info ``hsvcs_fmu.json`` (:func:`build_info`); the
     installed pure-Python packages named in ``extra_packages``; ``extra_files``
-    (name -> text). With ``shim`` the linux64 binary is wrapped by
+    (name -> text); ``data_files`` (config name -> TOML, copied into ``_hsvcs_fmu/data/``).
+    With ``shim`` the linux64 binary is wrapped by
     :func:`hsvcs.fmu.shim.wrap_fmu` (errors and warnings reach the host's logger,
     a logged error is fmi2Error)."""
     import importlib
@@ -97,6 +110,7 @@ def build_fmu(
         dest = dest / f"{script.stem}.fmu"
     dest.parent.mkdir(parents=True, exist_ok=True)
     files_text = {BUILD_INFO: json.dumps(build_info()) + "\n", **(extra_files or {})}
+    data = dict(data_files or {})
     with tempfile.TemporaryDirectory(prefix="hsvcs_fmu_") as tmp:
         stage = Path(tmp)
         files = [stage / EMBEDDED]
@@ -104,6 +118,8 @@ def build_fmu(
             "__pycache__", "*.pyc", "*.pyo", "*.egg-info", ".*", SCRIPTS.name
         )
         shutil.copytree(PACKAGE, stage / EMBEDDED, ignore=ignore)
+        for name, src in data.items():  # baked configurations: config = <name> finds them
+            shutil.copyfile(src, stage / EMBEDDED / "data" / f"{name}.toml")
         for name in extra_packages:
             src = Path(str(importlib.import_module(name).__file__)).parent
             shutil.copytree(src, stage / name, ignore=_IGNORE)
@@ -132,13 +148,118 @@ def build_fmu(
     return out
 
 
-def build(dest: str | Path = DEFAULT_DEST) -> Path:
-    """Build HSVControlSurface.fmu at ``dest`` (a .fmu path or a directory), with the
-    reference scenarios (for ``hsvcs check-fmu``)."""
-    from .validation.scenarios import add_scenarios_to_fmu
+def _designs(configs: Sequence[str | Path]) -> list[Any]:
+    """The :class:`hsvcs.validation.scenarios.Design` of each ``--config`` (a shipped name
+    or a TOML file); raises naming the value."""
+    from .model.config import ConfigError
+    from .validation.scenarios import Design
 
-    path = build_fmu(SCRIPT, dest)
-    add_scenarios_to_fmu(path)
+    out: list[Any] = []
+    for c in configs:
+        try:
+            d = Design.of(c)
+        except ConfigError as e:
+            raise FileNotFoundError(f"--config {str(c)!r}: {e}") from None
+        if any(o.name == d.name for o in out):
+            raise ValueError(f"--config {str(c)!r}: two configurations named {d.name!r}")
+        out.append(d)
+    return out
+
+
+def embed_scenarios(
+    path: Path,
+    designs: Sequence[Any],
+    heating: Sequence[str],
+    info: dict[str, Any],
+    log: Any = None,
+) -> list[str]:
+    """Embed in the FMU at ``path`` the scenarios of ``designs`` for the ``heating`` modes:
+    the shipped files for the square plate, the cheap ones computed now for any other
+    (module docstring); write ``info`` (extra/hsvcs/fmu.json). Returns the names."""
+    from .validation.scenarios import (
+        DATA_DIR,
+        add_scenarios_to_fmu,
+        package_scenarios,
+        write_design,
+    )
+
+    names: list[str] = []
+    with tempfile.TemporaryDirectory(prefix="hsvcs_scn_") as tmp:
+        for d in designs:
+            if d.is_shipped_square:
+                names += [
+                    n
+                    for n, f in package_scenarios().items()
+                    if f.meta.get("heating", "prescribed") in heating
+                ]
+            else:
+                names += [p.name for p in write_design(d, tmp, heating, cheap_only=True, log=log)]
+        return add_scenarios_to_fmu(path, names, [DATA_DIR, tmp], info=info)
+
+
+def build(dest: str | Path = DEFAULT_DEST, configs: Sequence[str | Path] = ()) -> Path:
+    """Build HSVControlSurface.fmu at ``dest`` (a .fmu path or a directory), with the
+    reference scenarios (for ``hsvcs check-fmu``): the shipped ones, and for each of
+    ``configs`` (TOML files, baked into the FMU; or shipped names) its cheap ones."""
+    from .fmu.variables import HEATING_MODES
+    from .model.config import shipped_configs
+    from .validation.scenarios import SQUARE, Design
+
+    designs = _designs(configs)
+    bake: dict[str, Path] = {}
+    for d in designs:
+        if d.file is None:
+            continue
+        if d.name in shipped_configs():
+            shipped = data_dir() / f"{d.name}.toml"
+            if Path(d.file).read_bytes() != shipped.read_bytes():
+                raise ValueError(
+                    f"--config {d.file!r}: its name {d.name!r} is that of a shipped "
+                    f"configuration; rename the file (the FMU's config = {d.name!r} is the "
+                    f"shipped one)"
+                )
+            continue
+        bake[d.name] = Path(d.file)
+    path = build_fmu(SCRIPT, dest, data_files=bake)
+    carried = {n: Design(n).sha256() for n in shipped_configs()}
+    carried.update({d.name: d.sha256() for d in designs})
+    info = {
+        "kind": "pythonfmu",
+        "configs": carried,
+        "config_files": True,
+        "heating": list(HEATING_MODES),
+        "hsvcs_version": build_info()["version"],
+    }
+    todo = [SQUARE] + [d for d in designs if not d.is_shipped_square]
+    embed_scenarios(path, todo, HEATING_MODES, info, log=print if designs else None)
+    return path
+
+
+def build_native_fmu(dest: str | Path, configs: Sequence[str | Path] | None = None) -> Path:
+    """Build HSVControlSurfaceNative.fmu at ``dest`` with ``configs`` (default all shipped),
+    with the scenarios of the configurations given (the square plate's shipped ones by
+    default) and its extra/hsvcs/fmu.json. Q[k], q_modal[k] are exposed for k <= n of the
+    default configuration ('square' if baked, else the first)."""
+    from . import __version__
+    from .model.config import shipped_configs
+    from .native.build import build_native
+    from .native.spec import HEATING_NATIVE
+    from .validation.scenarios import SQUARE
+
+    given = list(configs or ())
+    designs = _designs(given or list(shipped_configs()))
+    default = next((d for d in designs if d.name == "square"), designs[0])
+    n_exposed = int(default.model().n)
+    path = build_native(dest, [d.source() for d in designs], data_dir(), n_exposed)
+    info = {
+        "kind": "native",
+        "configs": {d.name: d.sha256() for d in designs},
+        "config_files": False,
+        "heating": [HEATING_NATIVE],
+        "hsvcs_version": __version__,
+    }
+    embed = designs if given else [SQUARE]
+    embed_scenarios(path, embed, [HEATING_NATIVE], info, log=print if given else None)
     return path
 
 
@@ -279,8 +400,10 @@ def add_arguments(p: argparse.ArgumentParser, root: Path | None = None) -> None:
         action="append",
         default=None,
         metavar="NAME_OR_FILE",
-        help="with --native: a configuration to bake in (repeatable; a shipped name or a "
-        "TOML file; default: all shipped configurations)",
+        help="a configuration to bake in (repeatable; a shipped name or a TOML file); the "
+        "FMU carries its reference scenarios for hsvcs check-fmu. --native: the configurations "
+        "of the FMU (default all shipped); pythonfmu: TOML files besides the shipped ones "
+        "(config = their name)",
     )
     p.set_defaults(build_root=base)
 
@@ -305,24 +428,25 @@ def run(args: argparse.Namespace, prog: str = "hsvcs build-fmu") -> int:
         if doc is not None:
             print(f"{prog}: error: {option} needs the Python FMU (not --native)", file=sys.stderr)
             return 2
-        from .model.config import shipped_configs
-        from .native.build import ToolchainError, build_native
+        from .native.build import ToolchainError
 
         dest = args.dest if args.dest is not None else base / DEFAULT_DEST.parent
-        configs = args.config or list(shipped_configs())
         try:
-            path = build_native(dest, configs, data_dir(), default_n_modes())
+            path = build_native_fmu(dest, args.config)
         except (ToolchainError, FileNotFoundError, ValueError) as e:
             print(f"{prog} --native: {e}", file=sys.stderr)
             return 2
     else:
-        if args.config:
-            print(f"{prog}: error: --config needs --native", file=sys.stderr)
-            return 2
         if doc is not None and not Path(doc).is_file():
             print(f"{prog}: error: {option} {doc!r}: no such file", file=sys.stderr)
             return 2
-        path = build(args.dest if args.dest is not None else base / DEFAULT_DEST)
+        try:
+            path = build(
+                args.dest if args.dest is not None else base / DEFAULT_DEST, args.config or ()
+            )
+        except (FileNotFoundError, ValueError) as e:
+            print(f"{prog}: error: {e}", file=sys.stderr)
+            return 2
     size = path.stat().st_size / 1024
     print(f"wrote {path} ({size:.0f} KiB) in {time.perf_counter() - t0:.1f} s")
     if doc is not None:

@@ -347,7 +347,8 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
                     _f(cfg.planform.plate_thickness),
                     _f(cfg.pivot),
                     str(n),
-                    str(int(d.n_modes if d.n_modes is not None else 0)),
+                    # n_modes = "auto" (issue 18): the modes it kept
+                    str(n if d.n_modes == "auto" else int(d.n_modes or 0)),
                     _cstr(str(cfg.heating.profile)),
                     *(_f(v) for v in (pt.t0, pt.tau_max, pt.tau_min, pt.tau_mean)),
                     _f(pt.tau_leading_edge),
@@ -557,6 +558,8 @@ def model_description(
             return xs
         if name.startswith("q_modal["):
             k = int(name[8:-1])
+            if k > nmax:  # no configuration has mode k: q_modal[k] = 0
+                return []
             return [f"x[{k}]"] if uniform else xs
         return []
 

@@ -35,13 +35,15 @@ import tempfile
 import time
 import warnings
 import zipfile
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 import numpy as np
 
+from ..model.config import ConfigError
 from .scenarios import (
     REL_TOL,
     ScenarioFiles,
@@ -485,13 +487,18 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
 
 @dataclass
 class Check:
-    """check-fmu verdict of one scenario."""
+    """check-fmu verdict of one scenario (``status``: pass, fail or skipped)."""
 
     scenario: str
     passed: bool
     message: str
     worst: float = float("nan")  # max |y - y_ref| / tolerance over signals and samples
     seconds: float = float("nan")
+    status: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.status:
+            self.status = "pass" if self.passed else "fail"
 
 
 def compare(out_csv: Path, ref_csv: Path, rel_tol: float) -> tuple[bool, str, float]:
@@ -539,69 +546,221 @@ def compare(out_csv: Path, ref_csv: Path, rel_tol: float) -> tuple[bool, str, fl
     return True, f"worst {worst:.2e} of the tolerance ({wname})", worst
 
 
+def _carried_text(configs: Mapping[str, Any] | None) -> str:
+    return ", ".join(sorted(configs)) if configs else "none"
+
+
+def plan_run(
+    name: str,
+    meta: Mapping[str, Any],
+    info: Mapping[str, Any],
+    config_files: Mapping[str, str] | None = None,
+) -> tuple[str, dict[str, Any], str]:
+    """How check-fmu runs scenario ``name`` (its scenario.json ``meta``) on an FMU that
+    carries and implements ``info`` (:func:`hsvcs.validation.scenarios.fmu_info`):
+    (``run``, the parameters to set, a note) or (``skip`` | ``fail``, {}, why).
+
+    A configuration the FMU does not carry is run from a TOML file where the FMU accepts
+    files: ``config_files[name]`` (check-fmu --config-file NAME=FILE), else the scenario's
+    own file if it is still there."""
+    params = dict(meta.get("parameters", {}))
+    heating = str(params.get("heating", "prescribed"))
+    modes = list(info.get("heating") or [])
+    if heating not in modes:
+        return (
+            "skip",
+            {},
+            f"scenario {name!r} needs heating = {heating!r}, which this FMU does not implement "
+            f"(it implements: {', '.join(modes) or 'none'}): skipped",
+        )
+    cfg = str(params.get("config") or "square")
+    want = (meta.get("config") or {}).get("sha256")
+    carried = info.get("configs")
+    files = info.get("config_files", False)
+    note = ""
+    given = (config_files or {}).get(cfg)
+    own = (meta.get("config") or {}).get("file")
+    if given is not None or (carried is not None and cfg not in carried):
+        path = given if given is not None else own
+        if not files or path is None or not Path(path).is_file():
+            why = (
+                f"scenario {name!r} needs config {cfg!r}, which this FMU does not carry (it "
+                f"carries: {_carried_text(carried)})"
+            )
+            if files:
+                why += f"; give its TOML file with --config-file {cfg}=FILE"
+                if own is not None and not Path(own).is_file():
+                    why += f" (the scenario's file {own} does not exist)"
+            elif given is not None:
+                why = (
+                    f"--config-file {cfg}={given}: this FMU takes no configuration files "
+                    f"(it carries: {_carried_text(carried)}); rebuild it with "
+                    f"hsvcs build-fmu --native --config {given}"
+                )
+            return "fail", {}, why
+        from .scenarios import Design
+
+        params["config"] = str(Path(path).resolve())
+        note = f"config {cfg!r} from {path}"
+        overrides = (meta.get("config") or {}).get("overrides") or {}
+        have = Design(cfg, str(path), overrides).sha256()
+        if want and have != want:
+            note += f" (sha256 {have[:12]}, the scenario's {want[:12]}: another design)"
+    elif carried and want and carried.get(cfg) and carried[cfg] != want:
+        note = (
+            f"config {cfg!r} of this FMU has sha256 {carried[cfg][:12]}, the scenario's "
+            f"{want[:12]}: another design"
+        )
+    return "run", params, note
+
+
 def check_fmu(
     fmu: str | Path,
     scenarios: Sequence[str] | None = None,
     junit: str | Path | None = None,
-    rel_tol: float = REL_TOL,
+    rel_tol: float | None = None,
     host: str = "fmpy",
     log: Callable[[str], None] = print,
+    scenario_dir: str | Path | None = None,
+    config_files: Mapping[str, str] | None = None,
 ) -> int:
-    """Simulate ``fmu`` with fmpy on its scenarios (or the package's), compare; 0 if all pass."""
+    """Simulate ``fmu`` with fmpy on the scenarios it carries (or those in ``scenario_dir``;
+    the package's if it carries none), compare; 0 if all that ran pass (and one ran).
+
+    ``rel_tol``: in place of each scenario's (scenario.json ``rel_tol``);
+    ``config_files``: config name -> TOML file for the scenarios of a configuration the FMU
+    does not carry (an FMU that accepts files: the pythonfmu one). A scenario that needs a
+    heating mode the FMU does not implement is skipped, saying so; one that needs a
+    configuration the FMU can neither find nor read fails, saying so."""
+    from .scenarios import fmu_info
+
     given, fmu = fmu, Path(fmu).resolve()  # the host runs in another folder
     if not fmu.exists():
         raise FileNotFoundError(f"FMU '{given}' does not exist")
     if not fmu.is_file() or not zipfile.is_zipfile(fmu):
         raise FileNotFoundError(f"FMU '{given}': not an .fmu file (an FMU is a zip archive)")
-    if not 0 < rel_tol < 1:
+    if rel_tol is not None and not 0 < rel_tol < 1:
         raise ValueError(f"rel_tol = {rel_tol!r} is out of range: allowed (0, 1)")
     runner = next(h for h in HOSTS if h.name.lower().startswith(host.lower()))
+    info = fmu_info(fmu)
     checks: list[Check] = []
     with tempfile.TemporaryDirectory(prefix="hsvcs_check_") as tmpdir:
         tmp = Path(tmpdir)
-        found = fmu_scenarios(fmu, tmp / "scenarios")
-        source = f"carried by {fmu.name}"
-        if not found:
-            found, source = package_scenarios(), "of the hsvcs package (the FMU carries none)"
+        if scenario_dir is not None:
+            d = Path(scenario_dir).resolve()  # the host runs in another folder
+            if not d.is_dir():
+                raise FileNotFoundError(f"--scenarios {str(scenario_dir)!r}: no such folder")
+            found = _scan_dir(d)
+            source = f"in {scenario_dir}"
+            if not found:
+                raise FileNotFoundError(
+                    f"--scenarios {str(scenario_dir)!r}: no scenario (no */scenario.json); "
+                    f"write them with hsvcs scenarios CONFIG --out {scenario_dir}"
+                )
+        else:
+            found = fmu_scenarios(fmu, tmp / "scenarios")
+            source = f"carried by {fmu.name}"
+            if not found:
+                found, source = package_scenarios(), "of the hsvcs package (the FMU carries none)"
         names = list(scenarios or found)
         bad = [n for n in names if n not in found]
         if bad:
             raise ValueError(f"scenario(s) {bad} not found ({source}): allowed {sorted(found)}")
+        tol_text = f"{rel_tol:g}" if rel_tol is not None else "each scenario's (rel_tol)"
         log(
-            f"check-fmu {fmu}: {len(names)} scenario(s) {source}; tolerance {rel_tol:g} of each "
+            f"check-fmu {fmu}: {len(names)} scenario(s) {source}; tolerance {tol_text} of each "
             f"signal's peak"
         )
         for n in names:
             f = found[n]
+            meta = f.meta
+            action, params, note = plan_run(n, meta, info, config_files)
+            if action != "run":
+                checks.append(Check(n, action != "fail", note, status=action))
+                log(f"  {'SKIP' if action == 'skip' else 'FAIL'} {n:14s} {note}")
+                continue
             oc = tmp / f"{n}_out.csv"
-            ok, msg, wall = run_host(runner.command, fmu, f, oc, f.meta.get("parameters", {}))
+            ok, msg, wall = run_host(runner.command, fmu, f, oc, params)
+            tol = rel_tol if rel_tol is not None else float(meta.get("rel_tol", REL_TOL))
             if ok:
-                ok, msg, worst = compare(oc, f.path("_ref.csv"), rel_tol)
+                ok, msg, worst = compare(oc, f.path("_ref.csv"), tol)
             else:
                 worst = float("nan")
+            if note:
+                msg += f"; {note}"
             checks.append(Check(n, ok, msg, worst, wall))
             log(f"  {'PASS' if ok else 'FAIL'} {n:14s} {msg}  ({wall:.1f} s)")
     if junit:
         cases = [
-            (
-                "check-fmu." + fmu.stem,
-                c.scenario,
-                "pass" if c.passed else "fail",
-                c.message,
-                c.seconds,
-            )
-            for c in checks
+            ("check-fmu." + fmu.stem, c.scenario, c.status, c.message, c.seconds) for c in checks
         ]
         Path(junit).write_text(junit_xml(f"hsvcs check-fmu {fmu.name}", cases))
-    failed = [c.scenario for c in checks if not c.passed]
-    log(
-        f"{'all ' + str(len(checks)) + ' passed' if not failed else 'FAILED: ' + ', '.join(failed)}"
-    )
-    return 1 if failed else 0
+    failed = [c.scenario for c in checks if c.status == "fail"]
+    skipped = [c.scenario for c in checks if c.status == "skipped" or c.status == "skip"]
+    ran = len(checks) - len(skipped)
+    if failed:
+        log("FAILED: " + ", ".join(failed))
+    elif ran == 0:
+        log(f"FAILED: nothing ran (all {len(checks)} skipped)")
+    else:
+        log(f"all {ran} passed" + (f", {len(skipped)} skipped" if skipped else ""))
+    return 1 if failed or ran == 0 else 0
+
+
+def _scan_dir(d: Path) -> dict[str, ScenarioFiles]:
+    """Scenario folders under d (``*/scenario.json``)."""
+    out = {}
+    for meta in sorted(d.glob("*/scenario.json")):
+        name = json.loads(meta.read_text())["name"]
+        out[name] = ScenarioFiles(meta.parent, name)
+    return out
+
+
+def _config_files(items: Sequence[str] | None) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for it in items or ():
+        name, sep, path = it.partition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise ConfigError(
+                f"--config-file {it!r}: expected NAME=FILE, e.g. my_design=my_design.toml"
+            )
+        if not Path(path).expanduser().is_file():
+            raise FileNotFoundError(f"--config-file {it!r}: no such file {path!r}")
+        out[name.strip()] = str(Path(path).expanduser().resolve())
+    return out
 
 
 def cmd_check_fmu(args: argparse.Namespace) -> int:
-    return check_fmu(args.fmu, args.scenario, args.junit, args.rel_tol)
+    return check_fmu(
+        args.fmu,
+        args.scenario,
+        args.junit,
+        args.rel_tol,
+        scenario_dir=args.scenarios,
+        config_files=_config_files(args.config_file),
+    )
+
+
+# ---------------------------------------------------------------------------
+# scenarios
+# ---------------------------------------------------------------------------
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """hsvcs scenarios CONFIG... --out DIR: the reference scenarios of each configuration."""
+    from .scenarios import Design, parse_override, write_design
+
+    overrides = dict(parse_override(s) for s in args.set or ())
+    designs = [Design.of(c, overrides) for c in args.config]
+    labels = [d.label for d in designs]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"configurations {args.config}: two of them are named alike ({labels})")
+    heating = args.heating or ["prescribed"]
+    n = 0
+    for d in designs:
+        n += len(write_design(d, args.out, heating, args.scenario, args.cheap, log=print))
+    print(f"{n} scenario(s) in {args.out}")
+    return 0 if n else 1
 
 
 # ---------------------------------------------------------------------------
@@ -646,26 +805,81 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "check-fmu",
         help="check an FMU against the reference scenarios it carries (tight tolerance)",
-        description=f"Simulate FMU with fmpy on the reference scenarios it carries under "
-        f"extra/hsvcs/scenarios/ (or the hsvcs package's when it carries none) and "
-        f"compare every sample of every reference output: |y - y_ref| <= REL_TOL x "
-        f"max|y_ref| (REL_TOL = {REL_TOL:g}; the references are exact held-input "
-        f"solutions, accurate to 1e-10 of peak or better, see each ReadMe). Prints "
-        f"pass/fail per scenario and the first time and output out of tolerance; "
-        f"exit 0 only if all pass.",
+        description="Simulate FMU with fmpy on the reference scenarios it carries under "
+        "extra/hsvcs/scenarios/ (those of the configurations it was built with; or those in "
+        "--scenarios DIR, or the hsvcs package's when it carries none) and compare every "
+        "sample of every reference output: |y - y_ref| <= REL_TOL x max|y_ref| (each "
+        f"scenario's, {REL_TOL:g} for all; the references are exact held-input solutions, "
+        "accurate to 1e-9 of peak or better, see each ReadMe). A scenario that needs a "
+        "heating mode the FMU lacks is skipped, one that needs a configuration it does not "
+        "carry fails, saying so. Prints pass/fail per scenario and the first time and "
+        "output out of tolerance; exit 0 only if all that ran pass.",
     )
     p.add_argument("fmu", help="the .fmu to check")
+    p.add_argument(
+        "--scenarios",
+        metavar="DIR",
+        help="run the scenarios in DIR (written by hsvcs scenarios) instead of the FMU's own",
+    )
     p.add_argument(
         "--scenario",
         action="append",
         metavar="NAME",
         help="only these scenarios (repeatable; default all)",
     )
+    p.add_argument(
+        "--config-file",
+        action="append",
+        metavar="NAME=FILE",
+        help="run the scenarios of config NAME with config = FILE (an FMU that takes files: "
+        "the pythonfmu one; repeatable)",
+    )
     p.add_argument("--junit", metavar="FILE", help="also write the verdicts as JUnit XML")
     p.add_argument(
         "--rel-tol",
         type=float,
-        default=REL_TOL,
-        help=f"tolerance as a fraction of each signal's peak (default {REL_TOL:g})",
+        default=None,
+        help=f"tolerance as a fraction of each signal's peak (default each scenario's: "
+        f"{REL_TOL:g})",
     )
     p.set_defaults(func=cmd_check_fmu)
+
+    p = sub.add_parser(
+        "scenarios",
+        help="write the reference scenarios of any configuration (for check-fmu --scenarios)",
+        description="Write the reference scenarios of each CONFIG (a shipped name or a TOML "
+        "file, with --set overrides) into OUT/<scenario>/ in the FMI cross-check format: "
+        "_in.csv, _ref.csv (exact held-input solutions computed without the FMU's code), "
+        "_ref.opt, ReadMe.txt (accuracy, configuration sha256, hsvcs version) and "
+        "scenario.json (the FMU parameters it sets). The square plate's are named pitch_step "
+        "etc., another configuration's <name>_pitch_step. fig15 and ascent take ~12 s each.",
+    )
+    p.add_argument("config", nargs="+", help="shipped configuration names or TOML files")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="FMU parameter override for every CONFIG (repeatable): taper, sweep [rad], "
+        "plate_thickness [m], pivot [m], n_modes, piston_order, temperature_profile",
+    )
+    p.add_argument(
+        "--heating",
+        action="append",
+        choices=("prescribed", "aerodynamic"),
+        help="the heating mode(s) of the scenarios (repeatable; default prescribed)",
+    )
+    p.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME",
+        help="only these templates (repeatable): fig15, pitch_step, ascent, near_flutter, "
+        "aero_heating",
+    )
+    p.add_argument(
+        "--cheap",
+        action="store_true",
+        help="only the scenarios at one held condition (what build-fmu embeds for a "
+        "configuration of your own)",
+    )
+    p.set_defaults(func=cmd_scenarios)
