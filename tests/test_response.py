@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from hsvcs.analysis.response import StepIntegrator, discretize
+from tolerance import exponential
 
 
 def _random_stable_system(n: int = 4, ni: int = 5, seed: int = 1):
@@ -98,10 +100,20 @@ def test_discretize_rejects_bad_step():
 
 def test_zoh_equals_foh_with_constant_input():
     A, B = _random_stable_system()
-    P0, G0, _ = discretize(A, B, 1e-2, "zoh")
-    P1, F0, F1 = discretize(A, B, 1e-2, "foh")
-    assert np.allclose(P0, P1, rtol=1e-13, atol=1e-15)
-    assert np.allclose(G0, F0 + F1, rtol=1e-12, atol=1e-15)
+    h = 1e-2
+    P0, G0, _ = discretize(A, B, h, "zoh")
+    P1, F0, F1 = discretize(A, B, h, "foh")
+    # two expm of different augmented matrices (the larger one: FOH's, with discretize's
+    # unit-norm input columns): each within exponential(X) ||E||_1 of the exact E, whose
+    # blocks Phi and Gamma / s are compared (2e-10 absolute here, ||h A||_1 = 1e4)
+    ns, ni = B.shape
+    s = np.abs(B).sum(axis=0)
+    X = np.zeros((ns + 2 * ni, ns + 2 * ni))
+    X[:ns, :ns], X[:ns, ns : ns + ni] = A * h, B / s * h
+    X[ns : ns + ni, ns + ni :] = np.eye(ni)
+    err = 2 * exponential(X) * np.linalg.norm(scipy.linalg.expm(X), 1)
+    assert np.abs(P0 - P1).max() <= err
+    assert np.all(np.abs(G0 - (F0 + F1)) <= 2 * err * s)  # F0 + F1: twice
 
 
 # ---------------------------------------------------------------------------
@@ -153,6 +165,8 @@ def test_interpolated_stepping_matches_exact_per_step(h, rate):
         ref.set_system(A0 + p * A1, B)
         zr[:ns] = ref.step(zr[:ns], u, h)
     err = np.abs(z[:ns] - zr[:ns]).max() / np.abs(zr[:ns]).max()
+    # not rounding: the stepper's interpolation tolerance (tol = 1e-12 of each row per
+    # step) carried over the steps the damped system remembers
     assert err < 1e-10
     if rate < 10 and h <= 1e-3:
         assert integ.n_expm < nsteps / 20  # the point of interpolating
@@ -193,6 +207,7 @@ def test_stepping_is_history_independent():
             xa, xb = a.step(z, 1e-3, p, (), held), b.step(z, 1e-3, p, (), held)
             assert np.array_equal(xa, xb)
         z[:ns] = xa
-    # the two ways agree to the interpolation tolerance
+    # the two ways agree to the interpolation tolerance (tol = 1e-12 of each row's largest
+    # entry at the check points; 10x that between them)
     e, i = a.matrix(1e-3, 7.3, (), False), a.matrix(1e-3, 7.3, (), True)
     assert np.abs(e - i).max() <= 1e-11 * np.abs(e).max()

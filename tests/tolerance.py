@@ -18,6 +18,8 @@ exact instead (``==`` / ``np.array_equal``), and says so in a comment.
 - :func:`eigenvalue` -- an eigenvalue of a diagonalizable ``A`` by a backward-stable QR
   algorithm (LAPACK geev): abs error <= n eps ||A||_2 cond_2(V) (Bauer-Fike, backward error
   n eps ||A||, ``V`` the eigenvectors).
+- :func:`exponential` -- ``scipy.linalg.expm(X)`` (Pade 13 after ``s`` squarings): normwise
+  relative error <= (2^s + 13) eps, each squaring doubling the error of the one before.
 """
 
 from __future__ import annotations
@@ -52,3 +54,13 @@ def eigenvalue(A: np.ndarray) -> float:
     A = np.asarray(A, dtype=float)
     V = np.linalg.eig(A)[1]
     return A.shape[0] * EPS * float(np.linalg.norm(A, 2)) * float(np.linalg.cond(V))
+
+
+def exponential(X: np.ndarray) -> float:
+    """Normwise relative bound ``(2^s + 13) eps`` of ``scipy.linalg.expm(X)``: the Pade 13
+    approximant (backward error below eps for ``||X / 2^s||_1 <= theta_13 = 5.37``, 13
+    roundings of its evaluation) squared ``s = max(0, ceil(log2(||X||_1 / theta_13)))``
+    times, each squaring doubling the relative error (Higham 2005, first order)."""
+    norm = float(np.linalg.norm(np.asarray(X, dtype=float), 1))
+    s = max(0, int(np.ceil(np.log2(norm / 5.371920351148152)))) if norm > 0 else 0
+    return (2.0**s + 13) * EPS
