@@ -21,6 +21,7 @@ import hsvcs.model.system as system
 from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.fmu.slave import A_85KFT, Q_START, MessageLog, SlaveCore, Status
 from hsvcs.model.system import load_model
+from tolerance import rounding
 
 
 def core_for(config: str | None = None) -> tuple[SlaveCore, MessageLog]:
@@ -52,8 +53,15 @@ def test_affine_state_space_is_the_state_space(config, order):
         s = np.array(ss.scalars(*c[:3]))
         AB = ss.AB0 + c[3] * ss.ABT + np.tensordot(s, ss.ABj, 1)
         CD = ss.CD0 + np.tensordot(s, ss.CDj, 1)
-        assert np.allclose(AB, np.hstack([A, B]), rtol=0, atol=1e-12 * np.abs(AB).max())
-        assert np.allclose(CD, np.hstack([C, D]), rtol=0, atol=1e-12 * np.abs(CD).max())
+        # two sums of the same k = 2 + len(s) terms (and the scalars' own rounding): k eps
+        # of the terms' absolute values each, entry by entry
+        k = 2 + len(s)
+        ab = (
+            np.abs(ss.AB0) + abs(c[3]) * np.abs(ss.ABT) + np.tensordot(np.abs(s), np.abs(ss.ABj), 1)
+        )
+        cd = np.abs(ss.CD0) + np.tensordot(np.abs(s), np.abs(ss.CDj), 1)
+        assert np.all(np.abs(AB - np.hstack([A, B])) <= rounding(4 * k) * ab)
+        assert np.all(np.abs(CD - np.hstack([C, D])) <= rounding(4 * k) * cd)
 
 
 def exact_reference(model, rows: list[dict[str, float]], h: float, names: list[str]) -> np.ndarray:
@@ -118,7 +126,9 @@ def test_stepper_matches_the_exact_held_input_solution(config, scenario, h, dura
     peak = np.abs(ref).max(axis=0)
     err = np.abs(got - ref).max(axis=0) / peak
     assert np.all(peak > 0) and np.all(err <= 1e-6), err
-    assert np.all(err <= 1e-9), err  # in fact at round-off level
+    # in fact within the stepper's interpolation tolerance (1e-12 per step) accumulated over
+    # the steps; the exact steps' expm rounding is far below it
+    assert np.all(err <= 1e-12 * len(rows)), err
 
 
 def test_restored_state_continues_bit_for_bit():
@@ -238,8 +248,10 @@ def test_start_condition_constants():
     from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 
     p, _, a, _ = standard_atmosphere(THESIS_ALTITUDE_M)
-    assert A_85KFT == pytest.approx(float(a), rel=1e-12)
-    assert Q_START == pytest.approx(0.5 * 1.4 * float(p) * 12.0**2, rel=1e-12)
+    # 16-digit literals against the ISA formulas (a chain of about 8 libm calls and
+    # operations, each within an ulp on any platform): rounding(16)
+    assert A_85KFT == pytest.approx(float(a), rel=rounding(16))
+    assert Q_START == pytest.approx(0.5 * 1.4 * float(p) * 12.0**2, rel=rounding(16))
 
 
 def test_fixed_parameters_after_initialization_are_an_error_and_change_nothing():
