@@ -140,6 +140,18 @@ def test_validates_and_identifies(native):
     assert "binaries/linux64/HSVControlSurfaceNative.so" in names
 
 
+#: parameters the native FMU describes as built (its configurations, fixed values)
+NATIVE_DESCRIBED = (
+    "taper",
+    "sweep",
+    "plate_thickness",
+    "pivot",
+    "n_modes",
+    "piston_order",
+    "temperature_profile",
+)
+
+
 def test_same_interface_as_the_pythonfmu_fmu(native, pyfmu):
     a, b = native["md"], pyfmu["md"]
     common = [v for v in a.modelVariables if v.name in pyfmu["vr"]]
@@ -162,6 +174,13 @@ def test_same_interface_as_the_pythonfmu_fmu(native, pyfmu):
             x, y = getattr(v, attr), getattr(w, attr)
             if attr == "declaredType":
                 x, y = getattr(x, "name", None), getattr(y, "name", None)
+            if attr == "description" and v.name == "config":
+                assert "baked into this native FMU: 'square'" in x and "resources" not in x, x
+                continue
+            if attr == "description" and v.name in NATIVE_DESCRIBED:
+                # the native FMU describes its baked configurations (issue 20)
+                assert x.startswith(y.replace("; start = shipped default", "")), (v.name, x)
+                continue
             assert x == y, (v.name, attr, x, y)
     extra = [v.name for v in a.modelVariables if v.name not in pyfmu["vr"]]
     assert all(n.startswith(("x[", "der(x[")) for n in extra)

@@ -414,6 +414,56 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
 # ------------------------------------------------------- modelDescription
 
 
+def native_specs(
+    specs: Sequence[S.VarSpec], configs: Sequence[BakedConfig], default: str
+) -> tuple[S.VarSpec, ...]:
+    """The common variable table as this native FMU has it (issue 20): ``config`` lists the
+    baked configurations (no files, no resources); the parameters fixed at build time
+    start at the values of the default configuration ``default`` (the one of config = "")
+    and say so; ``piston_order`` starts at its piston order."""
+    from dataclasses import replace
+
+    by = {c.name: c for c in configs}
+    cfg = by[default].model.config
+    names = ", ".join(repr(c.name) for c in configs)
+    starts: dict[str, object] = {
+        "taper": float(cfg.planform.taper),
+        "sweep": float(cfg.planform.sweep),
+        "plate_thickness": float(cfg.planform.plate_thickness),
+        "pivot": float(cfg.pivot),
+        "n_modes": int(by[default].model.n),
+        "piston_order": int(cfg.discretization.piston_order),
+    }
+    if cfg.heating.profile in S.PROFILES:
+        starts["temperature_profile"] = str(cfg.heating.profile)
+    out = []
+    for sp in specs:
+        if sp.name == "config":
+            sp = replace(
+                sp,
+                description=(
+                    f"Model configuration, one of those baked into this native FMU: {names}; "
+                    f"empty = {default!r}. It takes no file paths (a configuration of your "
+                    "own: hsvcs build-fmu --native --config FILE)"
+                ),
+            )
+        elif sp.name in starts:
+            fixed = sp.name in S.FIXED_PARAMETERS
+            sp = replace(
+                sp,
+                start=starts[sp.name],
+                description=sp.description.replace("; start = shipped default", "")
+                + (
+                    f"; fixed at build time: start = the value of {default!r}, another "
+                    "value than the selected configuration's is an error"
+                    if fixed
+                    else f"; start = the piston order of {default!r}"
+                ),
+            )
+        out.append(sp)
+    return tuple(out)
+
+
 def _dep(index: dict[str, int], names: Sequence[str]) -> str:
     return " ".join(str(j) for j in sorted({index[n] for n in names}))
 
@@ -605,6 +655,7 @@ def generate(
     if default is None:
         default = "square" if "square" in names else names[0]
     lay = layout(configs, n_exposed)
+    lay = Layout(native_specs(lay.specs, configs, default), lay.n_exposed, lay.nmax)
     data = model_data_c(lay, configs)
     templates = {f: (TEMPLATES / f).read_text() for f in LAYER_FILES + MODEL_FILES}
     cfg_probe = model_config_h(lay, configs, "GUID", names.index(default))
