@@ -205,6 +205,13 @@ class PlateFlutterSystem:
         return self.model.n
 
     @property
+    def structural_damping(self) -> np.ndarray | None:
+        """The structural part 2 zeta_k omega_k [1/s] (n,) of the modal damping (None without
+        damping): :func:`hsvcs.analysis.flutter.classify_root` judges a mode's own damping
+        against the aerodynamic damping of the others."""
+        return self.model.damping
+
+    @property
     def gamma(self) -> float:
         return self.model.config.discretization.gamma
 
@@ -445,9 +452,10 @@ def flutter_boundary(
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
-        skip = {"skip_single_mode": skip_single_mode}
         if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
-            res = find_instability(system, mach_min, mach_max, n_grid, rtol, tol, **skip)
+            res = find_instability(
+                system, mach_min, mach_max, n_grid, rtol, tol, skip_single_mode=skip_single_mode
+            )
         elif not unstable.any():
             res = InstabilityResult(
                 "stable",
@@ -461,7 +469,14 @@ def flutter_boundary(
         else:
             k = int(np.argmax(unstable))
             res = find_instability(
-                system, machs[k - 1], machs[k], 2, rtol, tol, **skip, continue_grid=machs[k:]
+                system,
+                machs[k - 1],
+                machs[k],
+                2,
+                rtol,
+                tol,
+                skip_single_mode=skip_single_mode,
+                continue_grid=machs[k:],
             )
             res = replace(
                 res,

@@ -34,10 +34,11 @@ Classification (:func:`classify_root`)
 Every critical root is labelled "divergence" (real root), "single_mode" (a
 complex root whose eigenvector is dominated, participation >= DOMINANCE, by one
 coordinate whose own damping, the diagonal entry of Mass^-1 C, is lost: negative or
-below DAMPING_FLOOR of the median; a one-degree-of-freedom negative-damping instability) or "coalescence" (any other
-complex root: two or more modes merge). ``find_instability(...,
-skip_single_mode=True)`` reports the first coalescence or divergence and lists
-the single-mode crossings below it apart (``InstabilityResult.skipped``).
+below DAMPING_FLOOR of the median; a one-degree-of-freedom negative-damping
+instability) or "coalescence" (any other complex root: two or more modes merge).
+``find_instability(..., skip_single_mode=True)`` reports the first coalescence or
+divergence and lists the single-mode crossings below it apart
+(``InstabilityResult.skipped``).
 """
 
 from __future__ import annotations
@@ -157,14 +158,20 @@ def growth_rate(system, machs, tol: float = 0.0) -> np.ndarray:
     return shifted_growth(lam, tol)[0]
 
 
-def _critical_root(A: np.ndarray, n_dof: int, tol: float, skip: float | None = None):
+def _critical_root(
+    A: np.ndarray,
+    n_dof: int,
+    tol: float,
+    skip: float | None = None,
+    structural: np.ndarray | None = None,
+):
     """Critical eigenvalue/vector of one matrix and the displacement participation
     (``skip``: a dominance; single-mode roots, :func:`classify_root`, are not candidates)."""
     lam, V = np.linalg.eig(A)
     scale = np.abs(lam).max()
     re = lam.real
     if skip is not None:
-        single = _labels(A, lam, V, n_dof, skip)[0]
+        single = _labels(A, lam, V, n_dof, skip, structural)[0]
         if not single.all():
             re = np.where(single, -np.inf, re)
     gmax = re.max()
@@ -222,7 +229,12 @@ class RootClass:
 
 
 def _labels(
-    A: np.ndarray, lam: np.ndarray, V: np.ndarray, n_dof: int, dominance: float
+    A: np.ndarray,
+    lam: np.ndarray,
+    V: np.ndarray,
+    n_dof: int,
+    dominance: float,
+    structural: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vectorized :func:`classify_root` over the roots (last axis) of one or a stack of
     matrices: (single_mode, complex, dominant coordinate, share, own damping)."""
@@ -234,11 +246,18 @@ def _labels(
     share = np.take_along_axis(share_all, k[..., None, :], axis=-2)[..., 0, :]
     diag = -np.diagonal(A, axis1=-2, axis2=-1)[..., n_dof:]
     own = np.take_along_axis(diag, k, axis=-1)
-    floor = DAMPING_FLOOR * np.median(np.abs(diag), axis=-1, keepdims=True)
+    floor = _floor(diag, structural)
     scale = np.abs(lam).max(axis=-1, keepdims=True)
     cplx = np.abs(lam.imag) > math.sqrt(_EPS) * np.maximum(scale, np.finfo(float).tiny)
     single = cplx & (share >= dominance) & (own < floor)
     return single, cplx, k, share, own
+
+
+def _floor(diag: np.ndarray, structural: np.ndarray | None) -> np.ndarray:
+    """DAMPING_FLOOR x the median |own damping| of the coordinates without the structural
+    part (which would otherwise raise it with the stiff high modes' 2 zeta omega)."""
+    flow = diag if structural is None else diag - structural
+    return DAMPING_FLOOR * np.median(np.abs(flow), axis=-1, keepdims=True)
 
 
 def classify_root(
@@ -247,13 +266,15 @@ def classify_root(
     eigenvector: np.ndarray,
     n_dof: int | None = None,
     dominance: float = DOMINANCE,
+    structural: np.ndarray | None = None,
 ) -> RootClass:
     """Label the root ``eigenvalue`` (state ``eigenvector``) of the state matrix ``A``.
 
     * "divergence": a real root (|Im| <= sqrt(eps) max|lambda|);
     * "single_mode": complex, one displacement coordinate k holds at least ``dominance``
       of the participation and its own damping c_k = -A[n + k, n + k] is lost: negative,
-      or below DAMPING_FLOOR (10 %) of the median |c_j| of all coordinates (the root is
+      or below DAMPING_FLOOR (10 %) of the median |c_j - structural_j| of all coordinates
+      (``structural``: the part of c_j that is structural damping, (n,); the root is
       that coordinate's one-degree-of-freedom negative-damping instability; the weak
       coupling of a root that is almost all one mode makes it cross a little before
       c_k reaches zero, 2 % in Mach on the plates of tests/test_classification.py);
@@ -268,13 +289,13 @@ def classify_root(
     lam_all = np.linalg.eigvals(A)
     v = np.asarray(eigenvector, dtype=complex)[:, None]
     lam = np.array([complex(eigenvalue)])
-    _, _, k, share, own = _labels(A, lam, v, n, dominance)
+    _, _, k, share, own = _labels(A, lam, v, n, dominance, structural)
     # complex: against the scale of all roots of A (as the search's critical root)
     scale = float(np.abs(lam_all).max())
     label: Label = "coalescence"
     if not abs(lam[0].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny):
         label = "divergence"
-    elif share[0] >= dominance and own[0] < DAMPING_FLOOR * np.median(np.abs(np.diag(A)[n:])):
+    elif share[0] >= dominance and own[0] < _floor(-np.diag(A)[n:], structural)[0]:
         label = "single_mode"
     return RootClass(label, int(k[0]), float(share[0]), float(own[0]))
 
@@ -450,6 +471,7 @@ def _beyond_single_mode(
     rtol: float,
     tol: float,
     dominance: float,
+    structural: np.ndarray | None = None,
 ) -> tuple[_Crossing, list[SkippedRoot]]:
     """Continue a search past the single-mode crossing ``first``: the first crossing,
     on the grid points above ``first.mach``, of the largest real part over the roots
@@ -463,7 +485,7 @@ def _beyond_single_mode(
     def analyse(ms: np.ndarray):
         A = stack_fn(ms)
         lam, V = np.linalg.eig(A)
-        single, cplx, k, share, _ = _labels(A, lam, V, n_dof, dominance)
+        single, cplx, k, share, _ = _labels(A, lam, V, n_dof, dominance, structural)
         return A, lam, single, cplx & (share >= dominance), k
 
     def filtered(ms: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
@@ -505,18 +527,18 @@ def _beyond_single_mode(
                 at = hi
             A_s = stack_fn(np.array([at]))[0]
             lam_s, V_s = np.linalg.eig(A_s)
-            _, _, k_s, _, _ = _labels(A_s, lam_s, V_s, n_dof, dominance)
+            _, _, k_s, _, _ = _labels(A_s, lam_s, V_s, n_dof, dominance, structural)
             cand = np.flatnonzero((k_s == mode) & (lam_s.imag >= 0))
             if cand.size == 0:
                 continue
             i_s = cand[np.argmax(lam_s.real[cand])]
-            cls = classify_root(A_s, lam_s[i_s], V_s[:, i_s], n_dof, dominance)
+            cls = classify_root(A_s, lam_s[i_s], V_s[:, i_s], n_dof, dominance, structural)
             skipped.append(SkippedRoot(at, abs(lam_s[i_s].imag) / (2 * math.pi), lam_s[i_s], cls))
     skipped.sort(key=lambda r: r.mach)
     if end == pts.size:
         return _Crossing(None, None, None, None, False, None, False, n_eig[0], pts, h_all), skipped
     if end == 0:  # another root is unstable at the single-mode crossing itself
-        lam_c, v, part, cplx = _critical_root(A_all[0], n_dof, tol, dominance)
+        lam_c, v, part, cplx = _critical_root(A_all[0], n_dof, tol, dominance, structural)
         return _Crossing(m0, lam_c, v, part, cplx, (m0, m0), False, n_eig[0], pts, h_all), skipped
     lo, hi = float(pts[end - 1]), float(pts[end])
     shift = tol if g_all[end - 1] >= 0.0 else 0.0
@@ -526,7 +548,8 @@ def _beyond_single_mode(
         return float(filtered(np.array([x]), shift)[0][0])
 
     root = _brent(hf, lo, hi, rtol)
-    lam_c, v, part, cplx = _critical_root(stack_fn(np.array([root]))[0], n_dof, tol, dominance)
+    A_r = stack_fn(np.array([root]))[0]
+    lam_c, v, part, cplx = _critical_root(A_r, n_dof, tol, dominance, structural)
     return (
         _Crossing(root, lam_c, v, part, cplx, (lo, hi), False, n_eig[0] + 1, pts, h_all),
         skipped,
@@ -747,14 +770,15 @@ def find_instability(
         )
     lam = cr.eigenvalue
     assert lam is not None and cr.value is not None  # a crossing was found
-    cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance)
+    structural = getattr(system, "structural_damping", None)
+    cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance, structural)
     skipped: tuple[SkippedRoot, ...] = ()
     if skip_single_mode and cls.label == "single_mode" and not below:
         first = SkippedRoot(cr.value, abs(lam.imag) / (2 * math.pi), lam, cls)
         more = grid if continue_grid is None else np.asarray(continue_grid, dtype=float)
         A1 = stack_fn(np.array([cr.value]))[0]
         cr2, found = _beyond_single_mode(
-            stack_fn, first, more, nd(A1.shape[-1]), rtol, tol, dominance
+            stack_fn, first, more, nd(A1.shape[-1]), rtol, tol, dominance, structural
         )
         n_eig += cr2.n_eig
         top = math.inf if cr2.value is None else cr2.value
@@ -773,7 +797,7 @@ def find_instability(
         cr = replace(cr2, grid=cr.grid, grid_growth=cr.grid_growth)
         lam = cr.eigenvalue
         assert lam is not None and cr.value is not None
-        cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance)
+        cls = _classify_at(stack_fn, cr.value, lam, cr.eigenvector, nd, dominance, structural)
     kind: Kind = "flutter" if cr.is_complex else "divergence"
     return InstabilityResult(
         kind,
@@ -798,10 +822,11 @@ def _classify_at(
     v: np.ndarray | None,
     nd: Callable[[int], int],
     dominance: float,
+    structural: np.ndarray | None,
 ) -> RootClass:
     A = stack_fn(np.array([mach]))[0]
     assert v is not None
-    return classify_root(A, lam, v, nd(A.shape[-1]), dominance)
+    return classify_root(A, lam, v, nd(A.shape[-1]), dominance, structural)
 
 
 @dataclass(frozen=True)

@@ -160,11 +160,11 @@ def cmd_converge(args: argparse.Namespace) -> int:
     with out.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(CONVERGE_COLUMNS))
         w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+        for row in rows:
+            w.writerow({k: ("" if v is None else v) for k, v in row.items()})
     print(f"{cfg.name}: altitude {alt:.0f} m, flutter Mach at frequency [Hz] over terms x modes")
     print(damping_line(cfg))
-    label = {0: "full basis"}
+    label: dict[int | str, str] = {0: "full basis"}
     for t in t_refs:
         print(f"T_ref = {t:g} K")
         head = [f"{label.get(m, f'{m} modes') if m != 'auto' else 'auto':>26s}" for m in modes]
@@ -172,11 +172,11 @@ def cmd_converge(args: argparse.Namespace) -> int:
         for n in terms:
             cells = []
             for m in modes:
-                r = next(
+                r: dict | None = next(
                     (
-                        r
-                        for r in rows
-                        if r["terms"] == n and r["n_modes_setting"] == m and r["t_ref_k"] == t
+                        x
+                        for x in rows
+                        if x["terms"] == n and x["n_modes_setting"] == m and x["t_ref_k"] == t
                     ),
                     None,
                 )

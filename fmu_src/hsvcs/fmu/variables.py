@@ -43,7 +43,7 @@ class Experiment:
 
 #: modes exposed as Q[k], q_modal[k] when no build info is present: the number of
 #: modes of the default configuration (hsvcs build-fmu writes the built model's n)
-N_EXPOSED: int = Discretization().n_modes or Discretization().terms ** 2
+N_EXPOSED: int = int(Discretization().n_modes) or Discretization().terms ** 2
 
 PARAMETER_NAMES: tuple[str, ...] = (
     "config",
