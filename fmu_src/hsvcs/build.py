@@ -441,9 +441,8 @@ def run(args: argparse.Namespace, prog: str = "hsvcs build-fmu") -> int:
             print(f"{prog}: error: {option} {doc!r}: no such file", file=sys.stderr)
             return 2
         try:
-            path = build(
-                args.dest if args.dest is not None else base / DEFAULT_DEST, args.config or ()
-            )
+            dest = args.dest if args.dest is not None else base / DEFAULT_DEST
+            path = build(dest, args.config) if args.config else build(dest)
         except (FileNotFoundError, ValueError) as e:
             print(f"{prog}: error: {e}", file=sys.stderr)
             return 2
