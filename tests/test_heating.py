@@ -26,6 +26,7 @@ from hsvcs.model.heating import (
     recovery_temperature,
     transition_length,
 )
+from tolerance import rounding
 
 P, _, A, _ = (float(v) for v in standard_atmosphere(THESIS_ALTITUDE_M))
 FIG15 = (12.0, 0.7 * P * 144.0, A)  # Mach, q_inf [Pa], a_inf [m/s] of the thesis' Fig. 15
@@ -62,7 +63,8 @@ def test_eckert_hypersonic_flux_step_by_step():
     st = 0.332 * (rho_star * u * x / mu_star) ** -0.5 * 0.71 ** (-2 / 3)
     taw = 260.9009 * (1 + math.sqrt(0.71) * 0.2 * 11.04734**2)
     q = rho_star * u * 1004.675 * st * (taw - tw)
-    assert float(eckert_heat_flux(edge, x, tw, False)) == pytest.approx(q, rel=1e-12)
+    # about 40 roundings, powers up to 1.5 and taw - tw cancelling 1.1x: rounding(64)
+    assert float(eckert_heat_flux(edge, x, tw, False)) == pytest.approx(q, rel=rounding(64))
     assert 1e5 < q < 1e7  # about 0.6 MW/m^2 two centimetres behind the leading edge
 
 
@@ -99,6 +101,7 @@ def test_uniform_wall_heat_input_is_exact_on_any_grid():
         th = replace(th0, n_cells=n)
         cond = th.condition(*FIG15, 0.02)
         total = float(cond.convective(np.full(n, 500.0)).sum() * th.dx)
+        # not rounding: quad's epsrel = 1e-11 (an estimate), with a factor 100 of margin
         assert total == pytest.approx(_reference_face_heat(th, cond, lambda x: 500.0), rel=1e-9)
 
 
@@ -227,7 +230,9 @@ def test_radiative_cooling_without_flow_against_closed_form():
     F = lambda T: (math.log((T - a) / (T + a)) - 2 * math.atan(T / a)) / (4 * a**3)
     target = F(1200.0) - 2 * th.emissivity * SIGMA * t / th.heat_capacity
     exact = scipy.optimize.brentq(lambda x: F(x) - target, a + 1e-6, 1200.0, xtol=1e-12)
-    assert np.ptp(T) < 1e-9 and exact < 1100.0
+    # cells alike but for rounding: each of the 1200 substeps' well-conditioned (diagonally
+    # dominant) tridiagonal solves rounds by about eps of T
+    assert np.ptp(T) <= rounding(1200) * T.max() and exact < 1100.0
     assert T[0] == pytest.approx(exact, rel=1e-6)
 
 
@@ -245,8 +250,11 @@ def test_flat_flux_terms_are_the_faces_fluxes(n_cells, transition_reynolds):
         for a, b in zip(cond.terms, rebuilt.terms, strict=True):
             assert np.array_equal(a, b)
         per_face = sum(f.flux(wall, slope=True) for f in cond.faces)
-        assert cond.convective(wall, slope=True) == pytest.approx(per_face, rel=1e-13, abs=0)
-        assert cond.convective(wall) == pytest.approx(per_face[0], rel=1e-13, abs=0)
+        # the same (face, regime) terms summed in another order, each a power law of a
+        # few roundings: rounding(32) of the terms' absolute sum (observed: 5 eps)
+        size = rounding(32) * sum(np.abs(np.asarray(f.flux(wall, slope=True))) for f in cond.faces)
+        assert np.all(np.abs(np.asarray(cond.convective(wall, slope=True)) - per_face) <= size)
+        assert np.all(np.abs(cond.convective(wall) - per_face[0]) <= size[0])
 
 
 def test_step_without_positive_definite_system_takes_the_banded_solve(monkeypatch):
