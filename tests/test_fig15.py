@@ -102,7 +102,10 @@ def test_write_csv_and_png(result, tmp_path):
     last = rows[-1]
     assert float(last["time_s"]) == pytest.approx(20.0)
     assert float(last["t_ref_degf"]) == pytest.approx(300.0)
-    assert float(last[f"tip_{SQUARE}_m"]) == pytest.approx(result.tip[SQUARE][-1], rel=1e-9)
+    # written with 10 significant digits: half a unit of the 10th, 5e-10 relative at most
+    assert float(last[f"tip_{SQUARE}_m"]) == pytest.approx(
+        result.tip[SQUARE][-1], rel=5e-10 + 1e-15
+    )
     text = "\n".join(fig15.describe(result))
     assert "300 degF" in text and "Mach 12" in text and "1.35 (2 eta - 1)^2" in text
 

@@ -27,6 +27,7 @@ from fmpy.validation import validate_fmu
 from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs.analysis import manoeuvre as man
 from hsvcs.model.system import load_model
+from tolerance import eigenvalue, rounding
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"  # links to the shipped configurations
@@ -266,7 +267,9 @@ def test_stability_margin_and_buckled(native, models):
         inst = Inst(native, params={"config": "square"}, inputs={"delta_T": dT, "mach": 9.0})
         A = mdl.state_space(9.0, inst.get(["q_inf"])[0], inst.get(["a_inf"])[0], dT)[0]
         ref = -np.linalg.eigvals(A).real.max()
-        assert inst.get(["stability_margin"])[0] == pytest.approx(ref, rel=1e-9, abs=1e-9)
+        # the C eigensolver and LAPACK's, each within Bauer-Fike's bound of the exact value
+        bound = 2 * eigenvalue(A)
+        assert inst.get(["stability_margin"])[0] == pytest.approx(ref, rel=0, abs=bound)
         assert inst.get_bool("buckled") == (dT >= mdl.buckling_t_ref)
 
 
@@ -274,6 +277,12 @@ def test_stability_margin_and_buckled(native, models):
 
 WALL = ["T_wall_max", "T_wall_mean", "T_leading_edge", "delta_T_equivalent"]
 T_0 = 293.15  # K, [thermal] initial_wall_temperature (default)
+
+
+def _wall_tol(dT: float) -> float:
+    """Bound of |T_wall - closed form|: the profile's mean is a sum of 400 x 8 positive
+    Gauss terms (n eps of 0.45, hsvcs.fmu.heating), then T_0 + tau dT rounds twice."""
+    return rounding(400 * 8) * 0.45 * abs(dT) + rounding(4) * (T_0 + 1.35 * abs(dT))
 
 
 def _wall_closed_form(dT: float) -> list[float]:
@@ -296,9 +305,11 @@ def test_wall_temperatures_are_the_closed_forms_of_the_edge_profile(native, pyfm
         for i in (nat, py, nat2):
             i.set(delta_T=dT)
         got = nat.get(WALL)
-        assert got == pytest.approx(_wall_closed_form(dT), rel=1e-14, abs=1e-12), (dT, got)
+        assert got == pytest.approx(_wall_closed_form(dT), rel=0, abs=_wall_tol(dT)), (dT, got)
         assert nat2.get(WALL) == got
-        assert got == pytest.approx(py.get(WALL), rel=1e-15, abs=0.0)  # the pythonfmu FMU
+        # the pythonfmu FMU: T_0 + tau dT with the same baked numbers, in C and in Python
+        # (an FMA contraction, e.g. on arm64, changes it by one rounding)
+        assert got == pytest.approx(py.get(WALL), rel=rounding(2), abs=0.0)
         assert nat.step() == nat2.step() == OK  # (states do not enter them)
         assert nat.get(WALL) == got
 
@@ -310,7 +321,7 @@ def test_wall_temperatures_hold_their_last_valid_values_on_bad_inputs(native):
     assert nat.get(WALL) == good
     assert nat.step() == ERROR
     nat.set(delta_T=-20.0)
-    assert nat.get(WALL) == pytest.approx(_wall_closed_form(-20.0), rel=1e-14)
+    assert nat.get(WALL) == pytest.approx(_wall_closed_form(-20.0), rel=0, abs=_wall_tol(-20.0))
 
 
 @pytest.mark.parametrize("dT", [40.0, -40.0, 0.0])
@@ -322,7 +333,10 @@ def test_wall_temperature_directional_derivatives(native, dT):
     vr = native["vr"]
     vu = [vr[k].valueReference for k in WALL]
     d_dT = inst.fmu.getDirectionalDerivative(vu, [vr["delta_T"].valueReference], [2.0])
-    assert d_dT == pytest.approx([2 * (1.35 if dT >= 0 else 0.0), 0.9, 2.7, 2.0], rel=1e-14)
+    # 2 tau: the profile numbers (the mean: n eps, as _wall_tol) times the seed
+    assert d_dT == pytest.approx(
+        [2 * (1.35 if dT >= 0 else 0.0), 0.9, 2.7, 2.0], rel=rounding(400 * 8 + 2)
+    )
     others = [n for n in SIGNALS if n != "delta_T"] + ["x[1]", "x[2]"]
     for k in others:
         assert (
@@ -827,8 +841,11 @@ def test_c_driver_in_a_clean_environment_matches_fmpy(native, driver):
         driver_inputs(t),
         ["tip_displacement", "lift", "pivot_moment", "q_modal[1]"],
     )
-    assert np.allclose(Y[:, 0], t + H, rtol=0, atol=1e-12)
-    assert rel_peak_error(Y[:, 1:], ref).max() < 1e-12
+    # time: the FMU's sum of 300 steps against (k + 1) H; outputs: the C driver's inputs
+    # (glibc sin/cos) and numpy's differ by an ulp, carried by a stable linear step map at
+    # most once per step
+    assert np.allclose(Y[:, 0], t + H, rtol=rounding(t.size), atol=0)
+    assert rel_peak_error(Y[:, 1:], ref).max() < rounding(2 * t.size)
 
 
 COSIM_SCRIPT = """
@@ -876,7 +893,9 @@ def test_libcosim_runs_the_native_fmu(native, tmp_path):
     start = {v.name: v.start for v in native["md"].modelVariables if v.name in ("q_inf", "a_inf")}
     U[:, 6], U[:, 7] = float(start["q_inf"]), float(start["a_inf"])
     ref = run_cs(native, "square", U, ["tip_displacement", "lift"])
-    assert rel_peak_error(got, ref).max() < 1e-12
+    # libcosim's step is h in whole nanoseconds (h rounded to and back from an integer):
+    # an ulp of h, carried at most once per step of the 200
+    assert rel_peak_error(got, ref).max() < rounding(2 * 200)
 
 
 def test_ssp_ascent_in_libcosim_with_the_native_surface(native, tmp_path, ascent_cosim):

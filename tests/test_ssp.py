@@ -9,6 +9,8 @@ import zipfile
 import numpy as np
 import pytest
 
+from tolerance import rounding
+
 pytest.importorskip("libcosimpy")
 STEP, STOP = 1e-3, 0.3
 
@@ -53,9 +55,15 @@ def test_surface_inputs_equal_vehicle_outputs(cosim):
         # the master passes the outputs at each communication point to the next step
         np.testing.assert_array_equal(c[1:], v[:-1], err_msg=s)
         # the first step already sees the vehicle's initial outputs (not zeros)
-        assert c[0] == pytest.approx(float(first[s]), rel=1e-12, abs=1e-15), s
-        # and the vehicle's outputs are its trajectory at the step's end time
-        np.testing.assert_allclose(v, ascent().inputs(d["time"])[s], rtol=1e-12, atol=1e-15)
+        # (the vehicle FMU evaluates the same trajectory code at t = 0: exact)
+        assert c[0] == float(first[s]), s
+        # and the vehicle's outputs are its trajectory at the step's end time: the FMU's time
+        # (a sum of steps) and libcosim's (whole nanoseconds) differ by the rounding of the
+        # 300 steps, |dt| <= 300 eps t, which moves v by at most max |dv/dt| |dt|
+        t = d["time"]
+        vdot = np.abs(np.gradient(v, t)).max()
+        tol = 2 * rounding(t.size) * t.max() * vdot
+        np.testing.assert_allclose(v, ascent().inputs(t)[s], rtol=rounding(4), atol=tol)
 
 
 def test_surface_responds_to_the_coupled_inputs(cosim):
@@ -84,7 +92,8 @@ def test_aerodynamic_heating_through_the_ssp_parameter_binding(tmp_path, ascent_
             core.set_input(s, float(d[f"surface.{s}"][k]))
         assert core.step(k * STEP, STEP) != Status.ERROR
         t_max.append(core.thermal_outputs()[0])
-    np.testing.assert_allclose(d["surface.T_wall_max"], t_max, rtol=1e-12)
+    # the FMU runs SlaveCore on the same inputs: the same code path (exact)
+    np.testing.assert_array_equal(d["surface.T_wall_max"], t_max)
     assert d["surface.T_wall_max"][-1] > 293.15 + 10.0  # the leading edge heats
     prescribed = 293.15 + 1.35 * d["surface.delta_T"]
     assert np.abs(d["surface.T_wall_max"] - prescribed).max() > 10.0
