@@ -25,6 +25,7 @@ from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
 from hsvcs.fmu.variables import THERMAL_OUTPUT_NAMES
 from hsvcs.model.coupling import ThermalCoupling
 from hsvcs.model.system import load_model
+from tolerance import rounding
 
 T0 = 293.15  # K, default initial_wall_temperature of the [thermal] section (docs/model.md §13)
 
@@ -72,7 +73,10 @@ def test_prescribed_wall_temperatures_are_the_profile(profile, tau_max, tau_mean
     tau_min = 0.0 if profile == "edge" else 1.35
     top = tau_max if delta_T >= 0 else tau_min
     want = (T0 + delta_T * top, T0 + delta_T * tau_mean, T0 + delta_T * tau_le, delta_T)
-    assert np.allclose(got, want, rtol=0, atol=1e-9), (got, want)
+    # the mean: a sum of 400 x 8 positive Gauss terms (n eps of tau_mean, hsvcs.fmu.heating);
+    # then T0 + tau delta_T rounds twice
+    tol = rounding(400 * 8) * tau_mean * abs(delta_T) + rounding(4) * (T0 + 1.35 * abs(delta_T))
+    assert np.allclose(got, want, rtol=0, atol=tol), (got, want)
     assert core.step(0.0, 1e-3) == Status.OK
 
 
@@ -98,7 +102,8 @@ def test_field_matches_the_cli_history_along_the_ascent():
     coupling = ThermalCoupling.of(load_model("square"))
     hist = heating_history(coupling, rows, s["mach"], alt, s["alpha"], flutter=False)
     keys = ("t_wall_max_k", "t_wall_mean_k", "t_leading_edge_k", "t_ref_equivalent_k")
-    assert np.allclose(fmu["time"], rows[1:], rtol=0, atol=1e-9)
+    # the FMU's time is a sum of t.size steps: rounding(t.size) of T
+    assert np.allclose(fmu["time"], rows[1:], rtol=0, atol=rounding(t.size) * T)
     rise = hist.outputs["t_wall_max_k"][-1] - T0
     assert rise > 200.0  # the ascent heats the leading edge by hundreds of kelvin
     for name, key in zip(THERMAL_OUTPUT_NAMES, keys, strict=True):

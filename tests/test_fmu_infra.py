@@ -28,6 +28,7 @@ from hsvcs.analysis.boundary import flutter_point
 from hsvcs.fmu.slave import A_85KFT, Q_START
 from hsvcs.model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from hsvcs.model.system import load_model
+from tolerance import rounding
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -135,9 +136,11 @@ def test_model_description_quality(built):
     # start values: Mach 12 at 85,000 ft (ISO 2533 via ambiance)
     ambiance = pytest.importorskip("ambiance")
     atm = ambiance.Atmosphere(25908.0)
-    assert float(vr["a_inf"].start) == pytest.approx(float(atm.speed_of_sound[0]), rel=1e-12)
+    # 16-digit literals against the ISA formulas (about 8 libm calls and operations):
+    # rounding(16)
+    assert float(vr["a_inf"].start) == pytest.approx(float(atm.speed_of_sound[0]), rel=rounding(16))
     assert float(vr["q_inf"].start) == pytest.approx(
-        0.7 * float(atm.pressure[0]) * 144.0, rel=1e-12
+        0.7 * float(atm.pressure[0]) * 144.0, rel=rounding(16)
     )
     assert float(vr["mach"].start) == 12.0 and float(vr["delta_T"].start) == 0.0
 
@@ -150,11 +153,12 @@ def test_declared_ranges_are_the_documented_limits(built):
     vr = built["vr"]
     rng = lambda name: tuple(None if x is None else float(x) for x in (vr[name].min, vr[name].max))
     assert rng("taper") == (0.0, 1.0)
-    assert rng("sweep") == pytest.approx((-math.pi / 3, math.pi / 3), rel=1e-15)
+    # the limits in radians, from degrees: a rounding or two
+    assert rng("sweep") == pytest.approx((-math.pi / 3, math.pi / 3), rel=rounding(2))
     assert rng("plate_thickness") == (0.0, None)
     assert rng("piston_order") == (1.0, 3.0)
     assert rng("n_modes") == (0.0, 196.0)
-    assert rng("alpha") == pytest.approx((-math.pi / 2, math.pi / 2), rel=1e-15)
+    assert rng("alpha") == pytest.approx((-math.pi / 2, math.pi / 2), rel=rounding(2))
     assert rng("mach") == (1.0, None) and rng("q_inf") == (0.0, None)
     assert rng("a_inf") == (0.0, None)
 
@@ -249,9 +253,9 @@ def test_dependencies_match_the_model(built, model):
     A, B, C, D = model.state_space(12.0, Q_START, A_85KFT, 0.0)
     A2, B2, C2, D2 = model.state_space(12.0, Q_START, A_85KFT, 50.0)
     assert np.array_equal(B, B2) and np.array_equal(C, C2) and np.array_equal(D, D2)
-    np.testing.assert_allclose(
-        A2, A + 50.0 * model.thermal_state_matrix(), rtol=0, atol=1e-12 * np.abs(A).max()
-    )
+    # two sums of the same few terms: rounding(8) of their absolute values, entry by entry
+    KT = model.thermal_state_matrix()
+    assert np.all(np.abs(A2 - (A + 50.0 * KT)) <= rounding(8) * (np.abs(A) + 50.0 * np.abs(KT)))
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in built["md"].outputs}
     rows = {
         "tip_displacement": 0,
