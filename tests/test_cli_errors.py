@@ -301,7 +301,12 @@ def test_study_without_an_fmu_fails_first_in_one_line(tmp_path, capsys, monkeypa
 @pytest.mark.parametrize(
     "argv,fragment",
     [
-        (["--config", "square"], "hsvcs build-fmu: error: --config needs --native"),
+        # --config bakes a design into the pythonfmu FMU too (issue 20): a missing one is named
+        (
+            ["--config", "no_such_design.toml"],
+            "hsvcs build-fmu: error: --config 'no_such_design.toml': config "
+            "'no_such_design.toml' is neither a file nor a shipped configuration",
+        ),
         (["--readme", "no_such_README.md"], "--readme 'no_such_README.md': no such file"),
         (["--native", "--readme"], "--readme needs the Python FMU (not --native)"),
     ],
