@@ -20,6 +20,7 @@ from hsvcs.model.edgeflow import (
     oblique_shock,
     prandtl_meyer,
 )
+from tolerance import rounding
 
 G = GAMMA
 
@@ -107,9 +108,10 @@ def test_free_stream_from_fmu_inputs_is_the_atmosphere():
     p, rho, a, _ = standard_atmosphere(THESIS_ALTITUDE_M)
     mach = 12.0
     fs = free_stream(mach, 0.5 * G * float(p) * mach**2, float(a))
-    assert fs.pressure == pytest.approx(float(p), rel=1e-12)
+    # p = 2 q / (gamma M^2) of q = gamma p M^2 / 2: a few roundings each way
+    assert fs.pressure == pytest.approx(float(p), rel=rounding(8))
     assert fs.density == pytest.approx(float(rho), rel=1e-4)  # ambiance's R differs by 1e-5
-    assert fs.velocity == pytest.approx(mach * float(a), rel=1e-12)
+    assert fs.velocity == pytest.approx(mach * float(a), rel=rounding(2))
 
 
 def test_double_wedge_faces():
@@ -148,11 +150,18 @@ def test_weak_shock_angle_is_the_root_to_rounding(mach):
         assert math.asin(1 / mach) < beta < math.pi / 2
         m2 = (mach * math.sin(beta)) ** 2
         tan_delta = 2 / math.tan(beta) * (m2 - 1) / (mach**2 * (G + math.cos(2 * beta)) + 2)
-        assert math.atan(tan_delta) == pytest.approx(delta, rel=1e-12 if frac < 0.99 else 1e-9)
+        # this form cancels in M^2 sin^2 beta - 1 at small deflections: its relative
+        # rounding is eps m2 / |m2 - 1| (plus a few roundings)
+        rel = rounding(16) * (1.0 + m2 / abs(m2 - 1.0))
+        assert math.atan(tan_delta) == pytest.approx(delta, rel=rel, abs=0)
 
 
 def test_inverse_prandtl_meyer_is_the_root_to_rounding():
     nu_max = 0.5 * math.pi * (math.sqrt((G + 1) / (G - 1)) - 1)
     for nu in np.r_[1e-9, 1e-6, 1e-3, np.linspace(0.01, 0.95, 30) * nu_max]:
         mach = inverse_prandtl_meyer(nu)
-        assert prandtl_meyer(mach) == pytest.approx(nu, rel=1e-13)
+        # nu ~ (M - 1)^(3/2) near M = 1: an error dM of the root (an ulp of M, or brentq's
+        # xtol = 1e-14) moves nu by 1.5 dM / (M - 1) relative
+        dm = max(rounding(2) * mach, 1e-14)
+        rel = rounding(16) + 1.5 * dm / (mach - 1.0)
+        assert prandtl_meyer(mach) == pytest.approx(nu, rel=rel, abs=0)
