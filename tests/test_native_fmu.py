@@ -9,6 +9,7 @@ If cmake or a C compiler is missing the tests fail, saying what to install.
 from __future__ import annotations
 
 import ctypes
+import json
 import math
 import shutil
 import subprocess
@@ -1209,3 +1210,35 @@ def test_bad_instantiation_arguments_give_null_and_a_double_free_is_harmless(nat
     free(other)
     free(other)  # detected through the list of live instances: nothing is read or freed
     inst.free()
+
+
+def test_more_exposed_modes_than_any_baked_configuration(tmp_path):
+    """An FMU exposing Q[1..15] whose only configuration keeps 4 modes: Q[5..15] and
+    q_modal[5..15] are 0 and the rest is the model's (before: the held-output buffer was
+    sized by the largest baked n, and the outputs past it were written out of bounds)."""
+    _toolchain_or_fail()
+    from hsvcs.build import data_dir
+    from hsvcs.native.build import build_native
+
+    design = tmp_path / "four_modes.toml"
+    design.write_text(
+        (MODELS / "square.toml").read_text().replace("n_modes = 15 ", "n_modes = 4 ", 1)
+    )
+    assert "n_modes = 4" in design.read_text()
+    fmu = build_native(tmp_path / "four.fmu", [design], data_dir(), 15)
+    code = (
+        "import json, sys\n"
+        "from fmpy import simulate_fmu\n"
+        "names = [f'Q[{k}]' for k in range(1, 16)] + [f'q_modal[{k}]' for k in range(1, 16)]\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=0.05, output_interval=1e-3, output=names,\n"
+        "                 start_values={'config': 'four_modes', 'alpha': 0.02})\n"
+        "print(json.dumps({n: float(abs(r[n]).max()) for n in names}))\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    peak = json.loads(r.stdout.splitlines()[-1])
+    for k in range(1, 16):
+        for name in (f"Q[{k}]", f"q_modal[{k}]"):
+            assert (peak[name] > 0) if k <= 4 else (peak[name] == 0.0), (name, peak[name])

@@ -75,7 +75,9 @@ typedef struct {
     int has_held;               /* 0 after initialization and reset */
     double held[3];             /* (mach, q_inf, a_inf) held over the last step */
     int warned[NWARN];          /* active warning episodes (W_*) */
-    int y_ok; double y[NY + NMAX];  /* held outputs: tip, Q[1..N], lift, moment, q_modal */
+    /* held outputs: tip, Q[1..N_EXPOSED], lift, moment, q_modal[1..N_EXPOSED] (sized by the
+     * exposed count, which may exceed every baked configuration's n: those stay 0) */
+    int y_ok; double y[3 + 2 * N_EXPOSED];
     double yt[NTWALL];          /* held T_wall_max, T_wall_mean, T_leading_edge, delta_T_equivalent */
     int out_error_logged;
 } Model;
