@@ -70,6 +70,31 @@ def add_n_modes(p: argparse.ArgumentParser) -> None:
         "default of a file that does not set n_modes; the thesis configurations keep 15); "
         "0 = full Ritz basis",
     )
+    add_aero(p)
+
+
+def add_aero(p: argparse.ArgumentParser) -> None:
+    """--aero classical|local (replaces ``[aerodynamics] theory``) and --alpha [rad], the mean
+    incidence of local piston theory's edge flow (docs/model.md, "Local piston theory")."""
+    from ..model.config import THEORIES
+    from ..model.limits import ALPHA
+
+    p.add_argument(
+        "--aero",
+        choices=THEORIES,
+        default=None,
+        help="aerodynamic theory: 'classical' piston theory about the free stream (the thesis) "
+        "or 'local' piston theory about each face's shock-expansion flow (default from the "
+        "config: [aerodynamics] theory)",
+    )
+    p.add_argument(
+        "--alpha",
+        type=ALPHA.argtype(),
+        default=None,
+        metavar="RAD",
+        help=f"mean angle of attack [rad], nose up, in {ALPHA.text()}, of the edge flow of "
+        "--aero local (default 0; the classical theory does not depend on it)",
+    )
 
 
 def add_damping(p: argparse.ArgumentParser) -> None:
@@ -193,6 +218,8 @@ def load_cli_config(args: argparse.Namespace) -> SurfaceConfig:
         cfg = with_terms(cfg, args.terms).with_overrides()
     if getattr(args, "damping_ratio", None) is not None:
         cfg = cfg.with_overrides(zeta=args.damping_ratio)
+    if getattr(args, "aero", None) is not None:
+        cfg = cfg.with_overrides(theory=args.aero)
     return cfg
 
 
@@ -206,7 +233,9 @@ def cli_model(args: argparse.Namespace) -> Any:
             f"--n-modes = {n_modes} is outside the allowed range [0, "
             f"{cfg.discretization.terms**2}] (terms^2 of the configuration)"
         )
-    return load_model(cfg, n_modes=n_modes)
+    model = load_model(cfg, n_modes=n_modes)
+    alpha = getattr(args, "alpha", None)
+    return model if alpha is None else model.at_incidence(alpha)
 
 
 def altitude_of(args: argparse.Namespace) -> float:

@@ -7,6 +7,15 @@ and the order factor ``f = 1 + k1 M s + k2 M^2 s^2`` (s = +tau_w ahead of
 mid-chord, -tau_w behind).  Everything that does not depend on the flight
 condition is integrated once into :class:`PistonOperators`; a condition then
 costs a weighted sum of three stacked arrays.
+
+``[aerodynamics] theory = "local"`` (docs/model.md, "Local piston theory") takes
+the same stacked arrays with other weights: first-order piston theory about each
+face's edge state (:mod:`hsvcs.model.edgeflow`, shock-expansion at the mean incidence
+alpha), so that the net upward perturbation pressure on the front (rear) half is
+``-(D w_t + S w_y)`` with ``D = sum rho_e a_e``, ``S = sum rho_e a_e u_e`` over the
+upper and lower face, and the steady load is the exact shock-expansion pressure
+difference (:func:`local_flow`). The two halves are the powers p = 0, 1 of s:
+the front indicator is ``(1 + s / tau_w) / 2``.
 """
 
 from __future__ import annotations
@@ -19,7 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import edgeflow
 from .basis import Field
+from .config import THEORIES as _THEORIES
 from .limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, validity_issues  # noqa: F401 (re-exported)
 from .quadrature import QuadratureRule
 
@@ -108,6 +119,10 @@ class PistonForces(NamedTuple):
     damping: np.ndarray  # G_damp (..., n + 2, n)
     stiffness: np.ndarray  # G_stiff (..., n + 2, n)
     forcing: np.ndarray  # G_force (..., n + 2, 2), columns [h_dot + U alpha, alpha_dot]
+    # local theory only: the forces per unit alpha input (..., n + 2) [N/rad], the exact
+    # steady shock-expansion loads divided by alpha; the forcing's first column is then
+    # that of h_dot alone (None: classical, alpha enters as U alpha in the first column)
+    alpha_forcing: np.ndarray | None = None
 
     @property
     def CA(self) -> np.ndarray:
@@ -225,3 +240,144 @@ class PistonOperators:
             u * np.tensordot(coef * k, self.stiffness, 1),
             np.tensordot(coef * k, self.forcing, 1),
         )
+
+    def local_at(
+        self,
+        mach: float | np.ndarray,
+        q_inf: float | np.ndarray,
+        a_inf: float | np.ndarray,
+        alpha: float | np.ndarray,
+        thickness_ratio: float,
+    ) -> PistonForces:
+        """The operators of local piston theory (first order, about the edge states of
+        :func:`local_flow` at mean incidence ``alpha`` [rad]), with ``alpha_forcing`` the
+        exact steady loads per unit alpha. Array arguments broadcast like :meth:`at`."""
+        w = local_weights(mach, q_inf, a_inf, alpha, thickness_ratio)  # (..., 3, 3)
+        return PistonForces(
+            np.tensordot(w[..., 0, :], self.damping, 1),
+            np.tensordot(w[..., 1, :], self.stiffness, 1),
+            np.tensordot(w[..., 0, :], self.forcing, 1),
+            np.tensordot(w[..., 2, :], self.forcing[..., 0], 1),
+        )
+
+
+THEORIES = _THEORIES
+"""``[aerodynamics] theory``: classical piston theory about the free stream (order 1-3),
+or first-order piston theory about the shock-expansion edge state of each face."""
+
+ALPHA_SECANT_MIN = 1e-4
+"""|alpha| [rad] below which the steady secant slope dp(alpha) / alpha of
+:func:`local_flow` is taken at this incidence instead (dp is odd in alpha, so the
+secant changes by O(alpha^2): about 1e-8 relative here)."""
+
+
+class LocalFlow(NamedTuple):
+    """Local piston theory's coefficients at one flight condition (SI), per half of the
+    chord (index 0: front, eta < 1/2; 1: rear), summed over the upper and lower face.
+
+    ``damping`` D = rho_e a_e (upper) + rho_e a_e (lower) [Pa s/m]; ``stiffness``
+    S = rho_e a_e u_e (upper + lower) [Pa]; ``pressure`` the steady net upward pressure
+    p_lower - p_upper [Pa] of shock-expansion theory; ``secant`` = pressure / alpha
+    [Pa/rad] (at :data:`ALPHA_SECANT_MIN` when |alpha| is below it); ``faces`` the four
+    edge states (:data:`hsvcs.model.edgeflow.FACES`), None when q_inf = 0.
+    """
+
+    damping: tuple[float, float]
+    stiffness: tuple[float, float]
+    pressure: tuple[float, float]
+    secant: tuple[float, float]
+    faces: tuple[edgeflow.GasState, ...] | None
+
+
+def _halves(faces: tuple[edgeflow.GasState, ...]) -> tuple[list[float], list[float], list[float]]:
+    """(D, S, p_lower - p_upper) of the front and rear halves from the four face states."""
+    uf, ur, lf, lr = faces
+    d, s, p = [], [], []
+    for up, lo in ((uf, lf), (ur, lr)):
+        ra_u, ra_l = up.density * up.speed_of_sound, lo.density * lo.speed_of_sound
+        d.append(ra_u + ra_l)
+        s.append(ra_u * up.velocity + ra_l * lo.velocity)
+        p.append(lo.pressure - up.pressure)
+    return d, s, p
+
+
+_LOCAL_CACHE: dict[tuple[float, float, float, float], LocalFlow] = {}
+
+
+def _unit_local_flow(mach: float, a_inf: float, alpha: float, tau: float) -> LocalFlow:
+    """:func:`local_flow` at q_inf = 1 Pa (everything but the faces scales with q_inf)."""
+    key = (mach, a_inf, alpha, tau)
+    hit = _LOCAL_CACHE.get(key)
+    if hit is not None:
+        return hit
+    faces = edgeflow.face_states(mach, 1.0, a_inf, alpha, tau)
+    d, s, p = _halves(faces)
+    if abs(alpha) >= ALPHA_SECANT_MIN:
+        sec = [v / alpha for v in p]
+    else:
+        _, _, p_small = _halves(edgeflow.face_states(mach, 1.0, a_inf, ALPHA_SECANT_MIN, tau))
+        sec = [v / ALPHA_SECANT_MIN for v in p_small]
+        p = [v * alpha for v in sec]
+    out = LocalFlow((d[0], d[1]), (s[0], s[1]), (p[0], p[1]), (sec[0], sec[1]), tuple(faces))
+    if len(_LOCAL_CACHE) > 4096:
+        _LOCAL_CACHE.clear()
+    _LOCAL_CACHE[key] = out
+    return out
+
+
+def local_flow(
+    mach: float, q_inf: float, a_inf: float, alpha: float, thickness_ratio: float
+) -> LocalFlow:
+    """Local piston theory's coefficients (:class:`LocalFlow`) at Mach ``mach`` (> 1),
+    dynamic pressure ``q_inf`` [Pa], speed of sound ``a_inf`` [m/s] and mean incidence
+    ``alpha`` [rad] on the double wedge of ``thickness_ratio``; q_inf = 0 gives zeros.
+    Raises :class:`hsvcs.model.edgeflow.DetachedShockError` where the shock detaches."""
+    if q_inf == 0.0:
+        z = (0.0, 0.0)
+        return LocalFlow(z, z, z, z, None)
+    unit = _unit_local_flow(float(mach), float(a_inf), float(alpha), float(thickness_ratio))
+
+    def scaled(v: tuple[float, float]) -> tuple[float, float]:
+        return (q_inf * v[0], q_inf * v[1])
+
+    return LocalFlow(
+        scaled(unit.damping),
+        scaled(unit.stiffness),
+        scaled(unit.pressure),
+        scaled(unit.secant),
+        None
+        if unit.faces is None
+        else tuple(
+            edgeflow.GasState(f.mach, q_inf * f.pressure, f.temperature) for f in unit.faces
+        ),
+    )
+
+
+def halves_to_powers(front: float, rear: float, thickness_ratio: float) -> tuple[float, float]:
+    """Weights (w0, w1) of the powers s^0, s^1 that give ``front`` on eta < 1/2 and ``rear``
+    behind: the front indicator is (1 + s / tau_w) / 2 (tau_w = 0: one flat face, w1 = 0)."""
+    w0 = 0.5 * (front + rear)
+    w1 = 0.5 * (front - rear) / thickness_ratio if thickness_ratio > 0.0 else 0.0
+    return w0, w1
+
+
+def local_weights(
+    mach: float | np.ndarray,
+    q_inf: float | np.ndarray,
+    a_inf: float | np.ndarray,
+    alpha: float | np.ndarray,
+    thickness_ratio: float,
+) -> np.ndarray:
+    """Weights (..., 3, 3) of the stacked operators' powers p = 0, 1, 2 (last axis) for
+    local piston theory: rows D (damping and rigid-rate forcing), S (stiffness) and the
+    steady secant (alpha forcing), see :class:`LocalFlow`. Arguments broadcast."""
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (mach, q_inf, a_inf, alpha)))
+    out = np.zeros((*arrays[0].shape, 3, 3))
+    flat = out.reshape(-1, 3, 3)
+    for i, (m, q, a, al) in enumerate(zip(*(v.ravel() for v in arrays), strict=True)):
+        if q == 0.0:
+            continue  # no flow: no aerodynamic force (the p-method's reference)
+        lf = local_flow(float(m), float(q), float(a), float(al), thickness_ratio)
+        for row, v in enumerate((lf.damping, lf.stiffness, lf.secant)):
+            flat[i, row, :2] = halves_to_powers(v[0], v[1], thickness_ratio)
+    return out

@@ -40,6 +40,9 @@ from .limits import PISTON_ORDERS as PISTON_ORDERS
 from .limits import TERMS_MAX as TERMS_MAX
 from .units import K_TO_DEGF
 
+THEORIES = ("classical", "local")
+"""``aerodynamics.theory`` (the same as :data:`hsvcs.model.aero.THEORIES`)."""
+
 
 class ConfigError(InputError):
     """A configuration value is missing, unknown, not a number or out of its allowed range."""
@@ -154,6 +157,19 @@ class Discretization:
 
 
 @dataclass(frozen=True)
+class Aerodynamics:
+    """Aerodynamic theory (docs/model.md §6 and "Local piston theory").
+
+    ``theory = "classical"``: piston theory about the free stream, of
+    ``discretization.piston_order`` (the thesis; the shipped thesis configurations say so).
+    ``theory = "local"``: first-order piston theory about each face's shock-expansion edge
+    state at the mean incidence, with the exact steady shock-expansion loads.
+    """
+
+    theory: str = "classical"
+
+
+@dataclass(frozen=True)
 class Damping:
     """Structural damping: modal damping ratio ``zeta`` [-] of the cold modes (docs/model.md,
     "Structural damping"). One value for every retained mode, or one per mode (a list at
@@ -203,6 +219,7 @@ class SurfaceConfig:
     discretization: Discretization = field(default_factory=Discretization)
     thermal: Thermal = field(default_factory=Thermal)
     damping: Damping = field(default_factory=Damping)
+    aerodynamics: Aerodynamics = field(default_factory=Aerodynamics)
 
     @property
     def pivot(self) -> float:
@@ -244,6 +261,7 @@ _SECTIONS = {
     "discretization": Discretization,
     "thermal": Thermal,
     "damping": Damping,
+    "aerodynamics": Aerodynamics,
 }
 
 AUTO = "auto"
@@ -346,6 +364,12 @@ def validate(cfg: SurfaceConfig) -> None:
         )
         _check("heating.eta", list(h.eta), bool(np.all(np.diff(eta) > 0)), "strictly increasing")
         _check("heating.eta", list(h.eta), bool(eta[0] >= 0 and eta[-1] <= 1), "values in [0, 1]")
+    _check(
+        "aerodynamics.theory",
+        cfg.aerodynamics.theory,
+        cfg.aerodynamics.theory in THEORIES,
+        " or ".join(repr(t) for t in THEORIES),
+    )
     if d.n_modes != AUTO:
         _check(
             "discretization.n_modes",

@@ -14,14 +14,14 @@ small matrix sums.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .aero import PistonForces, PistonOperators, order_coefficients
+from .aero import PistonForces, PistonOperators, local_weights, order_coefficients
 from .config import AUTO, AUTO_MODES_RTOL, ConfigError, SurfaceConfig, load_config
 from .limits import Range
 from .structure import natural_modes
@@ -39,11 +39,14 @@ def output_rows(n: int) -> tuple[int, slice, slice]:
     return 0, slice(1, n + 1), slice(n + 1, n + 3)
 
 
-def _rigid_forcing(F: np.ndarray, speed: float) -> np.ndarray:
+def _rigid_forcing(
+    F: np.ndarray, speed: float, alpha_forcing: np.ndarray | None = None
+) -> np.ndarray:
     """The aerodynamic forcing ``F @ [h_dot + U alpha, alpha_dot]`` as columns of u (the
-    ``FA`` or ``FL`` rows of :class:`PistonForces`; U = ``speed``)."""
+    ``FA`` or ``FL`` rows of :class:`PistonForces`; U = ``speed``); with ``alpha_forcing``
+    (local piston theory) the alpha column is that instead of ``U F[:, 0]``."""
     out = np.zeros((F.shape[0], len(INPUT_NAMES)))
-    out[:, U_ALPHA] = speed * F[:, 0]
+    out[:, U_ALPHA] = speed * F[:, 0] if alpha_forcing is None else alpha_forcing
     out[:, U_ALPHA_DOT] = F[:, 1]
     out[:, U_H_DOT] = F[:, 0]
     return out
@@ -70,6 +73,19 @@ class ReducedModel:
     ops: Operators  # modal operators (M = I, K = diag(omega^2))
     damping: np.ndarray | None = None  # (n,) structural damping 2 zeta_k |omega_k| [1/s]
     n_modes_setting: int | str | None = None  # the n_modes it was reduced with (0, N, "auto")
+    alpha: float = 0.0  # mean incidence [rad] of local piston theory's edge flow (at_incidence)
+
+    @property
+    def theory(self) -> str:
+        """``[aerodynamics] theory``: "classical" or "local" (docs/model.md §6)."""
+        return self.config.aerodynamics.theory
+
+    def at_incidence(self, alpha: float) -> ReducedModel:
+        """The same model with its edge flow at mean incidence ``alpha`` [rad] (local piston
+        theory; the classical theory does not depend on it). Shares the operators."""
+        if alpha == self.alpha:
+            return self
+        return replace(self, alpha=float(alpha))
 
     @property
     def structural_damping(self) -> np.ndarray:
@@ -107,10 +123,21 @@ class ReducedModel:
         q_inf: float | np.ndarray,
         a_inf: float | np.ndarray,
         order: int | None = None,
+        alpha: float | np.ndarray | None = None,
     ) -> PistonForces:
         """Piston-theory operators at a condition, rows named CA, KA, FA (generalized
-        forces) and CL, KL, FL (lift, pivot moment); see PistonOperators.at."""
+        forces) and CL, KL, FL (lift, pivot moment); see PistonOperators.at. With
+        ``theory = "local"`` and no explicit ``order``: local piston theory at mean
+        incidence ``alpha`` [rad] (default :attr:`alpha`), PistonOperators.local_at."""
         d = self.config.discretization
+        if order is None and self.theory == "local":
+            return self.ops.aero.local_at(
+                mach,
+                q_inf,
+                a_inf,
+                self.alpha if alpha is None else alpha,
+                self.config.airfoil.thickness_ratio,
+            )
         return self.ops.aero.at(mach, q_inf, a_inf, order or d.piston_order, d.gamma)
 
     def state_matrix(
@@ -157,7 +184,9 @@ class ReducedModel:
         f = self.aero(mach, q_inf, a_inf, order)
         speed = mach * a_inf
         # generalized forces QI + QA per input: aerodynamic forcing and inertial relief
-        Bq = _rigid_forcing(f.FA, speed)
+        fa = None if f.alpha_forcing is None else f.alpha_forcing[..., : self.n]
+        fl = None if f.alpha_forcing is None else f.alpha_forcing[..., self.n :]
+        Bq = _rigid_forcing(f.FA, speed, fa)
         Bq[:, U_ALPHA_DDOT] = self.ops.inertial[:, 1]
         Bq[:, U_H_DDOT] = self.ops.inertial[:, 0]
         A = self._state_matrix(f, t_ref)
@@ -169,7 +198,7 @@ class ReducedModel:
         D[Q] = Bq
         C[loads, :n] = -f.KL
         C[loads, n:] = -f.CL
-        D[loads] = _rigid_forcing(f.FL, speed)
+        D[loads] = _rigid_forcing(f.FL, speed, fl)
         return A, B, C, D
 
     @cached_property
@@ -204,14 +233,23 @@ class AffineStateSpace:
     CDj: np.ndarray
     powers: tuple[int, ...]  # p of each (stiffness, damping) pair of scalars
     k: tuple[float, ...]  # order coefficients k_p of those powers
+    theory: str = "classical"
+    thickness_ratio: float = 0.0  # tau_w (local theory: the halves of the chord)
 
     @property
     def n_scalars(self) -> int:
         return self.ABj.shape[0]
 
-    def scalars(self, mach: float, q_inf: float, a_inf: float) -> list[float]:
+    def scalars(self, mach: float, q_inf: float, a_inf: float, alpha: float = 0.0) -> list[float]:
         """The m scalar functions of the flight condition, stiffness then damping ones
-        for each power p: [4 q k_p M^(p-1), 4 q k_p M^(p-2) / a_inf, ...]."""
+        for each power p: [4 q k_p M^(p-1), 4 q k_p M^(p-2) / a_inf, ...].
+
+        Local theory (``alpha`` [rad]: the mean incidence of the edge flow): for p = 0, 1
+        the weights of S = sum rho_e a_e u_e [Pa], D = sum rho_e a_e [Pa s/m] and the
+        steady secant dp / alpha [Pa/rad] (:func:`hsvcs.model.aero.local_weights`)."""
+        if self.theory == "local":
+            w = local_weights(mach, q_inf, a_inf, alpha, self.thickness_ratio)
+            return [float(w[row, p]) for p in self.powers for row in (1, 0, 2)]
         out = []
         for p, kp in zip(self.powers, self.k, strict=False):
             c = 4.0 * q_inf * kp * mach ** (p - 1)
@@ -222,8 +260,11 @@ class AffineStateSpace:
     def of(cls, model: ReducedModel) -> AffineStateSpace:
         n, ops = model.n, model.ops
         d = model.config.discretization
-        k_all = order_coefficients(d.piston_order, d.gamma)
+        local = model.theory == "local"
+        k_all = (1.0, 1.0, 0.0) if local else order_coefficients(d.piston_order, d.gamma)
         powers = tuple(p for p in range(3) if k_all[p] != 0.0)
+        # classical: (stiffness, damping) per power; local: (S, D, steady secant) per power
+        kinds = ("stiffness_q", "damping", "steady") if local else ("stiffness", "damping")
         ns, nc = 2 * n, 2 * n + len(INPUT_NAMES)
         tip, Q, loads = output_rows(n)
         AB0 = np.zeros((ns, nc))
@@ -239,7 +280,7 @@ class AffineStateSpace:
         CD0[Q, ns + U_H_DDOT] = ops.inertial[:, 0]
         ABj, CDj = [], []
         for p in powers:
-            for scalar in ("stiffness", "damping"):
+            for scalar in kinds:
                 forces = _per_scalar(ops.aero.modal, p, scalar)  # generalized forces QA
                 ab = np.zeros((ns, nc))
                 ab[n:] = forces
@@ -256,6 +297,8 @@ class AffineStateSpace:
             np.array(CDj),
             powers,
             tuple(float(k_all[p]) for p in powers),
+            model.theory,
+            model.config.airfoil.thickness_ratio,
         )
 
 
@@ -274,11 +317,17 @@ def _per_scalar(op: PistonOperators, p: int, scalar: str) -> np.ndarray:
     """The rows of ``op`` (generalized forces or loads) of power ``p`` per unit of its
     ``scalar``, as a map of ``[x; u]``: the stiffness scalar 4 q k_p M^(p-1) multiplies
     ``-stiffness q + forcing[:, 0] U alpha``, the damping scalar 4 q k_p M^(p-2) / a_inf
-    multiplies ``-damping q_t + forcing @ [h_dot, alpha_dot]``."""
+    multiplies ``-damping q_t + forcing @ [h_dot, alpha_dot]``. Local theory splits the
+    stiffness one: ``stiffness_q`` (S) multiplies ``-stiffness q`` alone and ``steady`` (the
+    secant dp / alpha) multiplies ``forcing[:, 0] alpha``."""
     n = op.n
     g = np.zeros((op.damping.shape[1], 2 * n + len(INPUT_NAMES)))
     u = 2 * n  # first input column
-    if scalar == "stiffness":
+    if scalar == "stiffness_q":
+        g[:, :n] = -op.stiffness[p]
+    elif scalar == "steady":
+        g[:, u + U_ALPHA] = op.forcing[p][:, 0]
+    elif scalar == "stiffness":
         g[:, :n] = -op.stiffness[p]
         g[:, u + U_ALPHA] = op.forcing[p][:, 0]  # U alpha
     else:

@@ -1,0 +1,180 @@
+"""Local piston theory on the shock-expansion flow (issue 19, docs/model.md "Local piston
+theory"): limits, quasi-steady consistency, the affine form and stability."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from hsvcs.analysis.boundary import flutter_point
+from hsvcs.model import edgeflow
+from hsvcs.model.aero import local_flow
+from hsvcs.model.config import ConfigError, load_config
+from hsvcs.model.limits import InputError
+from hsvcs.model.system import load_model
+from tolerance import rounding
+
+A_INF = 301.7  # m/s, 85,000 ft
+Q_INF = 2.0e4  # Pa
+
+
+def _local(name: str = "square", **kw):
+    return load_model(name, theory="local", n_modes=6, **kw)
+
+
+def test_theory_is_validated():
+    with pytest.raises(ConfigError, match="aerodynamics.theory = 'newtonian'"):
+        load_config("square").with_overrides(theory="newtonian")
+
+
+def test_classical_does_not_depend_on_the_incidence():
+    m = load_model("square", n_modes=6)
+    a = m.state_space(20.0, Q_INF, A_INF, 30.0)
+    b = m.at_incidence(0.15).state_space(20.0, Q_INF, A_INF, 30.0)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_flat_plate_at_zero_incidence_is_classical_first_order():
+    """tau_w = 0, alpha = 0: every face sees the free stream, rho a = 2 q / (M^2 a), so the
+    perturbation is classical first order; the steady lift slope is the exact one of the
+    shock-expansion flow, Ackeret's 4 q / beta instead of piston theory's 4 q / M."""
+    mach = 8.0
+    loc = _local(thickness_ratio=0.0)
+    cla = load_model("square", n_modes=6, thickness_ratio=0.0, piston_order=1)
+    xs = loc.state_space(mach, Q_INF, A_INF, 0.0)
+    ys = cla.state_space(mach, Q_INF, A_INF, 0.0)
+    for x, y in ((xs[0], ys[0]), (xs[2], ys[2])):
+        np.testing.assert_allclose(x, y, rtol=0, atol=rounding(16) * np.abs(y).max())
+    for x, y in ((xs[1], ys[1]), (xs[3], ys[3])):
+        np.testing.assert_allclose(x[:, 1:], y[:, 1:], rtol=0, atol=rounding(16) * np.abs(y).max())
+        ackeret = mach / math.sqrt(mach**2 - 1.0)
+        # the secant at alpha = 1e-4: the odd pressure difference's cubic term, O(alpha^2)
+        np.testing.assert_allclose(
+            x[:, 0], ackeret * y[:, 0], rtol=1e-6, atol=1e-9 * np.abs(y).max()
+        )
+
+
+def test_small_m_tau_tends_to_classical_second_order():
+    """As M tau -> 0 local theory's KA tends to classical second order (error O((M tau)^2)
+    + O(M tau / M^2)), while it differs from first order by O(M tau)."""
+    mach = 20.0
+    e1, e2 = [], []
+    taus = [0.004, 0.002, 0.001]
+    for tau in taus:
+        loc = _local(thickness_ratio=tau).aero(mach, Q_INF, A_INF)
+        c1 = load_model("square", n_modes=6, thickness_ratio=tau, piston_order=1)
+        c2 = load_model("square", n_modes=6, thickness_ratio=tau, piston_order=2)
+        k1, k2 = c1.aero(mach, Q_INF, A_INF).KA, c2.aero(mach, Q_INF, A_INF).KA
+        scale = np.abs(k1).max()
+        e1.append(np.abs(loc.KA - k1).max() / scale)
+        e2.append(np.abs(loc.KA - k2).max() / scale)
+    # first order: the difference halves with tau; second order: much smaller, and
+    # shrinking at least as fast as tau (its O(M tau / M^2) floor is (1 - beta/M) M tau)
+    assert e1[0] / e1[1] == pytest.approx(2.0, rel=0.05)
+    assert e1[1] / e1[2] == pytest.approx(2.0, rel=0.05)
+    m_tau = mach * np.array(taus)
+    floor = (mach / math.sqrt(mach**2 - 1.0) - 1.0) * m_tau * (1.4 + 1.0) / 2.0
+    assert all(b < 0.1 * a for a, b in zip(e1, e2, strict=True))
+    assert all(b <= 2.0 * (f + mt**2) for b, f, mt in zip(e2, floor, m_tau, strict=True))
+
+
+@pytest.mark.parametrize("mach", [3.0, 6.0, 10.0, 20.0, 30.0])
+@pytest.mark.parametrize("alpha", [0.0, 0.1, 0.2])
+def test_quasi_steady_pitch_stiffness_against_shock_expansion(mach, alpha):
+    """A rigid pitch d alpha is a slope w_y = -d alpha on every face: local theory's
+    pressure change S d alpha against the finite difference of the exact shock-expansion
+    pressure difference. Close (the piston relation is the simple-wave tangent of the
+    shock/expansion) but not equal: documented in docs/model.md."""
+    tau = 0.0336
+    h = 1e-5
+    if edgeflow.detachment(mach, alpha + h, tau) is not None:
+        pytest.skip("detached")
+    try:
+        local_flow(mach, Q_INF, A_INF, alpha + h, tau)
+    except InputError as exc:  # the upper rear face expands to vacuum (Mach 30, 0.2 rad)
+        assert "vacuum" in str(exc)
+        return
+    lf = local_flow(mach, Q_INF, A_INF, alpha, tau)
+    up = local_flow(mach, Q_INF, A_INF, alpha + h, tau).pressure
+    dn = local_flow(mach, Q_INF, A_INF, alpha - h, tau).pressure
+    for half in (0, 1):
+        exact = (up[half] - dn[half]) / (2 * h)
+        rel = lf.stiffness[half] / exact - 1.0
+        assert exact > 0.0
+        assert abs(rel) < 0.3  # measured: up to 25 % (front face, Mach 25-30, alpha 0.1-0.15)
+        assert abs(rel) > 1e-4  # not the same thing
+
+
+def test_affine_form_equals_the_state_space():
+    m = _local()
+    ss = m.affine
+    for alpha in (0.0, 0.05, 0.2):
+        A, B, C, D = m.at_incidence(alpha).state_space(12.0, Q_INF, A_INF, 40.0)
+        s = ss.scalars(12.0, Q_INF, A_INF, alpha)
+        AB = ss.AB0 + 40.0 * ss.ABT + np.tensordot(s, ss.ABj, 1)
+        CD = ss.CD0 + np.tensordot(s, ss.CDj, 1)
+        np.testing.assert_allclose(
+            AB, np.hstack([A, B]), rtol=0, atol=rounding(16) * np.abs(AB).max()
+        )
+        np.testing.assert_allclose(
+            CD, np.hstack([C, D]), rtol=0, atol=rounding(16) * np.abs(CD).max()
+        )
+
+
+def test_steady_loads_are_the_shock_expansion_pressures():
+    """At incidence alpha, lift = D[lift, alpha] alpha = the pressure difference of the
+    shock-expansion flow on each half times the half's area (independent path)."""
+    m = _local()
+    alpha = 0.12
+    _, _, _, D = m.at_incidence(alpha).state_space(10.0, Q_INF, A_INF, 0.0)
+    lf = local_flow(10.0, Q_INF, A_INF, alpha, m.config.airfoil.thickness_ratio)
+    rule = m.surface.rule
+    front = rule.eta < 0.5
+    lift = lf.pressure[0] * rule.weight[front].sum() + lf.pressure[1] * rule.weight[~front].sum()
+    assert D[-2, 0] * alpha == pytest.approx(lift, rel=rounding(64))
+
+
+def _growth(A: np.ndarray, t_end: float) -> float:
+    """|x(t_end)| / |x(t_end / 2)| of x' = A x from a fixed initial state (time domain: the
+    exponential, not the eigenvalues; the first half lets the transient of the well-damped
+    roots die out)."""
+    steps = 400
+    E = scipy.linalg.expm(A * (t_end / steps))
+    x = np.ones(A.shape[0])
+    half = 0.0
+    for k in range(steps):
+        x = E @ x
+        if k == steps // 2 - 1:
+            half = float(np.linalg.norm(x))
+    return float(np.linalg.norm(x)) / half
+
+
+def test_p_method_against_time_domain_at_the_lpt_flutter_point():
+    m = _local()
+    p = flutter_point(m, 0.0)
+    assert p.kind == "flutter" and p.mach is not None
+    from hsvcs.analysis.boundary import PlateFlutterSystem
+
+    sysm = PlateFlutterSystem(m, 0.0)
+    period = 1.0 / p.frequency_hz
+    below = sysm.state_matrices(np.array([0.97 * p.mach]))[0]
+    above = sysm.state_matrices(np.array([1.03 * p.mach]))[0]
+    # over 200 periods a decaying (growing) root shrinks (grows) the response
+    assert _growth(above, 400 * period) > 1.0
+    assert _growth(below, 400 * period) < 1.0
+
+
+@pytest.mark.parametrize(
+    "overrides", [{}, {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05}], ids=["square", "user"]
+)
+def test_no_single_mode_roots_with_local_theory(overrides):
+    """rho_e a_e > 0 on every face: no mode loses its own aerodynamic damping."""
+    m = load_model("square", theory="local", **overrides)
+    p = flutter_point(m, 0.0, skip_single_mode=False)
+    assert p.instability != "single_mode"
+    assert p.outside_theory == ()
+    lf = local_flow(60.0, Q_INF, A_INF, 0.0, m.config.airfoil.thickness_ratio)
+    assert min(lf.damping) > 0.0
