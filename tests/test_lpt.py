@@ -11,7 +11,13 @@ import scipy.linalg
 
 from hsvcs.analysis.boundary import flutter_point
 from hsvcs.model import edgeflow
-from hsvcs.model.aero import local_flow
+from hsvcs.model.aero import (
+    PistonTheoryWarning,
+    check_validity,
+    local_flow,
+    summed_piston_warnings,
+    warn_validity,
+)
 from hsvcs.model.config import ConfigError, load_config
 from hsvcs.model.limits import InputError
 from hsvcs.model.system import load_model
@@ -178,3 +184,35 @@ def test_no_single_mode_roots_with_local_theory(overrides):
     assert p.outside_theory == ()
     lf = local_flow(60.0, Q_INF, A_INF, 0.0, m.config.airfoil.thickness_ratio)
     assert min(lf.damping) > 0.0
+
+
+def test_local_validity_is_local_piston_theorys_own():
+    """No M tau warning with local theory; near-sonic faces, large local perturbation Mach
+    and a detached shock (an error, edgeflow.detachment's message) are reported."""
+    tau = 0.0336
+    assert check_validity(60.0, tau, 0.0, "local") == []  # classical: M tau = 2 > 1
+    assert check_validity(60.0, tau, 0.0, "classical") != []
+    low = check_validity(2.1, tau, 0.0, "local")  # the rear faces expand to M_e ~ 2.2
+    edge = edgeflow.face_states(2.1, 1.0, 1.0, 0.0, tau)
+    assert (min(f.mach for f in edge) < 2.0) == bool(low)
+    lf = edgeflow.face_states(1.3, 1.0, 1.0, 0.0, tau)
+    assert (
+        min(f.mach for f in lf) < 2.0 and "near-sonic" in check_validity(1.3, tau, 0.0, "local")[0]
+    )
+    big = check_validity(10.0, tau, 0.0, "local", slope=0.2)  # M_e |w_y| ~ 2
+    assert len(big) == 1 and "perturbation Mach" in big[0]
+    why = edgeflow.detachment(3.0, 0.65, tau)
+    assert why is not None
+    with pytest.raises(edgeflow.DetachedShockError) as exc:
+        check_validity(3.0, tau, 0.65, "local")
+    assert str(exc.value) == why
+
+
+def test_local_warnings_are_summed_once():
+    with pytest.warns(PistonTheoryWarning) as rec:
+        with summed_piston_warnings(3):
+            warn_validity(1.3, 0.0336, 0.0, "local")
+            warn_validity(60.0, 0.0336, 0.0, "local")
+            warn_validity(1.4, 0.0336, 0.0, "local")
+    assert len(rec) == 1
+    assert rec[0].message.outside == 2 and rec[0].message.total == 3

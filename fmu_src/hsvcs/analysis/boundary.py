@@ -95,6 +95,8 @@ def negative_weight_mach(model: ReducedModel) -> float | None:
     order 1: f = 1 (None). Above it a rear-localized mode can have negative aerodynamic
     damping of its own (docs/model.md, "Classification")."""
     d, tau = model.config.discretization, model.config.airfoil.thickness_ratio
+    if model.theory == "local":  # rho_e a_e > 0 on every face: never negative
+        return None
     _, k1, k2 = order_coefficients(d.piston_order, d.gamma)
     if tau <= 0.0 or k1 == 0.0:
         return None
@@ -484,7 +486,11 @@ def flutter_boundary(
                 grid_growth=h[i, done],
                 n_eig=res.n_eig + int(done.sum()) - 1,
             )
-        issues = () if res.mach is None else tuple(check_validity(res.mach, tau_w))
+        issues = (
+            ()
+            if res.mach is None
+            else tuple(check_validity(res.mach, tau_w, model.alpha, model.theory))
+        )
         pt = FlutterPoint(
             float(T[i]),
             float(alt[i]),
@@ -617,7 +623,7 @@ def critical_t_ref(
     t_max = DELTA_T.check("t_max", t_max)
     if not t_max > t_min:
         raise RangeError(f"t_max = {t_max:g} K must exceed t_min = {t_min:g} K")
-    warn_validity(mach, model.config.airfoil.thickness_ratio)
+    warn_validity(mach, model.config.airfoil.thickness_ratio, model.alpha, model.theory)
     system = PlateFlutterSystem(model, 0.0, altitude_m)
     q, a = float(system.q_inf(mach)), cast(float, system.a_inf)
     res = critical_parameter(

@@ -107,7 +107,7 @@ def linearize(
     q_inf = Q_INF.check("q_inf", q_inf)
     a_inf = A_INF.check("a_inf", a_inf)
     t_ref = DELTA_T.check("t_ref", t_ref)
-    warn_validity(mach, model.config.airfoil.thickness_ratio)
+    warn_validity(mach, model.config.airfoil.thickness_ratio, model.alpha, model.theory)
     A, B, C, D = model.state_space(mach, q_inf, a_inf, t_ref)
     n = model.n
     states = tuple(f"q_modal[{k}]" for k in range(1, n + 1)) + tuple(

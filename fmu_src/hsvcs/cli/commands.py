@@ -150,7 +150,7 @@ def _flutter_at_mach(args: argparse.Namespace) -> int:
             )
     model = cli_model(args)
     with summed_piston_warnings(1):
-        warn_validity(args.mach, model.config.airfoil.thickness_ratio)
+        warn_validity(args.mach, model.config.airfoil.thickness_ratio, model.alpha, model.theory)
     res = [flutter_at_mach(model, args.mach, t) for t in args.t_ref or [0.0]]
     if args.json:
         print(json.dumps({"results": [r.as_dict() for r in res]}))
@@ -192,7 +192,8 @@ def cmd_vg(args: argparse.Namespace) -> int:
         if not q1 > q0:
             raise InputError(f"--q-range: QMAX = {q1:g} Pa must exceed QMIN = {q0:g} Pa")
         with summed_piston_warnings(1):
-            warn_validity(args.mach, model.config.airfoil.thickness_ratio)
+            tau = model.config.airfoil.thickness_ratio
+            warn_validity(args.mach, tau, model.alpha, model.theory)
         res = vg_q(model, args.t_ref, args.mach, np.linspace(q0, q1, args.n_points))
         stem = f"vg_{name}_{args.t_ref:g}K_M{args.mach:g}"
         where = f"Mach {args.mach:g}, q_inf {q0:g}-{q1:g} Pa (each q at its ISA altitude)"

@@ -31,7 +31,7 @@ import numpy as np
 from . import edgeflow
 from .basis import Field
 from .config import THEORIES as _THEORIES
-from .limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, validity_issues  # noqa: F401 (re-exported)
+from .limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, InputError, validity_issues  # noqa: F401 (re-exported)
 from .quadrature import QuadratureRule
 
 
@@ -61,17 +61,77 @@ class PistonTheoryWarning(UserWarning):
         self.outside, self.total, self.example = outside, total, example or message
 
 
-def check_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> list[str]:
-    """Messages where piston theory is outside its validity range (empty: valid); no warnings."""
+def check_validity(
+    mach: float,
+    thickness_ratio: float,
+    alpha: float = 0.0,
+    theory: str = "classical",
+    slope: float = 0.0,
+) -> list[str]:
+    """Messages where piston theory is outside its validity range (empty: valid); no warnings.
+
+    ``theory = "local"``: local piston theory's own limits (:func:`local_validity_issues`;
+    a detached shock raises :class:`hsvcs.model.edgeflow.DetachedShockError`)."""
+    if theory == "local":
+        return list(local_validity_issues(mach, thickness_ratio, alpha, slope).values())
     return list(validity_issues(mach, thickness_ratio, alpha).values())
 
 
-def warn_validity(mach: float, thickness_ratio: float, alpha: float = 0.0) -> list[str]:
+def warn_validity(
+    mach: float,
+    thickness_ratio: float,
+    alpha: float = 0.0,
+    theory: str = "classical",
+    slope: float = 0.0,
+) -> list[str]:
     """:func:`check_validity`, issued as one :class:`PistonTheoryWarning` when not empty."""
-    msgs = check_validity(mach, thickness_ratio, alpha)
+    msgs = check_validity(mach, thickness_ratio, alpha, theory, slope)
     if msgs:
         warnings.warn(PistonTheoryWarning("; ".join(msgs), example=msgs[0]), stacklevel=2)
     return msgs
+
+
+LOCAL_MACH_MIN = MACH_MIN
+"""Local piston theory warns where a face's edge Mach number is below this (the same
+criterion as classical piston theory's free-stream Mach, applied to the local flow)."""
+LOCAL_PERTURBATION_MAX = 1.0
+"""... and where the local perturbation Mach number M_e |w_y| exceeds this (classical
+piston theory's M tau_w criterion, with the perturbation slope about the local flow)."""
+
+
+def local_validity_issues(
+    mach: float, thickness_ratio: float, alpha: float = 0.0, slope: float = 0.0
+) -> dict[str, str]:
+    """Where local piston theory is outside its range, as ``{kind: message}`` (empty: valid):
+    ``"local_mach_low"`` (an edge Mach below :data:`LOCAL_MACH_MIN`: the local flow is near
+    sonic) and ``"local_perturbation"`` (M_e ``slope`` > :data:`LOCAL_PERTURBATION_MAX` on a
+    face; ``slope`` = |w_y| of the perturbation, 0 for the linear analyses' infinitesimal
+    one). Not a warning but an error: a detached shock
+    (:class:`hsvcs.model.edgeflow.DetachedShockError`, the message of
+    :func:`hsvcs.model.edgeflow.detachment`), free-stream Mach <= 1, and an expansion
+    to vacuum (InputError)."""
+    if not mach > 1.0:
+        raise InputError(
+            f"mach = {mach!r} is outside the allowed range (1, inf) of local piston theory "
+            "(supersonic flow)"
+        )
+    faces = edgeflow.face_states(mach, 1.0, 1.0, alpha, thickness_ratio)
+    issues = {}
+    low = min(range(4), key=lambda i: faces[i].mach)
+    if faces[low].mach < LOCAL_MACH_MIN:
+        issues["local_mach_low"] = (
+            f"local Mach {faces[low].mach:.4g} < {LOCAL_MACH_MIN:g} on the "
+            f"{edgeflow.FACES[low].replace('_', ' ')} face (mach = {mach:g}, alpha = "
+            f"{alpha:g} rad): local piston theory is not valid in near-sonic flow"
+        )
+    high = max(range(4), key=lambda i: faces[i].mach)
+    if faces[high].mach * abs(slope) > LOCAL_PERTURBATION_MAX:
+        issues["local_perturbation"] = (
+            f"local perturbation Mach M_e |w_y| = {faces[high].mach * abs(slope):.4g} > "
+            f"{LOCAL_PERTURBATION_MAX:g} on the {edgeflow.FACES[high].replace('_', ' ')} face: "
+            "local piston theory loses accuracy"
+        )
+    return issues
 
 
 @contextmanager
