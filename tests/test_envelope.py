@@ -121,3 +121,76 @@ def test_cli_flutter_at_mach_json(capsys):
 def test_cli_envelope_range_checked(capsys):
     assert main(["envelope", "square", "--altitude-range", "9000", "1000", "--out", "x"]) == 2
     assert "--altitude-range" in capsys.readouterr().err
+
+
+DESIGN_TOML = """\
+name = "my_design"
+
+[planform]
+span = 3.15
+root_chord = 3.15
+taper = 0.5
+sweep = 0.3
+plate_thickness = 0.05
+
+[airfoil]
+thickness_ratio = 0.0336
+
+[discretization]
+n_modes = 15
+"""
+
+
+@pytest.fixture(scope="module")
+def design_15(tmp_path_factory):
+    """Issue 18's design with 15 modes: its first instability at 85,000 ft is a single-mode
+    rear-face root (mode 10, about 400 Hz) below the coalescence flutter of modes 2 and 1."""
+    p = tmp_path_factory.mktemp("design") / "my_design.toml"
+    p.write_text(DESIGN_TOML)
+    return p
+
+
+def test_flutter_at_mach_skips_single_mode_roots_as_flutter_does(design_15):
+    """At the Mach that flutter_point reports at 85,000 ft (coalescence, a single-mode root
+    listed apart below it), the q search at that Mach finds 85,000 ft's q again (to the
+    searches' 1e-6), not the single-mode root at lower q, which it lists apart: the same
+    branch (mode and frequency) as flutter_point's list."""
+    from hsvcs.analysis.envelope import FixedMachSystem
+    from hsvcs.analysis.flutter import find_instability
+
+    m = load_model(design_15)
+    pt = flutter_point(m, 0.0, rtol=RTOL)
+    assert pt.kind == "flutter" and pt.result.instability == "coalescence"
+    assert [r.classification.label for r in pt.outside_theory] == ["single_mode"]
+    r = flutter_at_mach(m, pt.mach, 0.0, rtol=RTOL)
+    assert r.kind == "flutter" and r.result is not None
+    assert r.result.instability == "coalescence"
+    gamma = m.config.discretization.gamma
+    q_85k = 0.5 * gamma * standard_atmosphere(pt.altitude_m)[0] * pt.mach**2
+    assert abs(r.q_flutter_pa - q_85k) <= 1e-6 * q_85k
+    assert abs(r.frequency_hz - pt.frequency_hz) <= 1e-6 * pt.frequency_hz
+    assert [s.classification.label for s in r.outside_theory] == ["single_mode"]
+    skipped, listed = r.outside_theory[0], pt.outside_theory[0]
+    assert skipped.classification.mode == listed.classification.mode
+    assert abs(skipped.frequency_hz - listed.frequency_hz) <= 0.01 * listed.frequency_hz
+    assert skipped.mach < r.q_flutter_pa
+    # without the skip the search stops at that root: the one listed apart
+    system = FixedMachSystem(m, 0.0, pt.mach)
+    first = find_instability(system, r.q_min_pa, r.q_max_pa, 97, RTOL)
+    assert first.instability == "single_mode"
+    assert abs(first.mach - skipped.mach) <= 1e-6 * skipped.mach
+    assert r.negative_weight_mach is not None and pt.mach > r.negative_weight_mach
+
+
+def test_cli_flutter_at_mach_lists_single_mode_roots_apart(design_15, capsys):
+    argv = ["flutter", str(design_15), "--t-ref", "0", "--mach", "52"]
+    assert main([*argv, "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)["results"][0]
+    assert r["instability"] == "coalescence" and r["frequency_hz"] < 100.0
+    (s,) = r["outside_theory"]
+    assert s["class"] == "single_mode" and s["q_inf_pa"] < r["q_flutter_pa"]
+    assert s["frequency_hz"] > 300.0
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "listed apart, outside piston theory's range" in out
+    assert f"q_inf {s['q_inf_pa']:.6g} Pa at {s['frequency_hz']:.4g} Hz, mode {s['mode']}" in out

@@ -151,6 +151,7 @@ NATIVE_DESCRIBED = (
     "n_modes",
     "piston_order",
     "temperature_profile",
+    "damping_ratio",
 )
 
 

@@ -5,9 +5,12 @@
   where ``gamma p M^2 / 2 = q`` (``p = 2 q / (gamma M^2)``, then the altitude of that
   pressure), with that altitude's speed of sound; outside the atmosphere's range the speed
   of sound of the nearest end is kept (and the altitude reported as outside).
-* :func:`flutter_at_mach` -- the lowest dynamic pressure [Pa] of instability at a Mach, and
-  the altitude [m] it corresponds to: at that altitude the flutter Mach of
-  :func:`hsvcs.analysis.boundary.flutter_point` is the given Mach.
+* :func:`flutter_at_mach` -- the lowest dynamic pressure [Pa] of coalescence flutter or
+  divergence at a Mach, and the altitude [m] it corresponds to: at that altitude the flutter
+  Mach of :func:`hsvcs.analysis.boundary.flutter_point` is the given Mach. Single-mode
+  aerodynamic-damping instabilities below it are skipped and listed apart
+  (``outside_theory``), by the same search and classification as ``flutter_point``
+  (:func:`hsvcs.analysis.flutter.find_instability` with ``skip_single_mode``).
 * :func:`flutter_envelope` -- the flutter Mach over altitude for each T_ref (the boundary in
   Mach-altitude, and in Mach-q), with :func:`write_envelope` for CSV + PNG, a trajectory
   overlaid and the margin along it (:func:`hsvcs.analysis.boundary.trajectory_margin`).
@@ -28,8 +31,14 @@ from ambiance import Atmosphere
 from ..model.atmosphere import ALTITUDE_MAX_M, ALTITUDE_MIN_M, standard_atmosphere
 from ..model.limits import ALTITUDE, DELTA_T, MACH_INPUT, MACH_MAX_SEARCH, Q_INF, RangeError
 from ..model.system import ReducedModel
-from .boundary import MACH_MAX, TrajectoryMargin, flutter_boundary, trajectory_margin
-from .flutter import DEFAULT_TOL, CriticalParameterResult, critical_parameter, shifted_growth
+from .boundary import (
+    MACH_MAX,
+    TrajectoryMargin,
+    flutter_boundary,
+    negative_weight_mach,
+    trajectory_margin,
+)
+from .flutter import DEFAULT_TOL, InstabilityResult, SkippedRoot, find_instability, shifted_growth
 
 __all__ = [
     "P_MAX_PA",
@@ -85,6 +94,12 @@ class FixedMachSystem:
         return self.model.n
 
     @property
+    def structural_damping(self) -> np.ndarray | None:
+        """2 zeta_k omega_k [1/s] (None without damping), for the root classification
+        (:func:`hsvcs.analysis.flutter.classify_root`), as ``PlateFlutterSystem`` has it."""
+        return self.model.damping
+
+    @property
     def gamma(self) -> float:
         return self.model.config.discretization.gamma
 
@@ -122,6 +137,10 @@ class FixedMachFlutter:
     altitude_m : the altitude [m] of the standard atmosphere at which gamma p M^2 / 2 =
         q_flutter (the nearest end of the range when outside it); inside_atmosphere says.
     frequency_hz : the critical root's frequency [Hz].
+    outside_theory : single-mode aerodynamic-damping instabilities at lower q (never the
+        reported point; ``SkippedRoot.mach`` holds their q_inf [Pa]), as ``flutter`` lists
+        them; negative_weight_mach : the Mach above which the piston-theory weight is
+        negative behind mid-chord (None: never), where such roots appear.
     """
 
     mach: float
@@ -133,7 +152,9 @@ class FixedMachFlutter:
     frequency_hz: float | None
     q_min_pa: float
     q_max_pa: float
-    result: CriticalParameterResult | None = field(default=None, repr=False)
+    result: InstabilityResult | None = field(default=None, repr=False)
+    outside_theory: tuple[SkippedRoot, ...] = ()
+    negative_weight_mach: float | None = None
 
     @property
     def where(self) -> str:
@@ -158,6 +179,16 @@ class FixedMachFlutter:
             "inside_atmosphere": self.inside_atmosphere,
             "frequency_hz": self.frequency_hz,
             "q_search_pa": [self.q_min_pa, self.q_max_pa],
+            "instability": None if self.result is None else self.result.instability,
+            "outside_theory": [
+                {
+                    "q_inf_pa": r.mach,
+                    "frequency_hz": r.frequency_hz,
+                    **r.classification.as_dict(),
+                }
+                for r in self.outside_theory
+            ],
+            "negative_weight_mach": self.negative_weight_mach,
         }
 
 
@@ -176,7 +207,9 @@ def flutter_at_mach(
     Brackets on ``geomspace(q_min, q_max, n_grid)`` (one stacked eig call; default range:
     the atmosphere's dynamic pressures at this Mach widened by :data:`Q_SPAN` at each end)
     and refines the first crossing with brentq to ``rtol`` relative
-    (:func:`hsvcs.analysis.flutter.critical_parameter` on the bracket).
+    (:func:`hsvcs.analysis.flutter.find_instability` on the bracket). A single-mode
+    aerodynamic-damping root there is skipped as by ``flutter_point``: the search goes on
+    over the rest of the grid ignoring such roots, which are listed in ``outside_theory``.
     """
     mach = MACH_INPUT.check("mach", mach)
     t_ref = DELTA_T.check("t_ref", t_ref)
@@ -188,13 +221,16 @@ def flutter_at_mach(
     if not (lo > 0 and hi > lo):
         raise RangeError(f"q_max = {hi:g} Pa must exceed q_min = {lo:g} Pa > 0")
 
-    def done(kind: str, res: CriticalParameterResult | None = None) -> FixedMachFlutter:
-        q = None if res is None or kind not in ("flutter", "divergence") else res.value
+    w = negative_weight_mach(model)
+
+    def done(kind: str, res: InstabilityResult | None = None) -> FixedMachFlutter:
+        q = None if res is None or kind not in ("flutter", "divergence") else res.mach
         h, inside = (None, False) if q is None else system.altitude(q)
         f = None if res is None else res.frequency_hz
         alt = None if h is None else float(h[0])
         ok = bool(inside if isinstance(inside, bool) else inside[0])
-        return FixedMachFlutter(mach, t_ref, kind, q, alt, ok, f, lo, hi, res)
+        skipped = () if res is None else res.skipped
+        return FixedMachFlutter(mach, t_ref, kind, q, alt, ok, f, lo, hi, res, skipped, w)
 
     h0 = shifted_growth(np.linalg.eigvals(system.no_flow_matrix()), tol)[0]
     if h0 > 0:
@@ -207,8 +243,15 @@ def flutter_at_mach(
     k = int(bad[0])
     if k == 0:
         return done("unstable_at_min")
-    res = critical_parameter(
-        system.state_matrices, float(grid[k - 1]), float(grid[k]), 2, rtol, tol, model.n
+    res = find_instability(
+        system,
+        float(grid[k - 1]),
+        float(grid[k]),
+        2,
+        rtol,
+        tol,
+        skip_single_mode=True,
+        continue_grid=grid[k:],
     )
     return done(res.kind, res)
 

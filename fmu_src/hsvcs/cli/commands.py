@@ -157,8 +157,8 @@ def _flutter_at_mach(args: argparse.Namespace) -> int:
         return 0
     print(
         f"{model.config.name}: Mach {args.mach:g}, n_modes {model.n}; dynamic pressure of the "
-        "first instability, each q at the altitude of the standard atmosphere where "
-        "gamma p M^2 / 2 = q"
+        "first coalescence flutter or divergence (single-mode aerodynamic-damping roots listed "
+        "apart), each q at the altitude of the standard atmosphere where gamma p M^2 / 2 = q"
     )
     print(f"{'T_ref [K]':>10s}  {'kind':15s} {'q_inf [Pa]':>12s} {'freq [Hz]':>10s}  altitude")
     for r in res:
@@ -168,6 +168,24 @@ def _flutter_at_mach(args: argparse.Namespace) -> int:
         )
         if r.kind == "stable":
             print(f"{'':12s}(stable for q_inf in [{r.q_min_pa:.4g}, {r.q_max_pa:.4g}] Pa)")
+        if r.outside_theory:  # as flutter lists them (outside_theory_text), by q_inf
+            w = r.negative_weight_mach
+            print(
+                f"{'':6s}listed apart, outside piston theory's range (single-mode "
+                "aerodynamic-damping instabilities"
+                + (
+                    ""
+                    if w is None
+                    else f"; the piston-theory weight is negative behind "
+                    f"mid-chord above Mach {w:.4g}"
+                )
+                + "):"
+            )
+            for x in r.outside_theory:
+                print(
+                    f"{'':8s}q_inf {x.mach:.6g} Pa at {x.frequency_hz:.4g} Hz, "
+                    f"mode {x.classification.mode + 1}"
+                )
     return 0
 
 

@@ -54,7 +54,7 @@ from .variables import (  # noqa: F401  (re-exported: the FMU's public constants
 )
 
 STATE_FORMAT = "hsvcs.fmu.state"
-STATE_VERSION = 3
+STATE_VERSION = 4  # 4: parameter damping_ratio (issue 18)
 BUILD_INFO = "hsvcs_fmu.json"
 
 

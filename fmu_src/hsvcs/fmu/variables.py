@@ -23,7 +23,7 @@ from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from ..model import limits
-from ..model.config import Discretization
+from ..model.config import DAMPING_RATIO, Discretization
 from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, Range
 from ..model.system import output_names as model_output_names
 
@@ -56,6 +56,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "temperature_profile",
     "heating",
     "thermal_step",
+    "damping_ratio",
 )
 
 #: values of the ``heating`` parameter: the prescribed profile scaled by the input
@@ -505,6 +506,18 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "Time",
             **_bounds(limits.THERMAL_STEP),
         ),
+        VarSpec(
+            "damping_ratio",
+            "Real",
+            "parameter",
+            "Override (used only if set): structural modal damping ratio zeta of every "
+            "retained mode (NASTRAN's g = 2 zeta; [damping] zeta of the configuration, "
+            "whose per-mode list it replaces by this one value); allowed "
+            f"{DAMPING_RATIO.text()}, 0 = none (as the thesis); start = shipped default",
+            0.0,
+            "Ratio",
+            **_bounds(DAMPING_RATIO),
+        ),
     ]
     return v
 
@@ -627,8 +640,9 @@ def enrich_model_description(root: Element, specs: Sequence[VarSpec] = VARIABLES
     return root
 
 
-#: FMU parameter name -> keyword of load_model (hsvcs.model.system calls the profile "profile")
-OVERRIDE_KEYS: dict[str, str] = {"temperature_profile": "profile"}
+#: FMU parameter name -> keyword of load_model (hsvcs.model.system calls the profile "profile"
+#: and the damping ratio "zeta", [damping] zeta)
+OVERRIDE_KEYS: dict[str, str] = {"temperature_profile": "profile", "damping_ratio": "zeta"}
 
 
 def exposed_output_names(n: int = N_EXPOSED) -> list[str]:

@@ -48,8 +48,24 @@ MODEL_FILES = ("hsvcs_model.h", "hsvcs_model.c", "linalg.h", "linalg.c")
 SOURCE_FILES = ("fmi2_layer.c", "hsvcs_model.c", "linalg.c", "model_data.c")
 NU = 5  # rigid inputs alpha, alpha_dot, alpha_ddot, h_dot, h_ddot
 #: the Real parameters (RPAR_* tables, hsvcs_model.c's rpar): the four baked ones, then
-#: thermal_step (range-checked only)
-REAL_PARAMETERS = ("taper", "sweep", "plate_thickness", "pivot", "thermal_step")
+#: thermal_step (range-checked only), then damping_ratio (baked: the structural damping)
+REAL_PARAMETERS = ("taper", "sweep", "plate_thickness", "pivot", "thermal_step", "damping_ratio")
+
+
+def baked_damping_ratio(model: ReducedModel) -> float | None:
+    """The one damping ratio zeta of ``model``'s retained modes that the FMU parameter
+    ``damping_ratio`` stands for, None when ``[damping] zeta`` is a per-mode list with
+    different values (then no value of the parameter equals the baked damping)."""
+    z = model.damping_ratio
+    return float(z[0]) if z.size and bool(np.all(z == z[0])) else None
+
+
+def _damping_text(model: ReducedModel) -> str:
+    """The baked damping as the native FMU's messages name it."""
+    z = baked_damping_ratio(model)
+    if z is not None:
+        return repr(z)
+    return "per mode [" + ", ".join(f"{v:g}" for v in model.damping_ratio) + "]"
 
 
 @dataclass(frozen=True)
@@ -248,6 +264,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
         "VR_TWALL": vr[S.THERMAL_OUTPUT_NAMES[0]],
         "VR_HEATING": vr["heating"],
         "VR_TSTEP": vr["thermal_step"],
+        "VR_ZETA": vr["damping_ratio"],
         "NTWALL": len(S.THERMAL_OUTPUT_NAMES),
         "NRPAR": len(REAL_PARAMETERS),
         "VR_X1": lay.vr_x1,
@@ -327,6 +344,8 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
             _array(pre + "forcing", ops.aero.forcing),
             _array(pre + "inertial", ops.inertial),
             _array(pre + "tip", ops.tip),
+            # structural damping 2 zeta_k |omega_k| [1/s] ([damping] zeta), 0 without
+            _array(pre + "cs", m.structural_damping.diagonal()),
         ]
         tb = m.buckling_t_ref
         d = cfg.discretization
@@ -352,9 +371,22 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
                     _cstr(str(cfg.heating.profile)),
                     *(_f(v) for v in (pt.t0, pt.tau_max, pt.tau_min, pt.tau_mean)),
                     _f(pt.tau_leading_edge),
+                    # damping_ratio: its baked value (0 and not uniform: per-mode list)
+                    str(int(baked_damping_ratio(m) is not None)),
+                    _f(baked_damping_ratio(m) or 0.0),
+                    _cstr(_damping_text(m)),
                     *(
                         pre + k
-                        for k in ("K", "KT1", "damping", "stiffness", "forcing", "inertial", "tip")
+                        for k in (
+                            "K",
+                            "KT1",
+                            "damping",
+                            "stiffness",
+                            "forcing",
+                            "inertial",
+                            "tip",
+                            "cs",
+                        )
                     ),
                 ]
             )
@@ -434,6 +466,9 @@ def native_specs(
         "n_modes": int(by[default].model.n),
         "piston_order": int(cfg.discretization.piston_order),
     }
+    zeta = baked_damping_ratio(by[default].model)
+    if zeta is not None:
+        starts["damping_ratio"] = zeta
     if cfg.heating.profile in S.PROFILES:
         starts["temperature_profile"] = str(cfg.heating.profile)
     out = []

@@ -77,7 +77,8 @@ __all__ = [
     "grid_settings",
 ]
 
-#: parameters that need the Ritz assembly: fixed at build time in the native FMU
+#: parameters fixed at build time in the native FMU: those that need the Ritz assembly,
+#: and damping_ratio (the structural damping 2 zeta omega baked with the modes)
 FIXED_PARAMETERS: tuple[str, ...] = (
     "taper",
     "sweep",
@@ -85,6 +86,7 @@ FIXED_PARAMETERS: tuple[str, ...] = (
     "pivot",
     "n_modes",
     "temperature_profile",
+    "damping_ratio",
 )
 #: parameters that the native FMU applies at run time. ``heating`` and
 #: ``thermal_step`` are options of the FMU, not of the model (hsvcs.fmu.slave.FMU_OPTIONS):
@@ -482,7 +484,8 @@ def messages() -> dict[str, Message]:
     out["fixed"] = Message(
         "parameter '%s' = %s differs from the value %s baked into this native FMU for "
         "config %s: taper, sweep, plate_thickness, pivot, n_modes and temperature_profile "
-        "need the Ritz assembly and are fixed when the FMU is built; to use another value, "
+        "need the Ritz assembly, damping_ratio is baked with the modes ([damping] zeta), "
+        "and they are fixed when the FMU is built; to use another value, "
         "write a configuration TOML with it and rebuild: python build_fmu.py --native "
         "--config FILE",
         (("name", "s"), ("v", "s"), ("baked", "s"), ("config", "q")),

@@ -354,6 +354,10 @@ static void case_values(Slot *s, Rng *r) {
             double v = special(r);
             (void)CALL(s, fmi2SetReal(c, &vr, 1, &v));
         }
+        vr = VR_ZETA; {                                   /* baked: only its value passes */
+            double v = rint_(r, 2) ? special(r) : 0.0;
+            (void)CALL(s, fmi2SetReal(c, &vr, 1, &v));
+        }
         for (vr = VR_NMODES; vr <= VR_ORDER; vr++) {
             static const int V[] = {-2147483647 - 1, -1, 0, 1, 2, 3, 4, 15, 196, 197, 2147483647};
             fmi2Integer v = V[rint_(r, (int)(sizeof V / sizeof V[0]))];

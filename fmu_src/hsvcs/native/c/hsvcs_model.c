@@ -57,13 +57,13 @@
 #define DBL_BIG 1.7976931348623157e308
 
 enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE, P_HEATING,
-       P_TSTEP };
+       P_TSTEP, P_ZETA };
 
 /* the FMU state besides the time: plain data, copied byte-wise */
 typedef struct {
     double inp[NIN];
     char config[256];
-    double rpar[NRPAR];         /* taper, sweep, plate_thickness, pivot, thermal_step */
+    double rpar[NRPAR];         /* taper, sweep, plate_thickness, pivot, thermal_step, damping_ratio */
     int ipar[2];
     char profile[64];
     char heating[64];
@@ -126,6 +126,7 @@ typedef struct {
 #define LIN_(I) ((double *)((char *)(I)->work + LIN_OFFSET))
 
 static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi);
+static int real_equal(double a, double b);
 
 size_t model_size(void) { return sizeof(Model); }
 size_t model_cache_size(void) { return sizeof(Cache); }
@@ -174,8 +175,8 @@ int model_check_state(const void *state, char *why, size_t len) {
         snprintf(why, len, "field 'init_error' is not a terminated string");
         return 1;
     }
-    if (m->set_mask >> (P_TSTEP + 1)) {
-        snprintf(why, len, "field 'set_mask' = %u has bits above %d set", m->set_mask, P_TSTEP);
+    if (m->set_mask >> (P_ZETA + 1)) {
+        snprintf(why, len, "field 'set_mask' = %u has bits above %d set", m->set_mask, P_ZETA);
         return 1;
     }
     if (m->cfg < -1 || m->cfg >= NCFG) {
@@ -198,6 +199,14 @@ int model_check_state(const void *state, char *why, size_t len) {
                          fmu_repr(m->rpar[i], r));
                 return 1;
             }
+    /* an initialized model accepted damping_ratio only at its configuration's baked value */
+    if (m->cfg >= 0 && (m->set_mask & (1u << P_ZETA))
+        && !(HSV_CONFIGS[m->cfg].damping_uniform
+              && real_equal(m->rpar[RPAR_ZETA], HSV_CONFIGS[m->cfg].damping_ratio))) {
+        snprintf(why, len, "parameter 'damping_ratio' = %s of an initialized model is not the %s baked for "
+                 "configuration %d", fmu_repr(m->rpar[RPAR_ZETA], r), HSV_CONFIGS[m->cfg].damping_text, m->cfg);
+        return 1;
+    }
     for (i = 0; i < NX; i++)
         if (!finite_d(m->x[i])) {
             snprintf(why, len, "state x[%d] = %s is not finite", i + 1, fmu_repr(m->x[i], r));
@@ -296,7 +305,9 @@ static void assemble(const HsvConfig *c, int order, double mach, double q, doubl
             else if (which == 4) kt = c->KT1[i * n + j];
             else kt = Gs[i * n + j];
             A[(size_t)(n + i) * n2 + j] = -kt;
-            A[(size_t)(n + i) * n2 + n + j] = which == 4 ? 0.0 : -Gd[i * n + j];
+            /* the velocity block: -(structural damping CS, diagonal) - aerodynamic damping */
+            A[(size_t)(n + i) * n2 + n + j] =
+                which == 4 ? 0.0 : (which == 0 && i == j ? -c->cs[i] : 0.0) - Gd[i * n + j];
         }
     }
     if (which == 4) return;
@@ -535,6 +546,7 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
         if (!ok) { snprintf(err, len, MSG_HEATING, fmu_str_repr(m->heating, q1, sizeof q1)); return; }
     }
     if (real_param_error(m, RPAR_TSTEP, P_TSTEP, err, len)) return;
+    if (real_param_error(m, RPAR_ZETA, P_ZETA, err, len)) return;
     /* allowed, but not implemented here (native only) */
     if ((m->set_mask & (1u << P_HEATING)) && strcmp(hv, HEATING_ALLOWED[0]) != 0) {
         snprintf(err, len, MSG_HEATING_NATIVE, fmu_str_repr(m->heating, q1, sizeof q1));
@@ -555,6 +567,10 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
             snprintf(err, len, MSG_FIXED, RPAR_NAME[i], fmu_repr(v, r1), fmu_repr(baked[i], r2), q2);
             return;
         }
+    }
+    if ((m->set_mask & (1u << P_ZETA)) && !(c->damping_uniform && real_equal(m->rpar[RPAR_ZETA], c->damping_ratio))) {
+        snprintf(err, len, MSG_FIXED, RPAR_NAME[RPAR_ZETA], fmu_repr(m->rpar[RPAR_ZETA], r1), c->damping_text, q2);
+        return;
     }
     if ((m->set_mask & (1u << P_NMODES)) && m->ipar[0] != c->n_modes && m->ipar[0] != c->n_modes_config) {
         snprintf(r1, sizeof r1, "%d", m->ipar[0]);
@@ -704,6 +720,7 @@ fmi2Status model_get_real(Instance *I, fmi2ValueReference vr, fmi2Real *v) {
     }
     if (vr >= VR_TAPER && vr <= VR_PIVOT) { *v = m->rpar[vr - VR_TAPER]; return fmi2OK; }
     if (vr == VR_TSTEP) { *v = m->rpar[RPAR_TSTEP]; return fmi2OK; }
+    if (vr == VR_ZETA) { *v = m->rpar[RPAR_ZETA]; return fmi2OK; }
     if (vr >= VR_X1 && vr < VR_X1 + NX) { *v = m->x[vr - VR_X1]; return fmi2OK; }
     if (vr >= VR_DX1 && vr < VR_DX1 + NX) {      /* quiet: 0 before initialization or on bad inputs */
         const int i = (int)(vr - VR_DX1), n2 = 2 * m->n;
@@ -735,6 +752,13 @@ fmi2Status model_set_real(Instance *I, fmi2ValueReference vr, fmi2Real v) {
         if (s != fmi2OK) return s;
         m->rpar[RPAR_TSTEP] = v;
         m->set_mask |= 1u << P_TSTEP;
+        return fmi2OK;
+    }
+    if (vr == VR_ZETA) {
+        fmi2Status s = param_locked(I, RPAR_NAME[RPAR_ZETA]);
+        if (s != fmi2OK) return s;
+        m->rpar[RPAR_ZETA] = v;
+        m->set_mask |= 1u << P_ZETA;
         return fmi2OK;
     }
     if (vr >= VR_X1 && vr < VR_X1 + NX) {

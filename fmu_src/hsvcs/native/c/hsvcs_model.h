@@ -22,12 +22,19 @@ typedef struct {
     /* wall temperatures of heating = 'prescribed' (hsvcs.fmu.heating.ProfileTemperatures):
      * T_0 [K] and tau's largest, smallest, mean and leading-edge values */
     double t0, tau_max, tau_min, tau_mean, tau_leading_edge;
+    /* structural damping ([damping] zeta): damping_uniform 1 if every retained mode has
+     * the ratio damping_ratio (the value the parameter damping_ratio may be set to),
+     * 0 for a per-mode list; damping_text names it in messages */
+    int damping_uniform;
+    double damping_ratio;
+    const char *damping_text;
     const double *K, *KT1;      /* n x n [1/s^2], [1/(s^2 K)] */
     const double *damping;      /* 3 x (n+2) x n: powers p = 0, 1, 2 of the thickness slope */
     const double *stiffness;    /* 3 x (n+2) x n */
     const double *forcing;      /* 3 x (n+2) x 2 */
     const double *inertial;     /* n x 2 */
     const double *tip;          /* n */
+    const double *cs;           /* n: 2 zeta_k |omega_k| [1/s], the diagonal of the modal damping */
 } HsvConfig;
 
 extern const HsvConfig HSV_CONFIGS[NCFG];
@@ -42,8 +49,10 @@ extern const char *const IN_MSG_OUTSIDE[NIN];     /* NULL: unbounded */
 extern const char *const IN_MSG_NOT_FINITE[NIN];
 
 /* Real parameters taper, sweep, plate_thickness, pivot (index 0..3, baked),
- * thermal_step (RPAR_TSTEP: range-checked, no effect with heating = 'prescribed') */
+ * thermal_step (RPAR_TSTEP: range-checked, no effect with heating = 'prescribed'),
+ * damping_ratio (RPAR_ZETA: range-checked, baked) */
 #define RPAR_TSTEP 4
+#define RPAR_ZETA 5
 extern const char *const RPAR_NAME[NRPAR];
 extern const double RPAR_START[NRPAR];
 extern const int RPAR_HAS_LO[NRPAR], RPAR_HAS_HI[NRPAR], RPAR_LO_OPEN[NRPAR], RPAR_HI_OPEN[NRPAR];
