@@ -82,12 +82,12 @@ def test_flutter_frequency_between_bending_and_torsion_of_heated_plate(name):
 
 def test_vectorized_boundary_equals_generic_scalar_search():
     m = model("taper_085")
-    fb = flutter_boundary(m, [0.0, 80.0, 160.0])
+    fb = flutter_boundary(m, [0.0, 80.0, 160.0], method="grid")
     for p in fb.points:
         ref = find_instability(PlateFlutterSystem(m, p.t_ref_k), 2.0, 100.0, 64)
         assert p.kind == ref.kind
         # the vectorized grid is the scalar search's grid: one brentq on one bracket of one
-        # function, the same code path (exact)
+        # function, the same code path (exact); method="fast": tests/test_flutter_speed.py
         assert p.mach == ref.mach
         assert p.frequency_hz == ref.frequency_hz
 
@@ -139,7 +139,8 @@ def test_spurious_top_mode_instability_of_full_basis_is_flagged():
     kHz instability below the physical flutter; it must be flagged (without the
     classification of issue 18, it is the first root to cross)."""
     with pytest.warns(PoorlyResolvedInstabilityWarning, match="poorly resolved"):
-        p = flutter_point(model("taper_075", 0), 0.0, skip_single_mode=False)
+        # method="grid": the brentq that also refines the skipped root below (exact)
+        p = flutter_point(model("taper_075", 0), 0.0, skip_single_mode=False, method="grid")
     assert not p.well_resolved and p.frequency_hz > 1000.0
     assert min(p.dominant_modes) >= 12
     assert p.instability == "single_mode"
@@ -223,8 +224,9 @@ def test_trajectory_margin_csv(tmp_path):
     assert len(rows) == 41 and {"margin", "kind", "mach_flutter", "t_ref_degf"} <= set(rows[0])
     for i in (0, 20, 40):
         ref = flutter_point(m, res.t_ref_k[i]).mach
-        # both are flutter_boundary on the same bracket: the same code path (exact)
-        assert res.margin[i] == ref / 12.0 - 1.0
+        # both are flutter_boundary on the same bracket, each within rtol / 100 of its root
+        # (method="fast", started from different continuations): 2 rtol / 100 of M / 12
+        assert abs(res.margin[i] - (ref / 12.0 - 1.0)) <= 2 * 0.01 * 1e-4 * ref / 12.0
         assert float(rows[i]["margin"]) == pytest.approx(res.margin[i], rel=1e-6)
     assert np.all(np.diff(res.margin) < 0)
     # the margin turns negative where the critical T_ref at Mach 12 is passed (~19 s)

@@ -49,6 +49,9 @@ from .flutter import (
     InstabilityResult,
     Loci,
     SkippedRoot,
+    _classify_with,
+    _critical_of,
+    _root,
     critical_parameter,
     find_instability,
     loci,
@@ -397,6 +400,7 @@ def flutter_boundary(
     *,
     skip_single_mode: bool = True,
     convergence: bool = False,
+    method: str = "fast",
 ) -> FlutterBoundary:
     """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
 
@@ -418,7 +422,21 @@ def flutter_boundary(
     above :func:`negative_weight_mach`) are listed in ``outside_theory``.
     ``convergence``: also solve the refined model (:func:`hsvcs.model.system.refined_model`)
     and attach each point's :class:`Convergence`.
+
+    ``method``: how a bracket is refined. Both march the same grid, so both prove the
+    same thing: h <= 0 at every grid point below the bracket. "grid" refines with brentq
+    (:func:`hsvcs.analysis.flutter.find_instability`, about 6 eigenvalue problems and a
+    classification); "fast" (default, :func:`_continued_root`) with a safeguarded Newton
+    iteration on the critical eigenvalue (analytic dlambda/dM from its left and right
+    eigenvectors), started from the root continued from the previous conditions at the
+    same altitude, to a sign change of max Re(lambda) in an interval of width
+    ``rtol / 100`` relative (2-3 eigendecompositions), and classifies from the last of
+    them. "fast" falls back to "grid" when the last stable grid point is marginal
+    (max Re >= 0) and when the root is a single-mode instability (whose continuation
+    search is the reference's).
     """
+    if method not in ("fast", "grid"):
+        raise RangeError(f"method = {method!r} is not known (allowed: 'fast' or 'grid')")
     T, alt = np.broadcast_arrays(
         np.atleast_1d(check_array("t_ref", t_ref, DELTA_T)),
         np.atleast_1d(check_array("altitude_m", altitude_m, ALTITUDE)),
@@ -440,7 +458,7 @@ def flutter_boundary(
 
     h0 = shifted_growth(np.linalg.eigvals(model.state_matrix(1.0, 0.0, a, T)), tol)[0]  # no flow
     # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
-    h, _ = march_grid(
+    h, g = march_grid(
         evaluate,
         T.size,
         machs.size,
@@ -450,6 +468,8 @@ def flutter_boundary(
         start=np.flatnonzero(h0 <= 0.0),
     )
     points = []
+    affine = _AffineFamily.of(model) if method == "fast" else None
+    roots: dict[float, list[tuple[float, float]]] = {}  # altitude -> [(T_ref, root)]
     for i in range(T.size):
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
         done = ~np.isnan(h[i])
@@ -470,7 +490,22 @@ def flutter_boundary(
             )
         else:
             k = int(np.argmax(unstable))
-            res = find_instability(
+            fast = None
+            if affine is not None and g[i, k - 1] < 0.0:
+                history = roots.setdefault(float(alt[i]), [])
+                fast = _continued_root(
+                    affine,
+                    system,
+                    (float(machs[k - 1]), float(machs[k])),
+                    (float(g[i, k - 1]), float(g[i, k])),
+                    _predict(history, float(T[i])),
+                    rtol,
+                    tol,
+                    skip_single_mode,
+                )
+                if fast is not None and fast.mach is not None:
+                    history.append((float(T[i]), fast.mach))
+            res = fast or find_instability(
                 system,
                 machs[k - 1],
                 machs[k],
@@ -532,6 +567,7 @@ def flutter_boundary(
                 chunk,
                 workers,
                 skip_single_mode=skip_single_mode,
+                method=method,
             )
         points = [
             replace(
@@ -543,6 +579,141 @@ def flutter_boundary(
             for p, q in zip(points, fb.points, strict=True)
         ]
     return FlutterBoundary(tuple(points), model.config.name)
+
+
+@dataclass(frozen=True)
+class _AffineFamily:
+    """A(T_ref, M) = A0 + T_ref AT + sum_j s_j(M) Aj at an atmosphere (p_inf, a_inf): the
+    state matrix of :meth:`hsvcs.model.system.ReducedModel.state_matrix` from the model's
+    :class:`hsvcs.model.system.AffineStateSpace` (a weighted sum of precomputed arrays),
+    with ds_j/dM for the Newton steps of :func:`_continued_root`. Per power p of piston
+    theory, with q = gamma p_inf M^2 / 2: stiffness s = 2 gamma p_inf k_p M^(p+1), damping
+    s / (M a_inf)."""
+
+    A0: np.ndarray
+    AT: np.ndarray
+    Aj: np.ndarray
+    powers: tuple[int, ...]
+    k: tuple[float, ...]
+    gamma: float
+
+    @classmethod
+    def of(cls, model: ReducedModel) -> _AffineFamily:
+        af, N = model.affine, 2 * model.n
+        return cls(
+            af.AB0[:, :N],
+            af.ABT[:, :N],
+            af.ABj[:, :, :N],
+            af.powers,
+            af.k,
+            model.config.discretization.gamma,
+        )
+
+    def scalars(self, mach: float, p_inf: float, a_inf: float) -> tuple[np.ndarray, np.ndarray]:
+        """(s_j(M), ds_j/dM), each (m,)."""
+        s, d = [], []
+        for p, kp in zip(self.powers, self.k, strict=True):
+            c = 2.0 * self.gamma * p_inf * kp * mach ** (p + 1)
+            s += [c, c / (mach * a_inf)]
+            d += [(p + 1) * c / mach, p * c / (mach * mach * a_inf)]
+        return np.array(s), np.array(d)
+
+
+def _predict(history: list[tuple[float, float]], t_ref: float) -> float | None:
+    """The root at ``t_ref`` continued from the previous ones at the same altitude: linear
+    in T_ref through the last two (the last one alone when there is one; None: none)."""
+    if not history:
+        return None
+    t1, m1 = history[-1]
+    if len(history) == 1 or history[-2][0] == t1:
+        return m1
+    t0, m0 = history[-2]
+    return m1 + (m1 - m0) * (t_ref - t1) / (t1 - t0)
+
+
+NEWTON_MAX = 60
+"""Safeguarded Newton steps of :func:`_continued_root` before it gives up (bisection alone
+needs log2(100 / rtol) ~ 20 to close a grid step)."""
+
+
+def _continued_root(
+    family: _AffineFamily,
+    system: PlateFlutterSystem,
+    bracket: tuple[float, float],
+    growth: tuple[float, float],
+    guess: float | None,
+    rtol: float,
+    tol: float,
+    skip_single_mode: bool,
+) -> InstabilityResult | None:
+    """The crossing of g(M) = max Re(lambda) in the grid bracket (g(lo) < 0 < g(hi)) by a
+    safeguarded Newton iteration on the critical eigenvalue (``method="fast"`` of
+    :func:`flutter_boundary`).
+
+    Starts at ``guess`` (continued from the previous temperatures) if it lies inside the
+    bracket, else at the secant point of the grid values ``growth``. Each step: one
+    eigendecomposition, the bracket shrunk to the sign of g, then Newton with
+    dRe(lambda_c)/dM = Re(w_c A'(M) v_c) (w_c the row of V^-1 of the critical root), pushed
+    on by half the final width so that the next point lands across the root; a step
+    outside the bracket bisects instead. Ends when the bracket [lo, hi], on which g
+    changes sign, is narrower than ``rtol / 100`` of lo; the last point evaluated lies in
+    it and is reported, so it is within rtol / 100 of a root, as brentq's is within rtol.
+    None (the caller falls back to brentq) if a single-mode root is to be skipped or the
+    iteration does not close.
+    """
+    lo, hi = bracket
+    g_lo, g_hi = growth
+    p_inf, a_inf = cast(float, system.p_inf), cast(float, system.a_inf)
+    base = family.A0 + system.t_ref * family.AT
+    xtol = 0.01 * rtol * lo
+    x = guess if guess is not None and lo < guess < hi else lo - g_lo * (hi - lo) / (g_hi - g_lo)
+    e = np.zeros(base.shape[0])
+    count = 0
+    while count < NEWTON_MAX:
+        count += 1
+        s, ds = family.scalars(x, p_inf, a_inf)
+        A = base + np.tensordot(s, family.Aj, 1)
+        lam, V = np.linalg.eig(A)
+        gmax = float(lam.real.max())
+        if gmax > 0.0:
+            hi = x
+        else:
+            lo = x
+        if hi - lo <= xtol:
+            break
+        cand = np.flatnonzero(
+            lam.real >= gmax - max(tol, 1e3 * np.finfo(float).eps) * np.abs(lam).max()
+        )
+        c = int(cand[np.argmax(lam.imag[cand])])
+        e[:] = 0.0
+        e[c] = 1.0
+        try:
+            w = np.linalg.solve(V.T, e)  # row c of V^-1
+            slope = float(np.real(w @ np.tensordot(ds, family.Aj, 1) @ V[:, c]))
+        except np.linalg.LinAlgError:
+            slope = math.nan
+        xn = math.nan
+        if slope > 0.0 and math.isfinite(slope):
+            step = -gmax / slope
+            xn = x + step + math.copysign(0.5 * xtol, step)
+        x = xn if lo < xn < hi else 0.5 * (lo + hi)
+    else:
+        return None
+    n = system.n_dof
+    lam_c, v, part, cplx = _critical_of(A, lam, V, n, tol)
+    cls = _classify_with(A, lam, lam_c, v, n, structural=system.structural_damping)
+    if skip_single_mode and cls.label == "single_mode":
+        return None
+    return InstabilityResult(
+        "flutter" if cplx else "divergence",
+        float(x),
+        abs(lam_c.imag) / (2 * math.pi),
+        **_root(lam_c, v, part),
+        bracket=bracket,
+        rtol=rtol,
+        n_eig=count,
+        classification=cls,
+    )
 
 
 def _check_search(mach_min: float, mach_max: float) -> None:

@@ -168,6 +168,19 @@ def _critical_root(
     """Critical eigenvalue/vector of one matrix and the displacement participation
     (``skip``: a dominance; single-mode roots, :func:`classify_root`, are not candidates)."""
     lam, V = np.linalg.eig(A)
+    return _critical_of(A, lam, V, n_dof, tol, skip, structural)
+
+
+def _critical_of(
+    A: np.ndarray,
+    lam: np.ndarray,
+    V: np.ndarray,
+    n_dof: int,
+    tol: float,
+    skip: float | None = None,
+    structural: np.ndarray | None = None,
+):
+    """:func:`_critical_root` from an eigendecomposition ``lam, V`` of ``A`` already computed."""
     scale = np.abs(lam).max()
     re = lam.real
     if skip is not None:
@@ -285,8 +298,22 @@ def classify_root(
     :class:`StateSpaceFamily`, e.g. a tracked branch at one Mach.
     """
     A = np.asarray(A, dtype=float)
+    return _classify_with(
+        A, np.linalg.eigvals(A), eigenvalue, eigenvector, n_dof, dominance, structural
+    )
+
+
+def _classify_with(
+    A: np.ndarray,
+    lam_all: np.ndarray,
+    eigenvalue: complex,
+    eigenvector: np.ndarray,
+    n_dof: int | None = None,
+    dominance: float = DOMINANCE,
+    structural: np.ndarray | None = None,
+) -> RootClass:
+    """:func:`classify_root` with the eigenvalues ``lam_all`` of ``A`` already computed."""
     n = A.shape[-1] // 2 if n_dof is None else int(n_dof)
-    lam_all = np.linalg.eigvals(A)
     v = np.asarray(eigenvector, dtype=complex)[:, None]
     lam = np.array([complex(eigenvalue)])
     _, _, k, share, own = _labels(A, lam, v, n, dominance, structural)
