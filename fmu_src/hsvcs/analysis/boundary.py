@@ -468,7 +468,9 @@ def flutter_boundary(
         start=np.flatnonzero(h0 <= 0.0),
     )
     points = []
-    affine = _AffineFamily.of(model) if method == "fast" else None
+    # local piston theory: its scalars are not the closed form of _AffineFamily (grid)
+    fast_ok = method == "fast" and model.theory == "classical"
+    affine = _AffineFamily.of(model) if fast_ok else None
     roots: dict[float, list[tuple[float, float]]] = {}  # altitude -> [(T_ref, root)]
     for i in range(T.size):
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))

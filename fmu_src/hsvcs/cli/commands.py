@@ -404,6 +404,13 @@ def cmd_study(args: argparse.Namespace) -> int:
     (Fig. 15 scenario and the SSP ascent): CSV + PNG and report.md."""
     from ..analysis import studies
 
+    for opt in ("--aero", "--alpha"):
+        if getattr(args, opt[2:], None) is not None:
+            raise InputError(
+                f"{opt} is not supported by 'study' yet (issue 19: the thesis figures use the "
+                "configurations' own theory); use flutter, margin or vg with --aero"
+            )
+
     if args.name == "heating":
         for opt, v in (
             ("--n-temps", args.n_temps),
