@@ -35,7 +35,11 @@ H = 1e-3
 SIGNALS = man.SIGNALS
 
 
-def _damped_toml(dest: Path, zeta: float = ZETA) -> Path:
+#: a per-mode list of different ratios (the square plate keeps 15 modes)
+LISTED = [0.005 * (k + 1) for k in range(15)]
+
+
+def _damped_toml(dest: Path, zeta: float | list[float] = ZETA) -> Path:
     """The square plate with ``[damping] zeta = zeta``, named after the file."""
     text, n = re.subn(r"^zeta = 0\.0\b", f"zeta = {zeta!r}", SQUARE.read_text(), flags=re.M)
     assert n == 1, "square.toml has no [damping] zeta = 0.0"
@@ -55,6 +59,13 @@ def damped_toml(work) -> Path:
     return p
 
 
+@pytest.fixture(scope="module")
+def listed_toml(work) -> Path:
+    p = _damped_toml(work / "listed.toml", LISTED)
+    assert load_model(p).config.damping.zeta == tuple(LISTED)
+    return p
+
+
 def _unpack(fmu: Path, dest: Path) -> dict[str, Any]:
     md = read_model_description(str(fmu))
     return {
@@ -66,8 +77,8 @@ def _unpack(fmu: Path, dest: Path) -> dict[str, Any]:
 
 
 @pytest.fixture(scope="module")
-def native(work, damped_toml) -> dict[str, Any]:
-    """The native FMU with the square plate (undamped, the default) and 'damped'."""
+def native(work, damped_toml, listed_toml) -> dict[str, Any]:
+    """The native FMU with the square plate (undamped, the default), 'damped' and 'listed'."""
     from hsvcs.native.build import ToolchainError, check_toolchain
 
     try:
@@ -77,7 +88,7 @@ def native(work, damped_toml) -> dict[str, Any]:
     d = work / "native"
     r = subprocess.run(
         [sys.executable, str(ROOT / "build_fmu.py"), "--native", "--dest", str(d)]
-        + ["--config", "square", "--config", str(damped_toml)],
+        + ["--config", "square", "--config", str(damped_toml), "--config", str(listed_toml)],
         capture_output=True,
         text=True,
         timeout=600,
@@ -252,3 +263,27 @@ def test_scenarios_of_a_damped_design_pass_both_fmus(native, fmu_path, damped_to
     undamped.write_text(SQUARE.read_text())
     rc = xc.check_fmu(fmu_path, names, scenario_dir=refs, config_files={"damped": str(undamped)})
     assert rc == 1 and "FAIL damped_pitch_step" in capsys.readouterr().out
+
+
+def test_per_mode_list_baked_and_replaced(native, pyfmu, listed_toml):
+    """[damping] zeta as a list of different ratios: the native FMU bakes it (at no flow the
+    margin is min_k zeta_k w_k, closed form) and takes no damping_ratio, saying what is baked;
+    the pythonfmu FMU's damping_ratio replaces the list by one value."""
+    mdl = load_model(listed_toml)
+    inst = Inst(native, params={"config": "listed"}, inputs={"q_inf": 0.0})
+    assert inst.init_status == OK, inst.messages
+    A0 = mdl.state_space(12.0, 0.0, inst.get(["a_inf"])[0], 0.0)[0]
+    expected = float(np.min(np.array(LISTED) * mdl.omega))
+    assert inst.get(["stability_margin"])[0] == pytest.approx(expected, rel=0, abs=eigenvalue(A0))
+    inst.free()
+    inst = Inst(native, params={"config": "listed", "damping_ratio": 0.005}, logging_on=False)
+    assert inst.init_status == ERROR
+    assert "differs from the value per mode [0.005, 0.01, 0.015" in inst.messages[-1][1]
+    inst.free()
+    log = MessageLog()
+    core = SlaveCore(log)
+    core.set_param("config", str(listed_toml))
+    core.set_param("damping_ratio", ZETA)
+    assert core.initialize() == Status.OK, log.take()
+    assert core.loaded is not None
+    assert np.array_equal(core.loaded.model.damping, 2 * ZETA * np.abs(mdl.omega))
