@@ -658,8 +658,10 @@ def _continued_root(
     dRe(lambda_c)/dM = Re(w_c A'(M) v_c) (w_c the row of V^-1 of the critical root), pushed
     on by half the final width so that the next point lands across the root; a step
     outside the bracket bisects instead. Ends when the bracket [lo, hi], on which g
-    changes sign, is narrower than ``rtol / 100`` of lo; the last point evaluated lies in
-    it and is reported, so it is within rtol / 100 of a root, as brentq's is within rtol.
+    changes sign, is narrower than ``rtol / 100`` of lo. Its unstable end hi is reported,
+    within rtol / 100 of a root (brentq's is within rtol), with the root of largest real
+    part there: the root that crossed, also where max Re jumps steeply (a real root
+    emerging near buckling, which brentq's wider stop can miss).
     None (the caller falls back to brentq) if a single-mode root is to be skipped or the
     iteration does not close.
     """
@@ -670,6 +672,7 @@ def _continued_root(
     xtol = 0.01 * rtol * lo
     x = guess if guess is not None and lo < guess < hi else lo - g_lo * (hi - lo) / (g_hi - g_lo)
     e = np.zeros(base.shape[0])
+    top = None  # the eigendecomposition at hi, once evaluated
     count = 0
     while count < NEWTON_MAX:
         count += 1
@@ -678,7 +681,7 @@ def _continued_root(
         lam, V = np.linalg.eig(A)
         gmax = float(lam.real.max())
         if gmax > 0.0:
-            hi = x
+            hi, top = x, (A, lam, V)
         else:
             lo = x
         if hi - lo <= xtol:
@@ -701,6 +704,12 @@ def _continued_root(
         x = xn if lo < xn < hi else 0.5 * (lo + hi)
     else:
         return None
+    if top is None:  # every point evaluated was stable: the bracket closed onto hi
+        count += 1
+        A = base + np.tensordot(family.scalars(hi, p_inf, a_inf)[0], family.Aj, 1)
+        lam, V = np.linalg.eig(A)
+    else:
+        A, lam, V = top
     n = system.n_dof
     lam_c, v, part, cplx = _critical_of(A, lam, V, n, tol)
     cls = _classify_with(A, lam, lam_c, v, n, structural=system.structural_damping)
@@ -708,7 +717,7 @@ def _continued_root(
         return None
     return InstabilityResult(
         "flutter" if cplx else "divergence",
-        float(x),
+        float(hi),
         abs(lam_c.imag) / (2 * math.pi),
         **_root(lam_c, v, part),
         bracket=bracket,

@@ -1,0 +1,163 @@
+"""Speed of the flutter sweeps (issue 18, part 6): ``flutter_boundary(method="fast")`` (the
+default: Newton on the critical eigenvalue, continued in T_ref) against ``method="grid"``
+(brentq, the method before it) on the same grid march, so both prove the same thing: h <= 0 at
+every grid point below the bracket.
+
+Tolerances: brentq stops within ``rtol`` (relative) of a root, the fast method within
+``rtol / 100`` (a sign change of max Re(lambda) on an interval that narrow, checked here
+independently); the same root of the same bracket, so they differ by at most 1.01 rtol.
+"""
+
+from __future__ import annotations
+
+import warnings
+from functools import cache
+
+import numpy as np
+import pytest
+
+from hsvcs.analysis.boundary import (
+    PlateFlutterSystem,
+    _AffineFamily,
+    _continued_root,
+    _predict,
+    flutter_boundary,
+    flutter_point,
+)
+from hsvcs.analysis.studies import THESIS_T_MAX_K, thesis_config
+from hsvcs.model.config import from_mapping
+from hsvcs.model.limits import RangeError
+from hsvcs.model.system import ReducedModel, load_model
+
+RTOL = 1e-4  # flutter_boundary's default
+DESIGN = {"planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05}}
+GEOMETRIES = ("square", "taper_085", "taper_075", "taper_075_sweep_5")
+# every 5th of the 31 temperatures of Figs. 12 and 13, so the continuation spans gaps
+SAMPLE = np.linspace(0.0, THESIS_T_MAX_K, 31)[::5]
+
+
+def _quiet(fn, *a, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # piston-theory range, poorly resolved roots
+        return fn(*a, **kw)
+
+
+@cache
+def _model(name: str, n_modes: int | None = None) -> ReducedModel:
+    if name == "design":
+        return _quiet(load_model, from_mapping(DESIGN))
+    return _quiet(load_model, thesis_config(name), n_modes=n_modes)
+
+
+def _growth(model: ReducedModel, t_ref: float, machs) -> np.ndarray:
+    """max Re(lambda) [1/s] from the model's own state_matrix (not the affine sum)."""
+    A = PlateFlutterSystem(model, t_ref).state_matrices(np.asarray(machs, dtype=float))
+    return np.linalg.eigvals(A).real.max(axis=-1)
+
+
+def _same(m: ReducedModel, fast, grid) -> list[int]:
+    """Assert the two methods agree; return the indices where only the kinds differ (the
+    fast kind is then checked independently, as it is everywhere)."""
+    differ = []
+    for i, (p, q) in enumerate(zip(fast.points, grid.points, strict=True)):
+        if (p.kind, p.instability) != (q.kind, q.instability):
+            differ.append(i)
+        if q.mach is None:
+            assert p.mach is None and p.kind == q.kind
+            continue
+        assert p.result.bracket == q.result.bracket  # the same march, the same grid bracket
+        assert abs(p.mach - q.mach) <= 1.01 * RTOL * q.mach
+        # the fast root brackets a sign change of max Re within rtol / 100 (independently:
+        # the state_matrix path, not the affine sum it iterated on), and the root that
+        # crosses there is real for a divergence, complex for a flutter
+        lo, hi = p.mach * (1 - 0.01 * RTOL), p.mach  # the bracket's unstable end is reported
+        A = PlateFlutterSystem(m, p.t_ref_k).state_matrices(np.array([lo, hi]))
+        lam = np.linalg.eigvals(A)
+        g = lam.real.max(axis=-1)
+        assert g[0] <= 0.0 < g[1]
+        top = lam[1, np.argmax(lam[1].real)]
+        real = abs(top.imag) <= np.sqrt(np.finfo(float).eps) * np.abs(lam[1]).max()
+        assert p.kind == ("divergence" if real else "flutter")
+    return differ
+
+
+@pytest.mark.parametrize("name", GEOMETRIES)
+def test_fast_equals_grid_on_the_thesis_sweep(name):
+    m = _model(name)
+    fast = _quiet(flutter_boundary, m, SAMPLE)
+    grid = _quiet(flutter_boundary, m, SAMPLE, method="grid")
+    assert all(p.kind == "flutter" for p in grid.points)
+    assert _same(m, fast, grid) == []
+    # the continued iteration: at most 4 eigendecompositions a point after the first
+    # (brentq: 5-7 and a classification); n_eig counts the march too, equal in both
+    assert all(
+        p.result.n_eig <= q.result.n_eig for p, q in zip(fast.points, grid.points, strict=True)
+    )
+
+
+def test_fast_equals_grid_on_the_users_design():
+    m = _model("design")
+    T = [0.0, 50.0, 100.0]
+    grid = _quiet(flutter_boundary, m, T, method="grid")
+    assert _same(m, _quiet(flutter_boundary, m, T), grid) == []
+
+
+def test_single_mode_roots_fall_back_to_the_reference_search():
+    """taper_075 with the full basis: the first root is a single-mode kHz branch (listed
+    apart); the fast method hands the search above it to the reference (the same code
+    path: exact), and without skipping it refines that root itself."""
+    m = _model("taper_075", 0)
+    fast = _quiet(flutter_point, m, 0.0)
+    grid = _quiet(flutter_point, m, 0.0, method="grid")
+    assert fast.instability == "coalescence" and fast.outside_theory
+    assert fast.mach == grid.mach and fast.outside_theory == grid.outside_theory
+    raw = _quiet(flutter_point, m, 0.0, skip_single_mode=False)
+    raw_grid = _quiet(flutter_point, m, 0.0, skip_single_mode=False, method="grid")
+    assert raw.instability == raw_grid.instability == "single_mode"
+    assert abs(raw.mach - raw_grid.mach) <= 1.01 * RTOL * raw_grid.mach
+
+
+def test_buckling_and_the_steep_drop_before_it():
+    """Towards buckling the flutter Mach drops steeply (the continuation's guess misses the
+    bracket and the secant start takes over); above it the plate is buckled (the generic
+    search, both methods)."""
+    m = _model("square")
+    tb = m.buckling_t_ref
+    assert tb is not None
+    T = np.concatenate([np.linspace(0.0, 0.98 * tb, 6), [0.99 * tb, 1.05 * tb]])
+    fast = _quiet(flutter_boundary, m, T)
+    grid = _quiet(flutter_boundary, m, T, method="grid")
+    # at 0.99 T_b a real root crosses (divergence, M 15.98446): max Re jumps from the
+    # complex pair's -0.062 1/s to 0 within 3e-4 of Mach, so brentq, stopping within
+    # rtol = 1.6e-3 of Mach, lands below the jump and reports that pair (flutter, 5.4 Hz);
+    # the fast bracket, 100 x narrower, holds the jump: the divergence (checked in _same)
+    assert _same(m, fast, grid) == [6]
+    assert (fast.points[6].kind, grid.points[6].kind) == ("divergence", "flutter")
+    assert fast.points[-1].kind == "buckled"
+    assert fast.points[-2].mach < 0.5 * fast.points[0].mach
+
+
+def test_a_wrong_guess_finds_the_same_root():
+    """The guess only starts the iteration: one at either end of the bracket, or outside it,
+    ends at the same root to rtol / 100 (the bracket is kept by the signs of max Re)."""
+    m = _model("taper_085")
+    system = PlateFlutterSystem(m, 80.0)
+    ref = _quiet(flutter_point, m, 80.0, method="grid")
+    lo, hi = ref.result.bracket
+    g = _growth(m, 80.0, [lo, hi])
+    fam = _AffineFamily.of(m)
+    for guess in (None, lo * (1 + 1e-9), hi * (1 - 1e-9), 2 * hi):
+        r = _continued_root(fam, system, (lo, hi), (g[0], g[1]), guess, RTOL, 1e-9, True)
+        assert r is not None and r.kind == "flutter"
+        assert abs(r.mach - ref.mach) <= 1.01 * RTOL * ref.mach
+
+
+def test_continuation_is_linear_in_t_ref():
+    assert _predict([], 10.0) is None
+    assert _predict([(0.0, 50.0)], 10.0) == 50.0
+    assert _predict([(0.0, 50.0), (10.0, 48.0)], 20.0) == 46.0
+
+
+def test_unknown_method_is_named():
+    with pytest.raises(RangeError, match="method = 'newton'.*'fast' or 'grid'"):
+        flutter_boundary(_model("square"), 0.0, method="newton")
