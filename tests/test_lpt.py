@@ -216,3 +216,41 @@ def test_local_warnings_are_summed_once():
             warn_validity(1.4, 0.0336, 0.0, "local")
     assert len(rec) == 1
     assert rec[0].message.outside == 2 and rec[0].message.total == 3
+
+
+def test_pythonfmu_local_theory_steady_lift_and_detached_shock():
+    """aero_theory = 'local' in the pythonfmu FMU: at rest the lift output is the exact
+    shock-expansion lift at the input alpha (independent path: the face pressures times
+    the areas of the halves); a detached shock is fmi2Error with edgeflow.detachment's
+    message, the state kept."""
+    from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
+
+    log = MessageLog()
+    core = SlaveCore(log)
+    assert core.set_param("aero_theory", "local") == Status.OK
+    mach, alpha = 10.0, 0.1
+    core.set_input("mach", mach)
+    core.set_input("alpha", alpha)
+    assert core.initialize() == Status.OK, log.take()
+    L = core.loaded
+    assert L is not None and L.model.theory == "local"
+    q = core.inp[core.input_index["q_inf"]]
+    a = core.inp[core.input_index["a_inf"]]
+    lf = local_flow(mach, q, a, alpha, L.model.config.airfoil.thickness_ratio)
+    rule = L.model.surface.rule
+    front = rule.eta < 0.5
+    lift = lf.pressure[0] * rule.weight[front].sum() + lf.pressure[1] * rule.weight[~front].sum()
+    y = core.outputs()
+    assert y[core.out_names.index("lift")] == pytest.approx(lift, rel=rounding(64))
+    assert core.step(0.0, 1e-3) == Status.OK
+    x = core.x.copy()
+    core.set_input("alpha", 0.9)
+    why = edgeflow.detachment(mach, 0.9, L.model.config.airfoil.thickness_ratio)
+    assert why is not None
+    assert core.step(1e-3, 1e-3) == Status.ERROR
+    assert why in log.take()[-1][1]
+    assert np.array_equal(core.x, x)
+    bad = SlaveCore(log)
+    assert bad.set_param("aero_theory", "newtonian") == Status.OK
+    assert bad.initialize() == Status.ERROR
+    assert "'aero_theory' = 'newtonian' is not allowed" in log.take()[-1][1]

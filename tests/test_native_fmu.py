@@ -556,6 +556,8 @@ def test_invalid_start_values_are_an_initialization_error(native, pyfmu, inputs)
         {"heating": "hot", "thermal_step": 2.0},
         {"thermal_step": 2.0, "piston_order": 0},
         {"thermal_step": -1.0, "temperature_profile": "hot"},
+        {"aero_theory": "newtonian"},
+        {"aero_theory": "newtonian", "heating": "hot"},
     ],
     ids=lambda d: ",".join(f"{k}={v!r}" for k, v in d.items()),
 )
@@ -567,6 +569,23 @@ def test_parameter_errors_same_text_as_the_pythonfmu_fmu(native, pyfmu, params):
     assert errs == [m for s, m in py.messages if s == ERROR] and len(errs) == 1, (errs, py.messages)
     assert errs[0].endswith(". Call fmi2Reset and set valid parameters (docs/fmu.md).")
     assert nat.step() == ERROR
+
+
+def test_native_rejects_local_piston_theory(native, pyfmu):
+    """aero_theory = 'local' needs the edge flow in C (issue 19): an initialization error of
+    the native FMU naming the pythonfmu FMU; 'classical' is accepted and changes nothing."""
+    nat = Inst(native, params={"aero_theory": "local"}, logging_on=False)
+    assert nat.init_status == ERROR
+    errs = [m for s, m in nat.messages if s == ERROR]
+    assert len(errs) == 1 and "parameter 'aero_theory' = 'local'" in errs[0]
+    assert "the native FMU has classical piston theory only (issue 19)" in errs[0]
+    assert Inst(pyfmu, params={"aero_theory": "local"}).init_status == OK
+    a = Inst(native, params={"aero_theory": "classical"}, logging_on=False)
+    b = Inst(native, "i2", logging_on=False)
+    assert a.init_status == b.init_status == OK
+    assert a.step() == b.step() == OK
+    names = ["tip_displacement", "lift", "stability_margin"]
+    assert a.get(names) == b.get(names)
 
 
 def test_messages_are_generated_from_the_python_runtime(monkeypatch):

@@ -18,7 +18,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 
-from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, validity_issues
+from ..model import edgeflow
+from ..model.aero import local_validity_issues
+from ..model.limits import (
+    MACH_ALPHA_MAX,
+    MACH_MIN,
+    MACH_THICKNESS_MAX,
+    InputError,
+    validity_issues,
+)
 from .variables import VarSpec
 
 #: warning kinds, in the order they are checked
@@ -46,6 +54,12 @@ WARNING_TEXTS: dict[str, str] = {
     ),
 }
 
+#: aero_theory = 'local': local piston theory's own warning (a near-sonic face), reported
+#: under the kind "mach_low" (docs/model.md, "Local piston theory")
+LOCAL_WARNING_TEXT = (
+    "inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: {issue}; results are unreliable"
+)
+
 Log = Callable[[str], None]
 
 
@@ -58,8 +72,14 @@ class ValidityMonitor:
     """
 
     def __init__(
-        self, specs: Sequence[VarSpec], thickness_ratio: float, buckling_t_ref: float | None
+        self,
+        specs: Sequence[VarSpec],
+        thickness_ratio: float,
+        buckling_t_ref: float | None,
+        theory: str = "classical",
     ) -> None:
+        self.theory = theory
+        self._local: tuple[tuple[float, float], str | None, dict[str, str]] | None = None
         self.specs = list(specs)
         self.names = [s.name for s in self.specs]
         idx = {n: i for i, n in enumerate(self.names)}
@@ -92,7 +112,25 @@ class ValidityMonitor:
         for i, lo, hi in self._closed:
             if not lo <= inputs[i] <= hi:
                 return False
+        if self.theory == "local":
+            return self._local_flow(inputs[self._i_mach], inputs[self._i_alpha])[0] is None
         return True
+
+    def _local_flow(self, mach: float, alpha: float) -> tuple[str | None, dict[str, str]]:
+        """aero_theory = 'local': (the error of the edge flow at (mach, alpha) or None, its
+        warnings) -- a detached shock (the message of edgeflow.detachment) or an expansion
+        to vacuum is an error; cached for the last (mach, alpha)."""
+        key = (mach, alpha)
+        if self._local is None or self._local[0] != key:
+            why = edgeflow.detachment(mach, alpha, self.tau_w) if mach > 1.0 else None
+            issues: dict[str, str] = {}
+            if why is None:
+                try:
+                    issues = local_validity_issues(mach, self.tau_w, alpha)
+                except InputError as exc:
+                    why = str(exc)
+            self._local = (key, why, issues)
+        return self._local[1], self._local[2]
 
     def errors(self, inputs: Sequence[float]) -> list[str]:
         """One message per invalid input (empty if all are valid)."""
@@ -100,14 +138,28 @@ class ValidityMonitor:
         for s, v in zip(self.specs, inputs, strict=False):
             if not math.isfinite(v) or not s.range.contains(v):
                 out.append(s.range.message(f"input '{s.name}'", v))
+        if not out and self.theory == "local":
+            why = self._local_flow(inputs[self._i_mach], inputs[self._i_alpha])[0]
+            if why is not None:
+                out.append(why)
         return out
 
     # -- warnings -------------------------------------------------------------------
     def active(self, inputs: Sequence[float]) -> dict[str, str]:
         """The warnings that hold for ``inputs``: kind -> message."""
         mach, alpha, T = inputs[self._i_mach], inputs[self._i_alpha], inputs[self._i_T]
-        issues = validity_issues(mach, self.tau_w, alpha)
         tb = self.t_buckling
+        if self.theory == "local":
+            local = self._local_flow(mach, alpha)[1]
+            out = {}
+            if "local_mach_low" in local:
+                out["mach_low"] = LOCAL_WARNING_TEXT.format(
+                    mach=mach, alpha=alpha, issue=local["local_mach_low"]
+                )
+            if tb is not None and T >= tb:
+                out["buckled"] = WARNING_TEXTS["buckled"].format(delta_T=T, t_buckling=tb)
+            return out
+        issues = validity_issues(mach, self.tau_w, alpha)
         if tb is not None and T >= tb:
             issues["buckled"] = ""
         return {
@@ -126,12 +178,17 @@ class ValidityMonitor:
     def update(self, inputs: Sequence[float], log: Log) -> bool:
         """Log each warning whose episode starts with ``inputs``; True if any was logged."""
         mach, T = inputs[self._i_mach], inputs[self._i_T]
-        quiet = (
-            mach >= MACH_MIN
-            and mach * self.tau_w <= MACH_THICKNESS_MAX
-            and abs(mach * inputs[self._i_alpha]) <= MACH_ALPHA_MAX
-            and (self.t_buckling is None or T < self.t_buckling)
-        )
+        if self.theory == "local":
+            quiet = not self._local_flow(mach, inputs[self._i_alpha])[1] and (
+                self.t_buckling is None or T < self.t_buckling
+            )
+        else:
+            quiet = (
+                mach >= MACH_MIN
+                and mach * self.tau_w <= MACH_THICKNESS_MAX
+                and abs(mach * inputs[self._i_alpha]) <= MACH_ALPHA_MAX
+                and (self.t_buckling is None or T < self.t_buckling)
+            )
         if quiet and not any(self.warned.values()):
             return False  # the common case, tested inline
         now = self.active(inputs)

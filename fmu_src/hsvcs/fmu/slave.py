@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..model import limits
-from ..model.config import ConfigError, resolve_config_name, shipped_configs
+from ..model.config import THEORIES, ConfigError, resolve_config_name, shipped_configs
 from ..model.system import INPUT_NAMES, ReducedModel, load_model
 from ..model.system import output_names as model_output_names
 from .heating import HEATING_WARNINGS, AerodynamicHeating, ProfileTemperatures
@@ -54,7 +54,7 @@ from .variables import (  # noqa: F401  (re-exported: the FMU's public constants
 )
 
 STATE_FORMAT = "hsvcs.fmu.state"
-STATE_VERSION = 4  # 4: parameter damping_ratio (issue 18)
+STATE_VERSION = 5  # 4: parameter damping_ratio (issue 18); 5: aero_theory (issue 19)
 BUILD_INFO = "hsvcs_fmu.json"
 
 
@@ -142,6 +142,7 @@ PROFILES = ("edge", "uniform")
 STRING_VALUES: dict[str, tuple[str, ...]] = {
     "temperature_profile": PROFILES,
     "heating": HEATING_MODES,
+    "aero_theory": THEORIES,
 }
 
 #: parameters of the FMU itself, not of the model (not passed to load_model)
@@ -235,7 +236,10 @@ class LoadedModel:
             self._thermal = self.heat.pieces
             self.stepper = HeldInputStepper(self.ss, s_ref, thermal_pieces=self.heat.pieces)
             tb = None
-        self.monitor = ValidityMonitor(inputs, model.config.airfoil.thickness_ratio, tb)
+        self.monitor = ValidityMonitor(
+            inputs, model.config.airfoil.thickness_ratio, tb, model.theory
+        )
+        self.local = model.theory == "local"
         cd_row = {name: i for i, name in enumerate(model_output_names(self.n))}
         m, nc = self.ss.n_scalars, self.ns + len(INPUT_NAMES)
         out = np.zeros((1 + m, len(out_names), nc))
@@ -251,14 +255,16 @@ class LoadedModel:
         self._out = np.ascontiguousarray(out.reshape(1 + m, -1))
         self._out_shape = (len(out_names), nc)
         # one-entry caches: the last condition's values
-        self._s: tuple[tuple[float, float, float], tuple[float, ...]] | None = None
+        self._s: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._om: tuple[tuple[float, ...], np.ndarray] | None = None
         self._margin: tuple[tuple[Any, tuple[float, ...]], float] | None = None
 
-    def scalars(self, cond: tuple[float, float, float]) -> tuple[float, ...]:
-        """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition)."""
-        if self._s is None or self._s[0] != cond:
-            self._s = (cond, tuple(self.ss.scalars(*cond)))
+    def scalars(self, cond: tuple[float, float, float], alpha: float = 0.0) -> tuple[float, ...]:
+        """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition); local
+        piston theory: of the edge flow at incidence ``alpha`` [rad] too."""
+        key = (*cond, alpha) if self.local else cond
+        if self._s is None or self._s[0] != key:
+            self._s = (key, tuple(self.ss.scalars(*cond, alpha)))
         return self._s[1]
 
     def output_matrix(self, s: tuple[float, ...]) -> np.ndarray:
@@ -384,7 +390,7 @@ class SlaveCore:
         ci = self._cond_idx
         self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
         self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
-        self._s = L.scalars(self._cond)
+        self._s = L.scalars(self._cond, inp[self._i_alpha])
         self._checked = self._warn_due = True
         return True
 
@@ -563,7 +569,9 @@ class SlaveCore:
             cond = (values["mach"], values["q_inf"], values["a_inf"])
             try:
                 L.stepper.exact(
-                    step, values["delta_T"] if field is None else field, L.ss.scalars(*cond)
+                    step,
+                    values["delta_T"] if field is None else field,
+                    L.ss.scalars(*cond, values["alpha"]),
                 )
             except (StepMatrixOverflow, ArithmeticError, ValueError):
                 return True

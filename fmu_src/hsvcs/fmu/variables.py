@@ -23,7 +23,7 @@ from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from ..model import limits
-from ..model.config import DAMPING_RATIO, Discretization
+from ..model.config import DAMPING_RATIO, THEORIES, Discretization
 from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX, Range
 from ..model.system import output_names as model_output_names
 
@@ -57,6 +57,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "heating",
     "thermal_step",
     "damping_ratio",
+    "aero_theory",
 )
 
 #: values of the ``heating`` parameter: the prescribed profile scaled by the input
@@ -518,6 +519,16 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "Ratio",
             **_bounds(DAMPING_RATIO),
         ),
+        VarSpec(
+            "aero_theory",
+            "String",
+            "parameter",
+            "Override (used only if set): aerodynamic theory, 'classical' (piston theory about "
+            "the free stream, of piston_order; the thesis) or 'local' (first-order piston "
+            "theory about each face's shock-expansion flow at the input alpha, with the exact "
+            "steady loads; pythonfmu FMU only); start = shipped default",
+            THEORIES[0],
+        ),
     ]
     return v
 
@@ -642,7 +653,11 @@ def enrich_model_description(root: Element, specs: Sequence[VarSpec] = VARIABLES
 
 #: FMU parameter name -> keyword of load_model (hsvcs.model.system calls the profile "profile"
 #: and the damping ratio "zeta", [damping] zeta)
-OVERRIDE_KEYS: dict[str, str] = {"temperature_profile": "profile", "damping_ratio": "zeta"}
+OVERRIDE_KEYS: dict[str, str] = {
+    "temperature_profile": "profile",
+    "damping_ratio": "zeta",
+    "aero_theory": "theory",
+}
 
 
 def exposed_output_names(n: int = N_EXPOSED) -> list[str]:

@@ -96,7 +96,14 @@ def load_configs(configs: Sequence[str | Path], models_dir: Path) -> list[BakedC
         name = p.stem
         if any(b.name == name for b in out):
             raise ValueError(f"--config {c!r}: two configurations named {name!r}")
-        out.append(BakedConfig(name, load_model(p), str(p)))
+        model = load_model(p)
+        if model.theory != S.AERO_NATIVE:
+            raise ValueError(
+                f"--config {c!r}: aerodynamics.theory = {model.theory!r}: "
+                + S.AERO_NATIVE_MESSAGE
+                + " (or set theory = 'classical' in the TOML)"
+            )
+        out.append(BakedConfig(name, model, str(p)))
     if not out:
         raise ValueError("no configuration to bake (give at least one --config)")
     return out
@@ -234,6 +241,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
     tw = [vr[k] for k in S.THERMAL_OUTPUT_NAMES]
     assert tw == list(range(tw[0], tw[0] + 4)), tw
     assert S.HEATING_MODES[0] == S.HEATING_NATIVE, S.HEATING_MODES
+    assert S.THEORIES[0] == S.AERO_NATIVE, S.THEORIES
     d = {
         "MODEL_GUID": _cstr(guid),
         "NMAX": lay.nmax,
@@ -263,6 +271,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
         "VR_PROFILE": vr["temperature_profile"],
         "VR_TWALL": vr[S.THERMAL_OUTPUT_NAMES[0]],
         "VR_HEATING": vr["heating"],
+        "VR_AERO": vr["aero_theory"],
         "VR_TSTEP": vr["thermal_step"],
         "VR_ZETA": vr["damping_ratio"],
         "NTWALL": len(S.THERMAL_OUTPUT_NAMES),
@@ -283,6 +292,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
             "NWARN": len(S.WARNING_KINDS),
             "NPROFILES": len(S.PROFILES),
             "NHEATING": len(S.HEATING_MODES),
+            "NAERO": len(S.THEORIES),
         }
     )
     kinds = [k.upper() for k in S.WARNING_KINDS]
@@ -439,6 +449,8 @@ def model_data_c(lay: Layout, configs: Sequence[BakedConfig]) -> str:
         _list("char *const", "PROFILE_ALLOWED", [_cstr(p) for p in S.PROFILES]),
         f"const char *const HEATING_START = {_cstr(str(by['heating'].start))};",
         _list("char *const", "HEATING_ALLOWED", [_cstr(p) for p in S.HEATING_MODES]),
+        f"const char *const AERO_START = {_cstr(str(by['aero_theory'].start))};",
+        _list("char *const", "AERO_ALLOWED", [_cstr(p) for p in S.THEORIES]),
     ]
     return "\n".join(out) + "\n"
 

@@ -51,6 +51,7 @@ from ..fmu.variables import (
     enrich_model_description,
     variable_specs,
 )
+from ..model.config import THEORIES
 from ..model.limits import MACH_ALPHA_MAX, MACH_MIN, MACH_THICKNESS_MAX
 
 __all__ = [
@@ -61,6 +62,9 @@ __all__ = [
     "PARAMETER_NAMES",
     "HEATING_MODES",
     "HEATING_NATIVE",
+    "AERO_NATIVE",
+    "AERO_NATIVE_MESSAGE",
+    "THEORIES",
     "THERMAL_OUTPUT_NAMES",
     "ProfileTemperatures",
     "VarSpec",
@@ -93,12 +97,24 @@ FIXED_PARAMETERS: tuple[str, ...] = (
 #: nothing of them is baked. Both are checked as check_parameters checks them; the
 #: native FMU implements heating = HEATING_NATIVE only (another allowed value is an
 #: initialization error), and thermal_step has no effect there.
-RUNTIME_PARAMETERS: tuple[str, ...] = ("config", "piston_order", "heating", "thermal_step")
+RUNTIME_PARAMETERS: tuple[str, ...] = (
+    "config",
+    "piston_order",
+    "heating",
+    "thermal_step",
+    "aero_theory",
+)
 assert set(FIXED_PARAMETERS) | set(RUNTIME_PARAMETERS) == set(PARAMETER_NAMES)
 assert not set(FIXED_PARAMETERS) & set(RUNTIME_PARAMETERS)
 #: the one heating mode of the native FMU: the profile scaled by the input delta_T
 HEATING_NATIVE = "prescribed"
 assert HEATING_NATIVE in HEATING_MODES
+#: the one aerodynamic theory of the native FMU (aero_theory = 'local' is an initialization
+#: error there: it needs the edge flow in C, issue 19)
+AERO_NATIVE = "classical"
+AERO_NATIVE_MESSAGE = (
+    "the native FMU has classical piston theory only (issue 19); use the pythonfmu FMU for local"
+)
 
 from ..fmu.monitor import WARNING_KINDS  # noqa: E402
 from ..fmu.slave import PROFILES  # noqa: E402  (allowed temperature_profile values)
@@ -400,6 +416,14 @@ def _core_messages() -> dict[str, Message]:
     assert err_h and _mark("heating", "q") in err_h, err_h
     out["heating"] = _expect(_to_c(err_h), ("heating",), "heating")
 
+    # a bad aero_theory (the same STRING_VALUES message)
+    bad_a = SlaveCore(lambda m, s: log.append((m, s)))
+    bad_a.set_param("aero_theory", _SymStr("aero"))
+    assert bad_a.initialize() == Status.ERROR
+    err_a = bad_a.init_error
+    assert err_a and _mark("aero", "q") in err_a, err_a
+    out["aero"] = _expect(_to_c(err_a), ("aero",), "aero_theory")
+
     # invalid start values (two of them: the separator), the modes warning
     start = SlaveCore(lambda m, s: log.append((m, s)), n_exposed=3)
     start.set_input("mach", 0.5)
@@ -496,6 +520,10 @@ def messages() -> dict[str, Message]:
         "profile scaled by the input delta_T); HSVControlSurface.fmu (pythonfmu) "
         "computes aerodynamic heating",
         (("heating", "q"),),
+    )
+    out["aero_native"] = Message(
+        "parameter 'aero_theory' = %s: " + AERO_NATIVE_MESSAGE.replace("%", "%%"),
+        (("aero", "q"),),
     )
     out["bad_config"] = Message(
         "parameter 'config' = %s is not one of the configurations embedded in this "

@@ -367,6 +367,7 @@ static void case_values(Slot *s, Rng *r) {
         longs[sizeof longs - 1] = '\0';
         (void)set_str(s, c, VR_PROFILE, rint_(r, 2) ? "edge" : longs);
         (void)set_str(s, c, VR_HEATING, rint_(r, 2) ? "prescribed" : "aerodynamic");
+        (void)set_str(s, c, VR_AERO, rint_(r, 2) ? "classical" : "local");
     }
     for (i = 0; i < NIN; i++) {
         vr = (fmi2ValueReference)i;

@@ -57,7 +57,7 @@
 #define DBL_BIG 1.7976931348623157e308
 
 enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE, P_HEATING,
-       P_TSTEP, P_ZETA };
+       P_TSTEP, P_ZETA, P_AERO };
 
 /* the FMU state besides the time: plain data, copied byte-wise */
 typedef struct {
@@ -67,6 +67,7 @@ typedef struct {
     int ipar[2];
     char profile[64];
     char heating[64];
+    char aero[64];              /* aero_theory */
     unsigned set_mask;          /* bit P_*: parameter set by the host */
     int cfg;                    /* selected configuration, -1 before initialization */
     int n, order;
@@ -146,8 +147,11 @@ void model_reset(Instance *I) {
     for (i = 0; i < 2; i++) m->ipar[i] = IPAR_START[i];
     snprintf(m->profile, sizeof m->profile, "%s", PROFILE_START);
     snprintf(m->heating, sizeof m->heating, "%s", HEATING_START);
+    snprintf(m->aero, sizeof m->aero, "%s", AERO_START);
     m->cfg = -1;
 }
+
+static const char *strip(const char *s, char *buf, size_t len);
 
 /* 1 if the char array s[len] holds a terminated string */
 static int terminated(const char *s, size_t len) { return memchr(s, '\0', len) != NULL; }
@@ -171,12 +175,13 @@ int model_check_state(const void *state, char *why, size_t len) {
     if (!terminated(m->config, sizeof m->config)) { snprintf(why, len, "field 'config' is not a terminated string"); return 1; }
     if (!terminated(m->profile, sizeof m->profile)) { snprintf(why, len, "field 'profile' is not a terminated string"); return 1; }
     if (!terminated(m->heating, sizeof m->heating)) { snprintf(why, len, "field 'heating' is not a terminated string"); return 1; }
+    if (!terminated(m->aero, sizeof m->aero)) { snprintf(why, len, "field 'aero' is not a terminated string"); return 1; }
     if (!terminated(m->init_error, sizeof m->init_error)) {
         snprintf(why, len, "field 'init_error' is not a terminated string");
         return 1;
     }
-    if (m->set_mask >> (P_ZETA + 1)) {
-        snprintf(why, len, "field 'set_mask' = %u has bits above %d set", m->set_mask, P_ZETA);
+    if (m->set_mask >> (P_AERO + 1)) {
+        snprintf(why, len, "field 'set_mask' = %u has bits above %d set", m->set_mask, P_AERO);
         return 1;
     }
     if (m->cfg < -1 || m->cfg >= NCFG) {
@@ -206,6 +211,15 @@ int model_check_state(const void *state, char *why, size_t len) {
         snprintf(why, len, "parameter 'damping_ratio' = %s of an initialized model is not the %s baked for "
                  "configuration %d", fmu_repr(m->rpar[RPAR_ZETA], r), HSV_CONFIGS[m->cfg].damping_text, m->cfg);
         return 1;
+    }
+    /* an initialized model accepted aero_theory only as the classical theory (issue 19) */
+    if (m->cfg >= 0 && (m->set_mask & (1u << P_AERO))) {
+        char av[64];
+        strip(m->aero, av, sizeof av);
+        if (strcmp(av, AERO_ALLOWED[0]) != 0) {
+            snprintf(why, len, "parameter 'aero_theory' of an initialized model is not '%s'", AERO_ALLOWED[0]);
+            return 1;
+        }
     }
     for (i = 0; i < NX; i++)
         if (!finite_d(m->x[i])) {
@@ -522,7 +536,7 @@ static int real_param_error(const Model *m, int i, unsigned bit, char *err, size
 }
 
 static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len) {
-    char name[256], r1[40], r2[40], q1[300], q2[300], pv[64], hv[64];
+    char name[256], r1[40], r2[40], q1[300], q2[300], pv[64], hv[64], av[64];
     int i, cfg = -1;
     const HsvConfig *c;
     err[0] = '\0';
@@ -547,9 +561,19 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
     }
     if (real_param_error(m, RPAR_TSTEP, P_TSTEP, err, len)) return;
     if (real_param_error(m, RPAR_ZETA, P_ZETA, err, len)) return;
+    strip(m->aero, av, sizeof av);
+    if (m->set_mask & (1u << P_AERO)) {
+        int ok = 0;
+        for (i = 0; i < NAERO; i++) ok |= strcmp(av, AERO_ALLOWED[i]) == 0;
+        if (!ok) { snprintf(err, len, MSG_AERO, fmu_str_repr(m->aero, q1, sizeof q1)); return; }
+    }
     /* allowed, but not implemented here (native only) */
     if ((m->set_mask & (1u << P_HEATING)) && strcmp(hv, HEATING_ALLOWED[0]) != 0) {
         snprintf(err, len, MSG_HEATING_NATIVE, fmu_str_repr(m->heating, q1, sizeof q1));
+        return;
+    }
+    if ((m->set_mask & (1u << P_AERO)) && strcmp(av, AERO_ALLOWED[0]) != 0) {
+        snprintf(err, len, MSG_AERO_NATIVE, fmu_str_repr(m->aero, q1, sizeof q1));
         return;
     }
     strip(m->config, name, sizeof name);
@@ -807,6 +831,7 @@ fmi2Status model_get_string(Instance *I, fmi2ValueReference vr, fmi2String *v) {
     if (vr == VR_CONFIG) { *v = m->config; return fmi2OK; }
     if (vr == VR_PROFILE) { *v = m->profile; return fmi2OK; }
     if (vr == VR_HEATING) { *v = m->heating; return fmi2OK; }
+    if (vr == VR_AERO) { *v = m->aero; return fmi2OK; }
     return bad_vr(I, "fmi2GetString", vr);
 }
 
@@ -822,6 +847,8 @@ fmi2Status model_set_string(Instance *I, fmi2ValueReference vr, fmi2String v) {
         dst = m->profile; len = sizeof m->profile; name = "temperature_profile"; bit = P_PROFILE;
     } else if (vr == VR_HEATING) {
         dst = m->heating; len = sizeof m->heating; name = "heating"; bit = P_HEATING;
+    } else if (vr == VR_AERO) {
+        dst = m->aero; len = sizeof m->aero; name = "aero_theory"; bit = P_AERO;
     } else return bad_vr(I, "fmi2SetString", vr);
     s = param_locked(I, name);
     if (s != fmi2OK) return s;

@@ -68,5 +68,8 @@ extern const char *const PROFILE_ALLOWED[NPROFILES];
 /* heating: HEATING_ALLOWED[0] ('prescribed') is the one the native FMU implements */
 extern const char *const HEATING_START;
 extern const char *const HEATING_ALLOWED[NHEATING];
+/* aero_theory: AERO_ALLOWED[0] ('classical') is the one the native FMU implements */
+extern const char *const AERO_START;
+extern const char *const AERO_ALLOWED[NAERO];
 
 #endif
