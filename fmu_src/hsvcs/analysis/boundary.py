@@ -25,6 +25,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import Any, cast
 
 import numpy as np
@@ -447,11 +448,17 @@ def flutter_boundary(
     machs = np.linspace(mach_min, mach_max, int(n_grid))
     gamma = model.config.discretization.gamma
     tau_w = model.config.airfoil.thickness_ratio
-    p, _, a, _ = standard_atmosphere(alt)
+    p, a = _atmosphere(alt)
     workers = max(1, min(COUNT.check("workers", workers), T.size))
+    # local piston theory: its scalars are not the closed form of _AffineFamily (grid)
+    fast_ok = method == "fast" and model.theory == "classical"
+    affine = _AffineFamily.of(model) if fast_ok else None
 
     def evaluate(idx: np.ndarray, b: slice) -> tuple[np.ndarray, np.ndarray]:
         mb = machs[b]
+        if affine is not None:  # the weighted sum of precomputed arrays
+            lam = np.linalg.eigvals(affine.matrices(T[idx], mb, p[idx], a[idx]))
+            return shifted_growth(lam, tol)
         q = 0.5 * gamma * p[idx, None] * mb**2
         lam = np.linalg.eigvals(model.state_matrix(mb, q, a[idx, None], T[idx, None]))
         return shifted_growth(lam, tol)
@@ -468,9 +475,6 @@ def flutter_boundary(
         start=np.flatnonzero(h0 <= 0.0),
     )
     points = []
-    # local piston theory: its scalars are not the closed form of _AffineFamily (grid)
-    fast_ok = method == "fast" and model.theory == "classical"
-    affine = _AffineFamily.of(model) if fast_ok else None
     roots: dict[float, list[tuple[float, float]]] = {}  # altitude -> [(T_ref, root)]
     for i in range(T.size):
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
@@ -611,6 +615,18 @@ class _AffineFamily:
             model.config.discretization.gamma,
         )
 
+    def matrices(
+        self, t_ref: np.ndarray, machs: np.ndarray, p_inf: np.ndarray, a_inf: np.ndarray
+    ) -> np.ndarray:
+        """A for each condition (t_ref, p_inf, a_inf: (c,)) and Mach (nM,): (c, nM, N, N)."""
+        M = machs[None, :]
+        s = []
+        for p, kp in zip(self.powers, self.k, strict=True):
+            c = 2.0 * self.gamma * p_inf[:, None] * kp * M ** (p + 1)
+            s += [c, c / (M * a_inf[:, None])]
+        base = self.A0 + t_ref[:, None, None] * self.AT
+        return base[:, None] + np.tensordot(np.stack(s, axis=-1), self.Aj, 1)
+
     def scalars(self, mach: float, p_inf: float, a_inf: float) -> tuple[np.ndarray, np.ndarray]:
         """(s_j(M), ds_j/dM), each (m,)."""
         s, d = [], []
@@ -619,6 +635,25 @@ class _AffineFamily:
             s += [c, c / (mach * a_inf)]
             d += [(p + 1) * c / mach, p * c / (mach * mach * a_inf)]
         return np.array(s), np.array(d)
+
+
+@lru_cache(maxsize=4096)
+def _atmosphere_at(altitude_m: float) -> tuple[float, float]:
+    p, _, a, _ = standard_atmosphere(altitude_m)
+    return float(p), float(a)
+
+
+def _atmosphere(alt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(p_inf [Pa], a_inf [m/s]) of the standard atmosphere at each altitude [m] (1-D): a
+    few distinct altitudes (a sweep, a trajectory's rows one at a time) from a cache, many
+    in one vectorized call (the ISA costs about 1 ms a call either way)."""
+    u, inverse = np.unique(alt, return_inverse=True)
+    if u.size > 8:
+        p, _, a, _ = standard_atmosphere(alt)
+        return np.asarray(p, dtype=float), np.asarray(a, dtype=float)
+    pa = np.array([_atmosphere_at(float(h)) for h in u])
+    inverse = inverse.ravel()
+    return pa[inverse, 0], pa[inverse, 1]
 
 
 def _predict(history: list[tuple[float, float]], t_ref: float) -> float | None:
