@@ -95,6 +95,14 @@ def test_fast_equals_grid_on_the_thesis_sweep(name):
     )
 
 
+def test_two_threads_share_the_refinements():
+    """workers = 2: each thread continues its own contiguous half of the temperatures."""
+    m = _model("taper_075_sweep_5")
+    fast = _quiet(flutter_boundary, m, SAMPLE, workers=2)
+    assert _same(m, fast, _quiet(flutter_boundary, m, SAMPLE, method="grid")) == []
+    assert [p.t_ref_k for p in fast.points] == list(SAMPLE)
+
+
 def test_fast_equals_grid_on_the_users_design():
     m = _model("design")
     T = [0.0, 50.0, 100.0]

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any, cast
@@ -409,7 +410,8 @@ def flutter_boundary(
     for all conditions at once, ``block`` Mach points at a time (stacked eig
     calls over conditions x Mach, in chunks of ``chunk`` conditions shared by
     ``workers`` threads, default 1: LAPACK releases the GIL, so more threads help
-    large batches on an otherwise idle machine); a condition leaves the march at
+    large batches on an otherwise idle machine; the refinements too, each thread on a
+    contiguous share of the conditions); a condition leaves the march at
     its first unstable grid point, so the result equals the generic search on
     the same grid. Each first crossing is then refined by
     :func:`hsvcs.analysis.flutter.find_instability` on its bracket (brentq to ``rtol``
@@ -474,9 +476,9 @@ def flutter_boundary(
         chunk=chunk,
         start=np.flatnonzero(h0 <= 0.0),
     )
-    points = []
-    roots: dict[float, list[tuple[float, float]]] = {}  # altitude -> [(T_ref, root)]
-    for i in range(T.size):
+    Roots = dict[float, list[tuple[float, float]]]  # altitude -> [(T_ref, root)]
+
+    def solve(i: int, roots: Roots) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
@@ -541,7 +543,18 @@ def flutter_boundary(
             negative_weight_mach(model),
         )
         _check_resolution(model, pt)
-        points.append(pt)
+        return pt
+
+    if workers > 1 and T.size > 1:  # contiguous shares, each continued on its own
+        with ThreadPoolExecutor(workers) as pool:
+            shares = pool.map(
+                lambda idx: [solve(int(i), {}) for i in idx],
+                np.array_split(np.arange(T.size), workers),
+            )
+            points = [pt for share in shares for pt in share]
+    else:
+        roots: Roots = {}
+        points = [solve(i, roots) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:
         example = f"T_ref = {outside[0].t_ref_k:g} K: {outside[0].piston_theory_issues[0]}"
