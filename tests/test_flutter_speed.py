@@ -25,6 +25,7 @@ from hsvcs.analysis.boundary import (
     flutter_point,
 )
 from hsvcs.analysis.studies import THESIS_T_MAX_K, thesis_config
+from hsvcs.analysis.vg import mac_matrix, unstable_branch, vg_mach
 from hsvcs.model.config import from_mapping
 from hsvcs.model.limits import RangeError
 from hsvcs.model.system import ReducedModel, load_model
@@ -169,3 +170,18 @@ def test_continuation_is_linear_in_t_ref():
 def test_unknown_method_is_named():
     with pytest.raises(RangeError, match="method = 'newton'.*'fast' or 'grid'"):
         flutter_boundary(_model("square"), 0.0, method="newton")
+
+
+@pytest.mark.parametrize(
+    ("name", "t_ref"), [("square", 0.0), ("taper_075", 120.0), ("design", 0.0)]
+)
+def test_unstable_branch_on_the_coarse_grid_is_the_fine_tracking_label(name, t_ref):
+    """The CLI's branch label (9 Machs, 3 lead-in points, halvings where branches come close)
+    equals the label of the full V-g tracking (:func:`vg_mach`, 33 Machs, 9 lead-in points)."""
+    m = _model(name) if name != "design" else _quiet(load_model, from_mapping(DESIGN), n_modes=15)
+    p = _quiet(flutter_point, m, t_ref)
+    res = vg_mach(m, t_ref, np.linspace(min(2.0, 0.5 * p.mach), p.mach, 33))
+    assert res.end_vectors is not None
+    mac = mac_matrix(np.asarray(p.result.eigenvector).reshape(-1, 1), res.end_vectors)[0]
+    fine = int(res.cold_modes[int(np.argmax(mac))])
+    assert unstable_branch(m, t_ref, p.mach, p.result.eigenvector) == fine

@@ -444,16 +444,16 @@ def vg_family(
 
 
 def _plate_stages(
-    model: ReducedModel, t_ref: float, a_cold: float, fn: StackFn, p0: float
+    model: ReducedModel, t_ref: float, a_cold: float, fn: StackFn, p0: float, n_lead: int = N_LEAD
 ) -> list[tuple[StackFn, np.ndarray]]:
-    """Cold no-flow -> heated no-flow -> A(p0) lead-in stages."""
+    """Cold no-flow -> heated no-flow -> A(p0) lead-in stages (``n_lead`` points each)."""
 
     def heat(t: np.ndarray) -> np.ndarray:
         return model.state_matrix(1.0, 0.0, a_cold, np.asarray(t, dtype=float))
 
     A_hot = heat(np.array([t_ref]))[0]
-    temps = np.linspace(0.0, t_ref, N_LEAD) if t_ref != 0.0 else np.array([0.0])
-    return [(heat, temps), (_homotopy(A_hot, fn, p0), np.linspace(0.0, 1.0, N_LEAD))]
+    temps = np.linspace(0.0, t_ref, n_lead) if t_ref != 0.0 else np.array([0.0])
+    return [(heat, temps), (_homotopy(A_hot, fn, p0), np.linspace(0.0, 1.0, n_lead))]
 
 
 def _check_grid(name: str, values: Any, rng: Any) -> np.ndarray:
@@ -509,17 +509,32 @@ def unstable_branch(
     eigenvector: np.ndarray,
     altitude_m: float = THESIS_ALTITUDE_M,
     mach_min: float = 2.0,
-    n_grid: int = 33,
+    n_grid: int = 9,
+    n_lead: int = 3,
 ) -> int:
     """The cold mode (0-based) of the tracked branch whose state eigenvector at ``mach``
-    matches ``eigenvector`` best (MAC): the branch a p-method root lies on."""
+    matches ``eigenvector`` best (MAC): the branch a p-method root lies on.
+
+    The tracking of :func:`vg_mach` (MAC, ambiguous steps halved up to MAX_HALVINGS times)
+    on a coarse grid, ``n_grid`` Machs and ``n_lead`` points per lead-in stage (the
+    halvings refine where branches come close; the labels equal those of 33 and 9 points
+    on the thesis plates and the issue's design: tests/test_flutter_speed.py), without the
+    crossings' refinement."""
     top = float(mach)
-    res = vg_mach(
-        model, t_ref, np.linspace(min(float(mach_min), 0.5 * top), top, n_grid), altitude_m
+    machs = _check_grid(
+        "machs", np.linspace(min(float(mach_min), 0.5 * top), top, n_grid), MACH_INPUT
     )
-    assert res.end_vectors is not None
-    mac = mac_matrix(np.asarray(eigenvector).reshape(-1, 1), res.end_vectors)[0]
-    return int(res.cold_modes[int(np.argmax(mac))])
+    system = PlateFlutterSystem(
+        model, DELTA_T.check("t_ref", t_ref), ALTITUDE.check("altitude_m", altitude_m)
+    )
+    fn = system.state_matrices
+    stages = _plate_stages(
+        model, system.t_ref, cast(float, system.a_inf), fn, float(machs[0]), n_lead
+    )
+    # the tracking of vg_mach without its crossings' refinement (not needed for the label)
+    path, labels, _ = track_stages([*stages, (fn, machs)], model.n)
+    mac = mac_matrix(np.asarray(eigenvector).reshape(-1, 1), path.V[-1])[0]
+    return int(labels[int(np.argmax(mac))])
 
 
 def write_vg(result: VgResult, out_dir: Any, stem: str) -> list[Any]:
