@@ -32,6 +32,8 @@ from hsvcs.model.system import ReducedModel, load_model
 
 RTOL = 1e-4  # flutter_boundary's default
 DESIGN = {"planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05}}
+# the issue's table is classical piston theory (a user's file defaults to local since issue 19)
+CLASSICAL = {**DESIGN, "aerodynamics": {"theory": "classical"}}
 GEOMETRIES = ("square", "taper_085", "taper_075", "taper_075_sweep_5")
 # every 5th of the 31 temperatures of Figs. 12 and 13, so the continuation spans gaps
 SAMPLE = np.linspace(0.0, THESIS_T_MAX_K, 31)[::5]
@@ -46,6 +48,8 @@ def _quiet(fn, *a, **kw):
 @cache
 def _model(name: str, n_modes: int | None = None) -> ReducedModel:
     if name == "design":
+        return _quiet(load_model, from_mapping(CLASSICAL))
+    if name == "design_local":
         return _quiet(load_model, from_mapping(DESIGN))
     return _quiet(load_model, thesis_config(name), n_modes=n_modes)
 
@@ -109,6 +113,11 @@ def test_fast_equals_grid_on_the_users_design():
     T = [0.0, 50.0, 100.0]
     grid = _quiet(flutter_boundary, m, T, method="grid")
     assert _same(m, _quiet(flutter_boundary, m, T), grid) == []
+    # local piston theory (the file's default) is refined on the grid path: the same
+    local = _model("design_local")
+    assert local.theory == "local"
+    fast, grid = (_quiet(flutter_boundary, local, T, method=k) for k in ("fast", "grid"))
+    assert [p.mach for p in fast.points] == [p.mach for p in grid.points]
 
 
 def test_single_mode_roots_fall_back_to_the_reference_search():
@@ -178,7 +187,11 @@ def test_unknown_method_is_named():
 def test_unstable_branch_on_the_coarse_grid_is_the_fine_tracking_label(name, t_ref):
     """The CLI's branch label (9 Machs, 3 lead-in points, halvings where branches come close)
     equals the label of the full V-g tracking (:func:`vg_mach`, 33 Machs, 9 lead-in points)."""
-    m = _model(name) if name != "design" else _quiet(load_model, from_mapping(DESIGN), n_modes=15)
+    m = (
+        _model(name)
+        if name != "design"
+        else _quiet(load_model, from_mapping(CLASSICAL), n_modes=15)
+    )
     p = _quiet(flutter_point, m, t_ref)
     res = vg_mach(m, t_ref, np.linspace(min(2.0, 0.5 * p.mach), p.mach, 33))
     assert res.end_vectors is not None

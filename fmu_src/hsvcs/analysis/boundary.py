@@ -467,19 +467,38 @@ def flutter_boundary(
 
     h0 = shifted_growth(np.linalg.eigvals(model.state_matrix(1.0, 0.0, a, T)), tol)[0]  # no flow
     # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
-    h, g = march_grid(
-        evaluate,
-        T.size,
-        machs.size,
-        block=block,
-        workers=workers,
-        chunk=chunk,
-        start=np.flatnonzero(h0 <= 0.0),
-    )
+    if affine is None:  # all conditions at once
+        h, g = march_grid(
+            evaluate,
+            T.size,
+            machs.size,
+            block=block,
+            workers=workers,
+            chunk=chunk,
+            start=np.flatnonzero(h0 <= 0.0),
+        )
+    else:  # each condition in solve, its first block ending at the continued root
+        h = np.full((T.size, machs.size), np.nan)
+        g = np.full((T.size, machs.size), np.nan)
     Roots = dict[float, list[tuple[float, float]]]  # altitude -> [(T_ref, root)]
+
+    def march_one(i: int, guess: float | None) -> None:
+        """The march of condition i (rows of h, g): the same grid points up to its first
+        unstable one, in blocks: the first through the grid point at or above ``guess``
+        (``block`` points without one), then 2, 4, ... up to ``block`` at a time."""
+        end = block if guess is None else int(np.searchsorted(machs, guess)) + 1
+        j, step = 0, block if guess is None else 2
+        while j < machs.size:
+            b = slice(j, min(machs.size, max(end, j + 1)))
+            h[i, b], g[i, b] = (x[0] for x in evaluate(np.array([i]), b))
+            if np.any(h[i, b] > 0.0):
+                return
+            j, end, step = b.stop, b.stop + step, min(2 * step, block)
 
     def solve(i: int, roots: Roots) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
+        if affine is not None and h0[i] <= 0.0:
+            march_one(i, _predict(roots.get(float(alt[i]), []), float(T[i])))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
         if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
