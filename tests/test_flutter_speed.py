@@ -50,7 +50,7 @@ def _model(name: str, n_modes: int | None = None) -> ReducedModel:
     if name == "design":
         return _quiet(load_model, from_mapping(CLASSICAL))
     if name == "design_local":
-        return _quiet(load_model, from_mapping(DESIGN))
+        return _quiet(load_model, from_mapping(DESIGN), theory="local")
     return _quiet(load_model, thesis_config(name), n_modes=n_modes)
 
 
@@ -113,7 +113,7 @@ def test_fast_equals_grid_on_the_users_design():
     T = [0.0, 50.0, 100.0]
     grid = _quiet(flutter_boundary, m, T, method="grid")
     assert _same(m, _quiet(flutter_boundary, m, T), grid) == []
-    # local piston theory (the file's default) is refined on the grid path: the same
+    # local piston theory is refined on the grid path: the same
     local = _model("design_local")
     assert local.theory == "local"
     fast, grid = (_quiet(flutter_boundary, local, T, method=k) for k in ("fast", "grid"))
@@ -198,3 +198,16 @@ def test_unstable_branch_on_the_coarse_grid_is_the_fine_tracking_label(name, t_r
     mac = mac_matrix(np.asarray(p.result.eigenvector).reshape(-1, 1), res.end_vectors)[0]
     fine = int(res.cold_modes[int(np.argmax(mac))])
     assert unstable_branch(m, t_ref, p.mach, p.result.eigenvector) == fine
+
+
+def test_a_callers_guess_changes_no_answer():
+    """``mach_guess`` only sets where the march's first block ends and Newton starts: the
+    same bracket and the same root to rtol / 100 for a good, a low and a high guess."""
+    m = _model("square")
+    ref = _quiet(flutter_point, m, 100.0)
+    for guess in (ref.mach, 10.0, 90.0):
+        p = _quiet(flutter_point, m, 100.0, mach_guess=guess)
+        assert p.result.bracket == ref.result.bracket
+        assert abs(p.mach - ref.mach) <= 2 * 0.01 * RTOL * ref.mach
+    with pytest.raises(RangeError, match="mach_guess"):
+        flutter_point(m, 100.0, mach_guess=0.5)

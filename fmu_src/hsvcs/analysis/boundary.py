@@ -403,6 +403,7 @@ def flutter_boundary(
     skip_single_mode: bool = True,
     convergence: bool = False,
     method: str = "fast",
+    mach_guess: float | None = None,
 ) -> FlutterBoundary:
     """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
 
@@ -436,8 +437,14 @@ def flutter_boundary(
     ``rtol / 100`` relative (2-3 eigendecompositions), and classifies from the last of
     them. "fast" falls back to "grid" when the last stable grid point is marginal
     (max Re >= 0) and when the root is a single-mode instability (whose continuation
-    search is the reference's).
+    search is the reference's) and with local piston theory.
+
+    ``mach_guess`` (fast): the first condition's root continued by the caller (e.g. from
+    the previous row of a trajectory); it only sets where the first block of the march
+    ends and where Newton starts, not the answer.
     """
+    if mach_guess is not None:
+        MACH_INPUT.check("mach_guess", mach_guess)
     if method not in ("fast", "grid"):
         raise RangeError(f"method = {method!r} is not known (allowed: 'fast' or 'grid')")
     T, alt = np.broadcast_arrays(
@@ -573,6 +580,8 @@ def flutter_boundary(
             points = [pt for share in shares for pt in share]
     else:
         roots: Roots = {}
+        if mach_guess is not None:
+            roots[float(alt[0])] = [(float(T[0]), float(mach_guess))]
         points = [solve(i, roots) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:

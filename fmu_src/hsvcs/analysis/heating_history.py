@@ -18,7 +18,7 @@ from ..model.coupling import ThermalCoupling
 from ..model.edgeflow import DetachedShockError
 from ..model.heating import MAX_SUBSTEP
 from ..model.limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
-from .boundary import MACH_MAX, check_times, flutter_margin, flutter_point
+from .boundary import MACH_MAX, MACH_MIN, check_times, flutter_margin, flutter_point
 
 __all__ = ["HeatingHistory", "heating_history"]
 
@@ -107,10 +107,14 @@ def heating_history(
     mach_max = max(MACH_MAX if mach_max is None else mach_max, 1.5 * float(M.max()))
     kinds, mf, fr, mg = [], [], [], []
     outside: list[str] = []
+    guess: float | None = None  # the previous row's flutter Mach (continuation, speed only)
     for i in range(t.size if flutter else 0):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            pt = flutter_point(coupling.model_at(F[i]), 1.0, float(h[i]), mach_max=mach_max)
+            pt = flutter_point(
+                coupling.model_at(F[i]), 1.0, float(h[i]), mach_max=mach_max, mach_guess=guess
+            )
+        guess = pt.mach if pt.mach is not None and pt.mach >= MACH_MIN else None
         for w in caught:  # "T_ref = 1 K" is the computed field at this row
             if not isinstance(w.message, PistonTheoryWarning):
                 text = str(w.message).replace("T_ref = 1 K", f"the field at t = {t[i]:g} s")
