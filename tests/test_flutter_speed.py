@@ -170,10 +170,14 @@ def test_a_wrong_guess_finds_the_same_root():
         assert abs(r.mach - ref.mach) <= 1.01 * RTOL * ref.mach
 
 
-def test_continuation_is_linear_in_t_ref():
-    assert _predict([], 10.0) is None
-    assert _predict([(0.0, 50.0)], 10.0) == 50.0
-    assert _predict([(0.0, 50.0), (10.0, 48.0)], 20.0) == 46.0
+def test_continuation_is_linear_in_t_ref_at_one_altitude():
+    h = 25908.0
+    assert _predict([], 10.0, h) is None
+    assert _predict([(0.0, h, 50.0)], 10.0, h) == 50.0
+    assert _predict([(0.0, h, 50.0), (10.0, h, 48.0)], 20.0, h) == 46.0
+    # a trajectory's rows (the altitude changes): the last root
+    assert _predict([(0.0, h, 50.0), (10.0, 2e4, 48.0)], 20.0, 2e4) == 48.0
+    assert _predict([(0.0, h, 50.0), (10.0, h, 48.0)], 20.0, 2e4) == 48.0
 
 
 def test_unknown_method_is_named():

@@ -487,7 +487,7 @@ def flutter_boundary(
     else:  # each condition in solve, its first block ending at the continued root
         h = np.full((T.size, machs.size), np.nan)
         g = np.full((T.size, machs.size), np.nan)
-    Roots = dict[float, list[tuple[float, float]]]  # altitude -> [(T_ref, root)]
+    Roots = list[tuple[float, float, float]]  # (T_ref, altitude, root), in order
 
     def march_one(i: int, guess: float | None) -> None:
         """The march of condition i (rows of h, g): the same grid points up to its first
@@ -505,7 +505,7 @@ def flutter_boundary(
     def solve(i: int, roots: Roots) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
         if affine is not None and h0[i] <= 0.0:
-            march_one(i, _predict(roots.get(float(alt[i]), []), float(T[i])))
+            march_one(i, _predict(roots, float(T[i]), float(alt[i])))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
         if h0[i] > 0.0 or unstable[0]:  # buckled, or unstable at mach_min: full generic search
@@ -526,19 +526,18 @@ def flutter_boundary(
             k = int(np.argmax(unstable))
             fast = None
             if affine is not None and g[i, k - 1] < 0.0:
-                history = roots.setdefault(float(alt[i]), [])
                 fast = _continued_root(
                     affine,
                     system,
                     (float(machs[k - 1]), float(machs[k])),
                     (float(g[i, k - 1]), float(g[i, k])),
-                    _predict(history, float(T[i])),
+                    _predict(roots, float(T[i]), float(alt[i])),
                     rtol,
                     tol,
                     skip_single_mode,
                 )
                 if fast is not None and fast.mach is not None:
-                    history.append((float(T[i]), fast.mach))
+                    roots.append((float(T[i]), float(alt[i]), fast.mach))
             res = fast or find_instability(
                 system,
                 machs[k - 1],
@@ -574,14 +573,14 @@ def flutter_boundary(
     if workers > 1 and T.size > 1:  # contiguous shares, each continued on its own
         with ThreadPoolExecutor(workers) as pool:
             shares = pool.map(
-                lambda idx: [solve(int(i), {}) for i in idx],
+                lambda idx: [solve(int(i), []) for i in idx],
                 np.array_split(np.arange(T.size), workers),
             )
             points = [pt for share in shares for pt in share]
     else:
-        roots: Roots = {}
+        roots: Roots = []
         if mach_guess is not None:
-            roots[float(alt[0])] = [(float(T[0]), float(mach_guess))]
+            roots.append((float(T[0]), float(alt[0]), float(mach_guess)))
         points = [solve(i, roots) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:
@@ -697,15 +696,21 @@ def _atmosphere(alt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pa[inverse, 0], pa[inverse, 1]
 
 
-def _predict(history: list[tuple[float, float]], t_ref: float) -> float | None:
-    """The root at ``t_ref`` continued from the previous ones at the same altitude: linear
-    in T_ref through the last two (the last one alone when there is one; None: none)."""
+def _predict(
+    history: list[tuple[float, float, float]], t_ref: float, altitude: float
+) -> float | None:
+    """The root at (``t_ref``, ``altitude``) continued from the previous conditions
+    ``history`` [(T_ref, altitude, root)]: linear in T_ref through the last two when they and
+    this one share the altitude (a sweep in temperature), else the last root (a trajectory's
+    rows); None without one."""
     if not history:
         return None
-    t1, m1 = history[-1]
-    if len(history) == 1 or history[-2][0] == t1:
+    t1, a1, m1 = history[-1]
+    if len(history) == 1:
         return m1
-    t0, m0 = history[-2]
+    t0, a0, m0 = history[-2]
+    if not (a0 == a1 == altitude) or t0 == t1:
+        return m1
     return m1 + (m1 - m0) * (t_ref - t1) / (t1 - t0)
 
 
