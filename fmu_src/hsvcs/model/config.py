@@ -163,7 +163,9 @@ class Aerodynamics:
     ``theory = "classical"``: piston theory about the free stream, of
     ``discretization.piston_order`` (the thesis; the shipped thesis configurations say so).
     ``theory = "local"``: first-order piston theory about each face's shock-expansion edge
-    state at the mean incidence, with the exact steady shock-expansion loads.
+    state at the mean incidence, with the exact steady shock-expansion loads. The default
+    is "classical" for now (docs/model.md, "Local piston theory": why the switch of a
+    file's default to "local" waits).
     """
 
     theory: str = "classical"
