@@ -39,6 +39,7 @@ from .common import (
     add_n_modes,
     add_t_ref,
     add_t_refs,
+    aero_text,
     altitude_of,
     cli_model,
     damping_line,
@@ -117,8 +118,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     print(damping_line(cfg))
     print(
         f"{cfg.name}: altitude {alt:.0f} m, n_modes {model.n}, Mach {MACH_MIN:g}-{mach_max:g}, "
-        f"{cfg.heating.profile} profile (amplitude {cfg.heating.amplitude:g}), "
-        f"piston order {cfg.discretization.piston_order}"
+        f"{cfg.heating.profile} profile (amplitude {cfg.heating.amplitude:g}), " + aero_text(model)
     )
     print(
         f"{'T_ref [K]':>10s} {'[degF]':>8s}  {'kind':10s} {'Mach':>9s} {'freq [Hz]':>10s}  "

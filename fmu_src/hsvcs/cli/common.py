@@ -113,6 +113,13 @@ def add_damping(p: argparse.ArgumentParser) -> None:
     )
 
 
+def aero_text(model: Any) -> str:
+    """``piston order 2`` (classical) or ``local piston theory at alpha = 0 rad``."""
+    if model.theory == "local":
+        return f"local piston theory at alpha = {model.alpha:g} rad"
+    return f"piston order {model.config.discretization.piston_order}"
+
+
 def damping_line(cfg: SurfaceConfig) -> str:
     """``structural damping: zeta = 0 (as the thesis: no structural damping)``, printed next
     to every result."""
