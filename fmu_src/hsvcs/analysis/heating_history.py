@@ -49,12 +49,6 @@ class HeatingHistory:
 TIME = Range(unit="s")
 
 
-def _flight(mach: float, altitude: float, gamma: float) -> tuple[float, float]:
-    """(q_inf [Pa], a_inf [m/s]) from the standard atmosphere, q = gamma p M^2 / 2."""
-    p, _, a, _ = standard_atmosphere(float(altitude))
-    return 0.5 * gamma * float(p) * mach * mach, float(a)
-
-
 def heating_history(
     coupling: ThermalCoupling,
     time_s: np.ndarray,
@@ -87,13 +81,22 @@ def heating_history(
     gamma = coupling.model.config.discretization.gamma
     field = coupling.initial_state()
     fields = [field]
+    spans = np.diff(t)
+    counts = [max(1, math.ceil(d / max_substep - 1e-12)) if d > 0 else 0 for d in spans]
+    # the atmosphere at every substep's altitude in one vectorized call (1 ms a call)
+    hs = [h[i] + (k + 0.5) / n * (h[i + 1] - h[i]) for i, n in enumerate(counts) for k in range(n)]
+    p_all, a_all = np.zeros(0), np.zeros(0)
+    if hs:
+        p_all, _, a_all, _ = standard_atmosphere(np.array(hs))
+    j = 0
     for i in range(t.size - 1):
         span = t[i + 1] - t[i]
-        n = max(1, math.ceil(span / max_substep - 1e-12)) if span > 0 else 0
+        n = counts[i]
         for k in range(n):
             s = (k + 0.5) / n
             Mk, hk, ak = (v[i] + s * (v[i + 1] - v[i]) for v in (M, h, al))
-            q, a = _flight(Mk, hk, gamma)
+            q, a = 0.5 * gamma * float(p_all[j]) * Mk * Mk, float(a_all[j])
+            j += 1
             try:
                 cond = th.condition(Mk, q, a, ak)
             except DetachedShockError as exc:
