@@ -753,12 +753,13 @@ def _continued_root(
     xtol = 0.01 * rtol * lo
     x = guess if guess is not None and lo < guess < hi else lo - g_lo * (hi - lo) / (g_hi - g_lo)
     e = np.zeros(base.shape[0])
+    flat = family.Aj.reshape(family.Aj.shape[0], -1)  # (m, N * N): A = base + s @ flat
     top = None  # the eigendecomposition at hi, once evaluated
     count = 0
     while count < NEWTON_MAX:
         count += 1
         s, ds = family.scalars(x, p_inf, a_inf)
-        A = base + np.tensordot(s, family.Aj, 1)
+        A = base + (s @ flat).reshape(base.shape)
         lam, V = np.linalg.eig(A)
         gmax = float(lam.real.max())
         if gmax > 0.0:
@@ -775,7 +776,7 @@ def _continued_root(
         e[c] = 1.0
         try:
             w = np.linalg.solve(V.T, e)  # row c of V^-1
-            slope = float(np.real(w @ np.tensordot(ds, family.Aj, 1) @ V[:, c]))
+            slope = float(np.real(ds @ ((family.Aj @ V[:, c]) @ w)))  # Re w A'(M) v_c
         except np.linalg.LinAlgError:
             slope = math.nan
         xn = math.nan
@@ -787,7 +788,7 @@ def _continued_root(
         return None
     if top is None:  # every point evaluated was stable: the bracket closed onto hi
         count += 1
-        A = base + np.tensordot(family.scalars(hi, p_inf, a_inf)[0], family.Aj, 1)
+        A = base + (family.scalars(hi, p_inf, a_inf)[0] @ flat).reshape(base.shape)
         lam, V = np.linalg.eig(A)
     else:
         A, lam, V = top
