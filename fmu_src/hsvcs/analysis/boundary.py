@@ -474,7 +474,9 @@ def flutter_boundary(
 
     h0 = shifted_growth(np.linalg.eigvals(model.state_matrix(1.0, 0.0, a, T)), tol)[0]  # no flow
     # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
-    if affine is None:  # all conditions at once
+    # all conditions at once (threads help these large stacks; the small ones of a single
+    # condition hold the GIL)
+    if affine is None or workers > 1:
         h, g = march_grid(
             evaluate,
             T.size,
@@ -504,7 +506,7 @@ def flutter_boundary(
 
     def solve(i: int, roots: Roots) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
-        if affine is not None and h0[i] <= 0.0:
+        if affine is not None and workers == 1 and h0[i] <= 0.0:
             march_one(i, _predict(roots, float(T[i]), float(alt[i])))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
