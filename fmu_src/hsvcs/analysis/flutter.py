@@ -62,6 +62,7 @@ __all__ = [
     "CriticalParameterResult",
     "CriticalRoot",
     "Loci",
+    "EigenvalueViews",
     "stability_exponents",
     "growth_rate",
     "find_instability",
@@ -786,15 +787,7 @@ def find_instability(
             np.concatenate([cr2.grid_growth[:-1], cr.grid_growth]),
         )
     if cr.value is None:
-        return InstabilityResult(
-            "stable",
-            None,
-            None,
-            rtol=rtol,
-            n_eig=n_eig,
-            grid_machs=cr.grid,
-            grid_growth=cr.grid_growth,
-        )
+        return _stable(cr, rtol, n_eig)
     lam = cr.eigenvalue
     assert lam is not None and cr.value is not None  # a crossing was found
     structural = getattr(system, "structural_damping", None)
@@ -811,16 +804,7 @@ def find_instability(
         top = math.inf if cr2.value is None else cr2.value
         skipped = tuple(r for r in found if r.mach <= top)
         if cr2.value is None:
-            return InstabilityResult(
-                "stable",
-                None,
-                None,
-                rtol=rtol,
-                n_eig=n_eig,
-                grid_machs=cr.grid,
-                grid_growth=cr.grid_growth,
-                skipped=skipped,
-            )
+            return _stable(cr, rtol, n_eig, skipped)
         cr = replace(cr2, grid=cr.grid, grid_growth=cr.grid_growth)
         lam = cr.eigenvalue
         assert lam is not None and cr.value is not None
@@ -838,6 +822,22 @@ def find_instability(
         grid_machs=cr.grid,
         grid_growth=cr.grid_growth,
         classification=cls,
+        skipped=skipped,
+    )
+
+
+def _stable(
+    cr: _Crossing, rtol: float, n_eig: int, skipped: tuple[SkippedRoot, ...] = ()
+) -> InstabilityResult:
+    """The "stable" result on the grid of `cr` (no crossing)."""
+    return InstabilityResult(
+        "stable",
+        None,
+        None,
+        rtol=rtol,
+        n_eig=n_eig,
+        grid_machs=cr.grid,
+        grid_growth=cr.grid_growth,
         skipped=skipped,
     )
 
@@ -945,23 +945,20 @@ def critical_parameter(
     )
 
 
-@dataclass(frozen=True)
-class Loci:
-    """Root loci against Mach, branches tracked across Mach.
+class EigenvalueViews:
+    """Views of an ``eigenvalues`` array [1/s] (any shape): real part, frequency,
+    damping ratio, element by element."""
 
-    machs (nM,); eigenvalues (nM, N) complex [1/s], column j = branch j;
-    real = Re (nM, N) [1/s]; frequency_hz = |Im| / (2 pi) (nM, N) [Hz].
-    """
-
-    machs: np.ndarray
     eigenvalues: np.ndarray
 
     @property
     def real(self) -> np.ndarray:
+        """Re(lambda) [1/s]."""
         return self.eigenvalues.real
 
     @property
     def frequency_hz(self) -> np.ndarray:
+        """|Im(lambda)| / 2 pi [Hz]."""
         return np.abs(self.eigenvalues.imag) / (2 * math.pi)
 
     @property
@@ -969,6 +966,19 @@ class Loci:
         """-Re / |lambda| (positive = damped) [-]."""
         mag = np.abs(self.eigenvalues)
         return np.divide(-self.eigenvalues.real, mag, out=np.zeros_like(mag), where=mag > 0)
+
+
+@dataclass(frozen=True)
+class Loci(EigenvalueViews):
+    """Root loci against Mach, branches tracked across Mach.
+
+    machs (nM,); eigenvalues (nM, N) complex [1/s], column j = branch j;
+    real = Re (nM, N) [1/s]; frequency_hz = |Im| / (2 pi) (nM, N) [Hz];
+    damping_ratio = -Re / |lambda| (nM, N) [-].
+    """
+
+    machs: np.ndarray
+    eigenvalues: np.ndarray
 
     def upper_half(self) -> Loci:
         """One root of each conjugate pair per Mach: the N // 2 roots with the largest

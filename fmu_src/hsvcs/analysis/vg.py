@@ -49,7 +49,7 @@ from ..model.limits import ALTITUDE, DELTA_T, MACH_INPUT, Q_INF, RangeError, che
 from ..model.system import ReducedModel
 from .boundary import PlateFlutterSystem
 from .envelope import FixedMachSystem
-from .flutter import DEFAULT_TOL
+from .flutter import DEFAULT_TOL, EigenvalueViews
 
 __all__ = [
     "G_LINE",
@@ -232,7 +232,7 @@ class BranchCrossing:
 
 
 @dataclass(frozen=True)
-class VgResult:
+class VgResult(EigenvalueViews):
     """Tracked branches over a parameter (Mach or dynamic pressure).
 
     parameter : "mach" or "q_inf"; unit : "" or "Pa"; values (nP,) the parameter at every
@@ -255,16 +255,6 @@ class VgResult:
     n_eig: int
     context: dict[str, Any] = field(default_factory=dict)
     end_vectors: np.ndarray | None = field(default=None, repr=False)
-
-    @property
-    def real(self) -> np.ndarray:
-        """Re(lambda) [1/s], (nP, n)."""
-        return self.eigenvalues.real
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """|Im(lambda)| / 2 pi [Hz], (nP, n)."""
-        return np.abs(self.eigenvalues.imag) / (2 * math.pi)
 
     @property
     def damping_g(self) -> np.ndarray:
