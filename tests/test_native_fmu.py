@@ -27,6 +27,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs.analysis import manoeuvre as man
+from hsvcs.fmu.variables import MODEL_OVERRIDES
 from hsvcs.model.system import load_model
 from tolerance import eigenvalue, rounding
 
@@ -142,17 +143,9 @@ def test_validates_and_identifies(native):
     assert "binaries/linux64/HSVControlSurfaceNative.so" in names
 
 
-#: parameters the native FMU describes as built (its configurations, fixed values)
-NATIVE_DESCRIBED = (
-    "taper",
-    "sweep",
-    "plate_thickness",
-    "pivot",
-    "n_modes",
-    "piston_order",
-    "temperature_profile",
-    "damping_ratio",
-)
+#: parameters the native FMU describes as built (its configurations, fixed values): the
+#: model's, but aero_theory, which it applies at run time under the common description
+NATIVE_DESCRIBED = tuple(n for n in MODEL_OVERRIDES if n != "aero_theory")
 
 
 def test_same_interface_as_the_pythonfmu_fmu(native, pyfmu):

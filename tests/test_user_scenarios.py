@@ -351,3 +351,18 @@ def test_aero_fields_agree_with_bdf_per_update():
         assert np.abs(f - fields[k + 1]).max() <= 2 * bound, k
     # the field heats: the leading edge most (a real change, not a constant)
     assert fields[n][0] - fields[0][0] > 1.0 and fields[n][0] > fields[n][nc // 2]
+
+
+def test_set_damping_ratio_reaches_the_reference_model():
+    """``--set damping_ratio=0.02``: the scenario carries it and its reference model has the
+    modal damping 2 zeta omega_k of every cold mode of the undamped model (closed form);
+    ``aero_theory`` is a string override like temperature_profile."""
+    zeta = 0.02
+    assert sc.parse_override(f"damping_ratio={zeta}") == ("damping_ratio", zeta)
+    assert sc.parse_override("aero_theory=local") == ("aero_theory", "local")
+    design = sc.Design.of("square", {"damping_ratio": zeta})
+    (scn,) = sc.scenarios_for(design, templates=["pitch_step"])
+    assert scn.parameters["damping_ratio"] == zeta and scn.design == design
+    omega = sc.model_for({"config": "square"}).omega
+    damped = sc.model_for(scn.parameters, scn.config_file)
+    np.testing.assert_array_equal(np.diag(damped.structural_damping), 2 * zeta * np.abs(omega))

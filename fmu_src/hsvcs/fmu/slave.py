@@ -37,6 +37,7 @@ from .stepper import HeldInputStepper, StepMatrixOverflow
 from .variables import (  # noqa: F401  (re-exported: the FMU's public constants)
     A_85KFT,
     DEFAULT_EXPERIMENT,
+    FMU_OPTIONS,
     HEATING_MODES,
     MACH_START,
     N_EXPOSED,
@@ -145,8 +146,8 @@ STRING_VALUES: dict[str, tuple[str, ...]] = {
     "aero_theory": THEORIES,
 }
 
-#: parameters of the FMU itself, not of the model (not passed to load_model)
-FMU_OPTIONS = ("heating", "thermal_step")
+#: parameters of the FMU itself, not of the model (not passed to load_model): FMU_OPTIONS,
+#: defined with the variable table (hsvcs.fmu.variables)
 
 
 def check_parameters(

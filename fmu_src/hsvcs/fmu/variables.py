@@ -59,6 +59,12 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "damping_ratio",
     "aero_theory",
 )
+#: the parameters that are options of the FMU, how it runs the model, not the model's
+FMU_OPTIONS: tuple[str, ...] = ("heating", "thermal_step")
+#: the model's parameters, those a design overrides (all but ``config`` and the FMU options)
+MODEL_OVERRIDES: tuple[str, ...] = tuple(
+    n for n in PARAMETER_NAMES if n != "config" and n not in FMU_OPTIONS
+)
 
 #: values of the ``heating`` parameter: the prescribed profile scaled by the input
 #: delta_T (default), or the field computed from the flight (docs/model.md §13)

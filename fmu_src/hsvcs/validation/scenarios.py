@@ -79,6 +79,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
+from ..fmu.variables import MODEL_OVERRIDES, SPEC_BY_NAME
 
 __all__ = [
     "Scenario",
@@ -192,17 +193,9 @@ def _manoeuvre(m) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
 
 #: FMU parameters a design may override (``--set``): the model's, not the FMU options
 #: ``heating`` and ``thermal_step``, which a scenario template sets
-OVERRIDABLE: tuple[str, ...] = (
-    "taper",
-    "sweep",
-    "plate_thickness",
-    "pivot",
-    "n_modes",
-    "piston_order",
-    "temperature_profile",
-)
-_INTEGER_PARAMETERS = ("n_modes", "piston_order")
-_STRING_PARAMETERS = ("temperature_profile",)
+OVERRIDABLE: tuple[str, ...] = MODEL_OVERRIDES
+_INTEGER_PARAMETERS = tuple(n for n in OVERRIDABLE if SPEC_BY_NAME[n].kind == "Integer")
+_STRING_PARAMETERS = tuple(n for n in OVERRIDABLE if SPEC_BY_NAME[n].kind == "String")
 
 
 def config_sha256(cfg) -> str:
