@@ -77,6 +77,17 @@ def save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
     return path
 
 
+def _finish(
+    fig: Figure, axes: Sequence[Axes], path: str | Path, title: str | None, dpi: int
+) -> Path:
+    """Grid on ``axes``, the title (if any), saved to ``path``."""
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    if title:
+        suptitle(fig, title)
+    return save(fig, path, dpi=dpi)
+
+
 def mark_outside(
     ax: Axes, x: np.ndarray, y: np.ndarray, outside: np.ndarray, label: bool = True
 ) -> None:
@@ -318,11 +329,7 @@ def plot_loci(
     handles, labels = ax1.get_legend_handles_labels()
     h0, l0 = ax0.get_legend_handles_labels()
     fig.legend(handles + h0, labels + l0, loc="outside lower center", ncol=2, fontsize=7)
-    for ax in (ax1, ax0, ax2):
-        ax.grid(True, alpha=0.3)
-    if title:
-        suptitle(fig, title)
-    return save(fig, path, dpi=dpi)
+    return _finish(fig, (ax1, ax0, ax2), path, title, dpi)
 
 
 def plot_vg(
@@ -369,12 +376,8 @@ def plot_vg(
     ax_g.set_ylabel("damping g = 2 Re / |Im| [-]")
     ax_f.set_ylabel("frequency [Hz]")
     ax_f.set_xlabel("Mach number" if result.parameter == "mach" else "dynamic pressure q_inf [Pa]")
-    for ax in (ax_g, ax_f):
-        ax.grid(True, alpha=0.3)
     fig.legend(loc="outside right upper", fontsize=7)
-    if title:
-        suptitle(fig, title)
-    return save(fig, path, dpi=dpi)
+    return _finish(fig, (ax_g, ax_f), path, title, dpi)
 
 
 def plot_envelope(
