@@ -55,6 +55,75 @@ def surface_of() -> Callable[..., SurfaceMatrices]:
     return _surface
 
 
+#: a design of the user's own, no shipped configuration (issue 20): taper 0.5, sweep 0.3 rad,
+#: a 50 mm plate
+USER_DESIGN_TOML = """\
+# a design of the user's own: no shipped configuration
+name = "my_design"
+
+[planform]
+span = 3.15
+root_chord = 3.15
+taper = 0.5
+sweep = 0.3
+plate_thickness = 0.05
+
+[airfoil]
+thickness_ratio = 0.0336
+"""
+
+
+def _write_user_design(folder: Path, extra: str = "") -> Path:
+    p = folder / "my_design.toml"
+    p.write_text(USER_DESIGN_TOML + extra)
+    return p
+
+
+@pytest.fixture(scope="session")
+def user_design() -> Callable[..., Path]:
+    """``user_design(folder, extra="")``: writes the design of the user's own
+    (:data:`USER_DESIGN_TOML`, then the TOML text ``extra``) to folder/my_design.toml and
+    returns that path."""
+    return _write_user_design
+
+
+def _alpha_job(fmu: Path, folder: Path, step: float, alphas: list[float]) -> dict[str, Any]:
+    from fmpy import extract, read_model_description
+
+    from hsvcs.validation.hostrun import build_cdriver
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(fmu), str(folder / "x"))
+    job = folder / "job.txt"
+    lines = [
+        f"{unzipped} {md.coSimulation.modelIdentifier} {md.guid} 0.0 {step!r} {len(alphas) - 1}",
+        f"I 1 {vr['alpha']}",
+        f"O 1 {vr['tip_displacement']}",
+        *(repr(a) for a in alphas),
+    ]
+    job.write_text("\n".join(lines) + "\n")
+    exe = build_cdriver(folder)
+    return {
+        "exe": exe,
+        "job": job,
+        "out": folder / "out.txt",
+        "unzipped": unzipped,
+        "md": md,
+        "vr": vr,
+    }
+
+
+@pytest.fixture(scope="session")
+def alpha_job() -> Callable[..., dict[str, Any]]:
+    """``alpha_job(fmu, folder, step, alphas)``: hsvcs-cdriver compiled into ``folder``
+    and its job file: the FMU unzipped there, ``len(alphas) - 1`` steps of ``step`` [s] from
+    t = 0 with the input alpha [rad] = ``alphas`` at the communication points, the output
+    tip_displacement. Returns exe, job, out (the results file), unzipped, md, vr (the value
+    references by name)."""
+    return _alpha_job
+
+
 @pytest.fixture(scope="session")
 def square() -> SurfaceMatrices:
     return _surface("square")

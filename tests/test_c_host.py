@@ -19,10 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
-
-from hsvcs.validation.hostrun import build_cdriver
 
 LIBPYTHON = Path(sysconfig.get_config_var("LIBDIR") or "") / (
     sysconfig.get_config_var("LDLIBRARY") or ""
@@ -32,27 +29,9 @@ ALPHA = [0.01 * (k % 100) / 100.0 for k in range(STEPS + 1)]  # a pitch sawtooth
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory, fmu_path) -> dict:
-    d = tmp_path_factory.mktemp("chost")
-    md = read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipped = extract(str(fmu_path), str(d / "x"))
-    job = d / "job.txt"
-    lines = [
-        f"{unzipped} {md.coSimulation.modelIdentifier} {md.guid} 0.0 {H!r} {STEPS}",
-        f"I 1 {vr['alpha']}",
-        f"O 1 {vr['tip_displacement']}",
-        *(repr(a) for a in ALPHA),
-    ]
-    job.write_text("\n".join(lines) + "\n")
-    return {
-        "exe": build_cdriver(d),
-        "job": job,
-        "out": d / "out.txt",
-        "dir": unzipped,
-        "md": md,
-        "vr": vr,
-    }
+def host(tmp_path_factory, fmu_path, alpha_job) -> dict:
+    job = alpha_job(fmu_path, tmp_path_factory.mktemp("chost"), H, ALPHA)
+    return {**job, "dir": job["unzipped"]}
 
 
 def run_host(host: dict, env: dict[str, str]) -> subprocess.CompletedProcess:

@@ -123,31 +123,11 @@ def test_cli_envelope_range_checked(capsys):
     assert "--altitude-range" in capsys.readouterr().err
 
 
-DESIGN_TOML = """\
-name = "my_design"
-
-[planform]
-span = 3.15
-root_chord = 3.15
-taper = 0.5
-sweep = 0.3
-plate_thickness = 0.05
-
-[airfoil]
-thickness_ratio = 0.0336
-
-[discretization]
-n_modes = 15
-"""
-
-
 @pytest.fixture(scope="module")
-def design_15(tmp_path_factory):
+def design_15(tmp_path_factory, user_design):
     """Issue 18's design with 15 modes: its first instability at 85,000 ft is a single-mode
     rear-face root (mode 10, about 400 Hz) below the coalescence flutter of modes 2 and 1."""
-    p = tmp_path_factory.mktemp("design") / "my_design.toml"
-    p.write_text(DESIGN_TOML)
-    return p
+    return user_design(tmp_path_factory.mktemp("design"), "\n[discretization]\nn_modes = 15\n")
 
 
 def test_flutter_at_mach_skips_single_mode_roots_as_flutter_does(design_15):

@@ -22,10 +22,8 @@ import sysconfig
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
 
 from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
-from hsvcs.validation.hostrun import build_cdriver
 
 MIXED = r"""
 import json, sys
@@ -206,28 +204,18 @@ VALGRIND_SUPPRESSIONS = """{
 
 
 @pytest.fixture(scope="module")
-def cycle_host(tmp_path_factory, fmu_path) -> dict:
+def cycle_host(tmp_path_factory, fmu_path, alpha_job) -> dict:
     if not LIBPYTHON.is_file():
         pytest.skip(f"this Python has no shared libpython ({LIBPYTHON})")
     d = tmp_path_factory.mktemp("unload")
-    md = read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipped = extract(str(fmu_path), str(d / "x"))
-    job = d / "job.txt"
-    lines = [
-        f"{unzipped} {md.coSimulation.modelIdentifier} {md.guid} 0.0 0.001 20",
-        f"I 1 {vr['alpha']}",
-        f"O 1 {vr['tip_displacement']}",
-        *(repr(0.0005 * k) for k in range(21)),
-    ]
-    job.write_text("\n".join(lines) + "\n")
+    job = alpha_job(fmu_path, d, 0.001, [0.0005 * k for k in range(21)])
     env = {
         "HOME": os.environ.get("HOME", "/root"),
         "OPENBLAS_NUM_THREADS": "1",
         "LD_PRELOAD": str(LIBPYTHON),
         "PATH": str(Path(sys.executable).parent) + ":/usr/bin:/bin",
     }
-    return {"exe": build_cdriver(d), "job": job, "out": d / "out.txt", "env": env, "dir": d}
+    return {"exe": job["exe"], "job": job["job"], "out": job["out"], "env": env, "dir": d}
 
 
 def test_load_run_free_unload_20_times_then_exit_0(cycle_host):

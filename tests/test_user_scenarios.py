@@ -33,21 +33,6 @@ from hsvcs.validation import scenarios as sc
 
 REPO = Path(__file__).resolve().parents[1]
 
-DESIGN_TOML = """\
-# a design of the user's own: no shipped configuration
-name = "my_design"
-
-[planform]
-span = 3.15
-root_chord = 3.15
-taper = 0.5
-sweep = 0.3
-plate_thickness = 0.05
-
-[airfoil]
-thickness_ratio = 0.0336
-"""
-
 
 def _variant(src: Path, dest: Path, key: str, factor: float) -> Path:
     """A copy of the TOML ``src`` with ``key`` scaled by ``factor`` (added if absent)."""
@@ -80,10 +65,8 @@ def work(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def design(work) -> Path:
-    p = work / "my_design.toml"
-    p.write_text(DESIGN_TOML)
-    return p
+def design(work, user_design) -> Path:
+    return user_design(work)
 
 
 @pytest.fixture(scope="module")
