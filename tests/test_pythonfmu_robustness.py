@@ -244,3 +244,15 @@ def test_load_run_free_unload_20_times_under_valgrind(cycle_host):
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-5000:]
     assert "ERROR SUMMARY: 0 errors" in r.stderr
+
+
+def test_the_fmu_runtime_does_not_load_scipy_uarray():
+    """The FMU's runtime imports no module that loads scipy's ``_uarray`` (scipy.fft, via
+    scipy.optimize): the interpreter reads its objects after freeing them when a host
+    finalizes Python at exit (the valgrind unload test above sees it)."""
+    code = (
+        "import sys, hsvcs.fmu.slave, hsvcs.fmu.heating\n"
+        "print(sorted(m for m in sys.modules if 'uarray' in m or m.startswith('scipy.fft')))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]", r.stdout

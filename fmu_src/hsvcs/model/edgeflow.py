@@ -20,9 +20,8 @@ branch (a detached shock) is an :class:`DetachedShockError`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-
-import scipy.optimize
 
 from .limits import InputError
 
@@ -84,6 +83,18 @@ class GasState:
     def velocity(self) -> float:
         """u = M a [m/s]."""
         return self.mach * self.speed_of_sound
+
+
+def _brentq(f: Callable[[float], float], lo: float, hi: float, xtol: float, rtol: float) -> float:
+    """scipy's brentq, imported only when a Newton iteration here falls back to it.
+
+    The FMU imports this module with every configuration, and importing scipy.optimize
+    loads scipy.fft's ``_uarray`` extension, whose objects the interpreter reads after
+    freeing them when an embedding host finalizes Python at exit (valgrind, in
+    tests/test_pythonfmu_robustness.py's unload test): kept off the FMU's common path."""
+    import scipy.optimize
+
+    return float(scipy.optimize.brentq(f, lo, hi, xtol=xtol, rtol=rtol))
 
 
 def free_stream(mach: float, q_inf: float, a_inf: float) -> GasState:
@@ -156,9 +167,7 @@ def _weak_shock_angle(mach: float, deflection: float, lo: float, hi: float, gamm
             return new
         beta = new
     return float(
-        scipy.optimize.brentq(
-            lambda b: _deflection(mach, b, gamma) - deflection, lo, hi, xtol=1e-15, rtol=1e-15
-        )
+        _brentq(lambda b: _deflection(mach, b, gamma) - deflection, lo, hi, xtol=1e-15, rtol=1e-15)
     )
 
 
@@ -251,11 +260,7 @@ def inverse_prandtl_meyer(nu: float, gamma: float = GAMMA) -> float:
         hi = 2.0 * lo
         while prandtl_meyer(hi, gamma) < nu:
             hi *= 2.0
-    return float(
-        scipy.optimize.brentq(
-            lambda m: prandtl_meyer(m, gamma) - nu, lo, hi, xtol=1e-14, rtol=1e-15
-        )
-    )
+    return float(_brentq(lambda m: prandtl_meyer(m, gamma) - nu, lo, hi, xtol=1e-14, rtol=1e-15))
 
 
 def turn(state: GasState, deflection: float, gamma: float = GAMMA) -> GasState:
