@@ -486,6 +486,21 @@ def test_crosscheck_native_in_the_c_driver(native_fmu, tmp_path, capsys):
     assert "pass    hsvcs-cdriver" in printed
 
 
+def test_crosscheck_skips_what_the_fmu_does_not_implement(native_fmu, tmp_path, capsys):
+    """The aerodynamic-heating scenario on the native FMU (prescribed heating only): a skip
+    with check-fmu's reason, not a failure, and no test FMU of it in the tree."""
+    out = tmp_path / "xc"
+    rc = cli_main(
+        ["crosscheck", "--out", str(out), "--fmu", str(native_fmu), "--host", "FMPy"]
+        + ["--scenario", "aero_heating", "--scenario", "pitch_step", "--min-hosts", "1"]
+    )
+    printed = capsys.readouterr().out
+    assert rc == 0, printed
+    assert "needs heating = 'aerodynamic', which this FMU does not implement" in printed
+    assert "1 passed, 0 failed, 1 skipped" in printed
+    assert not list(out.glob("fmus/**/*_aero_heating"))
+
+
 def test_check_fmu_takes_a_relative_path(fmu_with_scenarios, monkeypatch, capsys):
     """As CI calls it: a path relative to the working folder (the host runs elsewhere)."""
     monkeypatch.chdir(fmu_with_scenarios.parent)

@@ -48,6 +48,7 @@ from .scenarios import (
     REL_TOL,
     ScenarioFiles,
     add_scenarios_to_fmu,
+    fmu_info,
     fmu_scenarios,
     package_scenarios,
     read_csv,
@@ -326,9 +327,17 @@ def crosscheck(
     problems: list[str] = []
     runs: list[Run] = []
     model_dirs: dict[tuple[str, str], tuple[Path, str, str, str]] = {}
+    # a scenario the FMU cannot run (a heating mode it lacks, a configuration it does not
+    # carry) is skipped with check-fmu's reason, and left out of the cross-check tree
+    unfit: dict[tuple[str, str], str] = {}
     for model, path in fmus.items():
         tool, ver = exporting_tool(path, specs.get(model))
+        info = fmu_info(path)
         for n in names:
+            how, _, reason = plan_run(n, avail[n].meta, info)
+            if how != "run":
+                unfit[model, n] = reason
+                continue
             m = f"{model}_{n}"
             d = out / "fmus" / FMI_VERSION / FMI_TYPE / PLATFORM / tool / ver / m
             if d.exists():
@@ -348,6 +357,10 @@ def crosscheck(
                 continue
             ran_on[model] += 1
             for n in names:
+                if (model, n) in unfit:
+                    runs.append(Run(h.name, model, n, "skipped", unfit[model, n]))
+                    log(f"skipped {h.name}/{version}  {model}_{n}  {unfit[model, n]}")
+                    continue
                 d, m, tool, ver = model_dirs[model, n]
                 rd = (
                     out
