@@ -455,17 +455,7 @@ def _first_crossing(
         lam_p = np.linalg.eigvals(stack_fn(np.array([p]))[0])
         return float(shifted_growth(lam_p, shift)[0])
 
-    ref = max(abs(lo), abs(hi))
-    # brentq stops when the bracket is narrower than xtol + rtol*|x|: with
-    # both halves of rtol the final error is below rtol * |root|
-    root = brentq(
-        hfun,
-        lo,
-        hi,
-        xtol=max(0.5 * rtol * min(abs(lo), abs(hi)), 4 * _EPS * ref),
-        rtol=max(0.5 * rtol, 4 * _EPS),
-        maxiter=200,
-    )
+    root = _brent(hfun, lo, hi, rtol)
     A_c = stack_fn(np.array([root]))[0]
     lam_c, v, part, cplx = _critical_root(A_c, n_dof_fn(A_c.shape[-1]), tol)
     return _Crossing(
@@ -478,6 +468,8 @@ MAX_SKIPPED = 12
 
 
 def _brent(fun: Callable[[float], float], lo: float, hi: float, rtol: float) -> float:
+    """brentq on [lo, hi] to |dx| <= rtol * |root|: it stops when the bracket is narrower
+    than xtol + rtol*|x|, so with both halves of rtol the final error is below rtol * |root|."""
     ref = max(abs(lo), abs(hi))
     return float(
         brentq(

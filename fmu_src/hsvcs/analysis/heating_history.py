@@ -94,7 +94,7 @@ def heating_history(
         n = counts[i]
         for k in range(n):
             s = (k + 0.5) / n
-            Mk, hk, ak = (v[i] + s * (v[i + 1] - v[i]) for v in (M, h, al))
+            Mk, ak = (v[i] + s * (v[i + 1] - v[i]) for v in (M, al))  # h: in p_all, a_all
             q, a = 0.5 * gamma * float(p_all[j]) * Mk * Mk, float(a_all[j])
             j += 1
             try:

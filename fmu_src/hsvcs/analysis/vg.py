@@ -42,14 +42,14 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
+from scipy.optimize import linear_sum_assignment
 
 from ..model.atmosphere import THESIS_ALTITUDE_M
 from ..model.limits import ALTITUDE, DELTA_T, MACH_INPUT, Q_INF, RangeError, check_array
 from ..model.system import ReducedModel
 from .boundary import PlateFlutterSystem
 from .envelope import FixedMachSystem
-from .flutter import DEFAULT_TOL, EigenvalueViews
+from .flutter import DEFAULT_TOL, EigenvalueViews, _brent
 
 __all__ = [
     "G_LINE",
@@ -326,15 +326,7 @@ def _refine(
     if re(lo) > 0 or re(hi) <= 0:  # not followed cleanly inside the bracket: keep the grid
         root = hi
     else:
-        ref = max(abs(lo), abs(hi))
-        root = brentq(
-            re,
-            lo,
-            hi,
-            xtol=max(0.5 * rtol * min(abs(lo), abs(hi)), 4e-16 * ref),
-            rtol=max(0.5 * rtol, 4e-16),
-            maxiter=200,
-        )
+        root = _brent(re, lo, hi, rtol)
     return float(root), follow(root), count
 
 
