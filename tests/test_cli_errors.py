@@ -331,3 +331,16 @@ def test_build_fmu_readme_without_the_table_markers(tmp_path, capsys, monkeypatc
     )
     assert rc == 2 and "no generated variable table" in _one_error_line(err)
     assert readme.read_text() == "# no table here\n"
+
+
+def test_names_of_0_1_cli_module_still_import_with_a_warning():
+    """0.1's ``hsvcs.cli`` was one module: its public names resolve from the package."""
+    import hsvcs.cli
+    from hsvcs.cli import commands, common
+
+    for name, part in (("load_cli_config", common), ("cmd_modes", commands)):
+        hsvcs.cli.__dict__.pop(name, None)
+        with pytest.warns(DeprecationWarning, match=rf"use hsvcs\.cli\.{part.__name__[10:]}"):
+            assert getattr(hsvcs.cli, name) is getattr(part, name)
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        hsvcs.cli.no_such_name  # noqa: B018

@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
-from ..fmu.variables import MODEL_OVERRIDES, SPEC_BY_NAME
+from ..fmu.variables import A_85KFT, MACH_START, MODEL_OVERRIDES, Q_START, SPEC_BY_NAME
 
 __all__ = [
     "Scenario",
@@ -136,11 +136,10 @@ OUTPUTS: tuple[str, ...] = (
 )
 """Recorded outputs (the cross-check rules allow at most 10)."""
 
-# Mach 12 at 85,000 ft (ISO 2533, ambiance 1.3.1: p = 2219.246 Pa, a = 298.995 m/s)
-_P_85KFT = 2219.246438652357
-_A_85KFT = 298.9950086736704
-_MACH = 12.0
-_Q_12 = 0.5 * 1.4 * _P_85KFT * _MACH**2
+# Mach 12 at 85,000 ft: the FMU's start values (ISO 2533, hsvcs.fmu.variables)
+_A_85KFT = A_85KFT
+_MACH = MACH_START
+_Q_12 = Q_START
 
 
 def _constant_flight(t: np.ndarray, t_ref: float) -> dict[str, np.ndarray]:
