@@ -438,8 +438,9 @@ def _near_flutter_t_ref(design: Design) -> float | None:
     if design.is_shipped_square:
         return _FLUTTER_DT
     from ..analysis.boundary import critical_t_ref
+    from ..model.atmosphere import THESIS_ALTITUDE_M
 
-    res = critical_t_ref(design.model(), _MACH, 25908.0)
+    res = critical_t_ref(design.model(), _MACH, THESIS_ALTITUDE_M)
     if res.kind != "flutter" or res.t_ref_k is None or res.t_ref_k <= 1.0:
         return None
     return round(float(res.t_ref_k) - 0.15, 6)
