@@ -81,7 +81,7 @@ def build_harness(dest: str | Path, configs: Sequence[str | Path] | None = None)
 def compile_harness(dest: str | Path) -> Path:
     """Compile the harness with the sources in ``dest/sources`` and :data:`SANITIZE`
     into ``dest/fuzz_harness``; return it."""
-    import fmpy
+    from ..fmu.shim import fmi2_header_dir
 
     dest = Path(dest)
     src = dest / "sources"
@@ -98,7 +98,7 @@ def compile_harness(dest: str | Path) -> Path:
         "-I",
         str(src),
         "-I",
-        str(Path(fmpy.__file__).parent / "c-code"),  # the FMI 2.0 headers
+        str(fmi2_header_dir()),  # the FMI 2.0 headers fmpy ships
         "-o",
         str(exe),
         str(HARNESS),

@@ -111,7 +111,7 @@ static int run_once(const char *job_path, const char *out_path)
             v = (unsigned *)malloc(sizeof(unsigned) * (n ? n : 1));
             if (!v) return 2;
             for (k = 0; k < n; k++) if (fscanf(job, "%u", &v[k]) != 1) return 2;
-            if (tag[0] == 'I') { nin = n; in_vr = v; } else { nout = n; out_vr = v; break; }
+            if (tag[0] == 'I') { free(in_vr); nin = n; in_vr = v; }  /* a repeated I line: the last */ else { nout = n; out_vr = v; break; }
         } else {
             fprintf(stderr, "cdriver: unknown job line '%s'\n", tag);
             return 2;

@@ -156,7 +156,7 @@ static const char *strip(const char *s, char *buf, size_t len);
 /* 1 if the char array s[len] holds a terminated string */
 static int terminated(const char *s, size_t len) { return memchr(s, '\0', len) != NULL; }
 
-static int finite_d(double v) { return fabs(v) <= DBL_BIG; }
+static int is_finite(double v) { return fabs(v) <= DBL_BIG; }
 
 static int is_flag(int v) { return v == 0 || v == 1; }
 
@@ -199,7 +199,7 @@ int model_check_state(const void *state, char *why, size_t len) {
     }
     if (m->cfg >= 0)
         for (i = 0; i < NRPAR; i++)
-            if (!finite_d(m->rpar[i])) {
+            if (!is_finite(m->rpar[i])) {
                 snprintf(why, len, "parameter '%s' = %s of an initialized model is not finite", RPAR_NAME[i],
                          fmu_repr(m->rpar[i], r));
                 return 1;
@@ -222,7 +222,7 @@ int model_check_state(const void *state, char *why, size_t len) {
         }
     }
     for (i = 0; i < NX; i++)
-        if (!finite_d(m->x[i])) {
+        if (!is_finite(m->x[i])) {
             snprintf(why, len, "state x[%d] = %s is not finite", i + 1, fmu_repr(m->x[i], r));
             return 1;
         }
@@ -245,7 +245,7 @@ int model_check_state(const void *state, char *why, size_t len) {
         for (i = 0; i < 3; i++) {
             const int k = IDX[i];
             const double v = m->held[i];
-            if (!finite_d(v) || outside(v, IN_HAS_LO[k], IN_HAS_HI[k], IN_LO_OPEN[k], IN_HI_OPEN[k], IN_LO[k], IN_HI[k])) {
+            if (!is_finite(v) || outside(v, IN_HAS_LO[k], IN_HAS_HI[k], IN_LO_OPEN[k], IN_HI_OPEN[k], IN_LO[k], IN_HI[k])) {
                 snprintf(why, len, "the held condition %s = %s is not finite or outside the range of input '%s'",
                          IN_NAME[k], fmu_repr(v, r), IN_NAME[k]);
                 return 1;
@@ -427,8 +427,6 @@ static const SysCache *ensure_system(Instance *I) {
 }
 
 /* ------------------------------------------------------- input checks */
-
-static int is_finite(double v) { return fabs(v) <= DBL_BIG; }
 
 static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi) {
     return (has_lo && (v < lo || (lo_open && v <= lo))) || (has_hi && (v > hi || (hi_open && v >= hi)));
