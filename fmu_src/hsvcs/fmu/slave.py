@@ -31,6 +31,7 @@ from ..model import limits
 from ..model.config import THEORIES, ConfigError, resolve_config_name, shipped_configs
 from ..model.system import INPUT_NAMES, ReducedModel, load_model
 from ..model.system import output_names as model_output_names
+from . import compiled
 from .heating import HEATING_WARNINGS, AerodynamicHeating, ProfileTemperatures
 from .monitor import WARNING_KINDS, ValidityMonitor
 from .stepper import HeldInputStepper, StepMatrixOverflow
@@ -57,6 +58,8 @@ from .variables import (  # noqa: F401  (re-exported: the FMU's public constants
 STATE_FORMAT = "hsvcs.fmu.state"
 STATE_VERSION = 5  # 4: parameter damping_ratio (issue 18); 5: aero_theory (issue 19)
 BUILD_INFO = "hsvcs_fmu.json"
+#: a step whose new modal state has an entry |x| >= X_MAX (or NaN) is rejected
+X_MAX = 1e154
 
 
 class Status(IntEnum):
@@ -216,8 +219,10 @@ class LoadedModel:
         out_names: list[str],
         inputs: list[VarSpec],
         options: Mapping[str, Any],
+        runtime: compiled.RuntimeLibrary | None = None,
     ) -> None:
-        """``options``: the :data:`FMU_OPTIONS` by name (:func:`load_for_fmu`)."""
+        """``options``: the :data:`FMU_OPTIONS` by name (:func:`load_for_fmu`); ``runtime``:
+        the compiled runtime library, used for what it supports (:attr:`compiled`)."""
         self.model, self.ss, self.n = model, model.affine, model.n
         self.ns = 2 * self.n
         self.profile = ProfileTemperatures.of(model.config)
@@ -259,6 +264,22 @@ class LoadedModel:
         self._s: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._om: tuple[tuple[float, ...], np.ndarray] | None = None
         self._margin: tuple[tuple[Any, tuple[float, ...]], float] | None = None
+        # the compiled stepper (hsvcs.fmu.compiled) where the C runtime does what this run
+        # needs; else None and why. The aerodynamic heating mode joins here once the C
+        # runtime has it (issue 21 part 1): its field's coefficients then go with the step.
+        self.compiled: compiled.CompiledStepper | None = None
+        self.compiled_why = "no compiled runtime"
+        if runtime is not None and self.heat is not None:
+            self.compiled_why = "heating = 'aerodynamic' is not in the compiled runtime"
+        elif runtime is not None and self.local:
+            self.compiled_why = "aero_theory = 'local' is not in the compiled runtime"
+        elif runtime is not None:
+            try:
+                self.compiled = compiled.CompiledStepper(
+                    runtime, model, len(out_names) // 2 - 1, X_MAX
+                )
+            except ValueError as e:
+                self.compiled_why = str(e)
 
     def scalars(self, cond: tuple[float, float, float], alpha: float = 0.0) -> tuple[float, ...]:
         """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition); local
@@ -300,9 +321,20 @@ class SlaveCore:
     """State and behaviour of one FMU instance (module docstring)."""
 
     def __init__(
-        self, log: LogFn, n_exposed: int = N_EXPOSED, resources: str | Path | None = None
+        self,
+        log: LogFn,
+        n_exposed: int = N_EXPOSED,
+        resources: str | Path | None = None,
+        runtime: str | Path | None = None,
     ) -> None:
+        """``runtime``: the compiled runtime library (:mod:`hsvcs.fmu.compiled`; default
+        ``resources/libhsvcs_runtime.so``, none without resources)."""
         self._log, self.resources = log, resources
+        if runtime is None and resources is not None:
+            runtime = Path(resources) / compiled.LIBRARY
+        self.runtime, why = compiled.load_runtime(runtime)
+        # said once per instance (in the log) when the Python stepper stands in for it
+        self._runtime_note: str | None = why if runtime is not None or self.runtime else None
         self.n_exposed = int(n_exposed)
         self.specs = variable_specs(self.n_exposed)
         self.spec_by_name = {s.name: s for s in self.specs}
@@ -391,7 +423,8 @@ class SlaveCore:
         ci = self._cond_idx
         self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
         self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
-        self._s = L.scalars(self._cond, inp[self._i_alpha])
+        # the compiled stepper forms its own system: the scalars when a Python path needs them
+        self._s = () if L.compiled is not None else L.scalars(self._cond, inp[self._i_alpha])
         self._checked = self._warn_due = True
         return True
 
@@ -401,7 +434,11 @@ class SlaveCore:
         if not self._y_valid:
             L = self._ready() if self._dirty else self.loaded
             if L is not None and self._accept(L):
-                self._y = np.dot(L.output_matrix(self._s), self._z).tolist()
+                c = L.compiled
+                if c is not None and c.outputs(self.inp):
+                    self._y = c.y[:]
+                else:
+                    self._y = np.dot(L.output_matrix(self._scalars(L)), self._z).tolist()
             self._y_valid = True
         return self._y
 
@@ -410,7 +447,13 @@ class SlaveCore:
         if L is None or not self._accept(L):
             return math.nan
         T = self.inp[self._i_T] if L.heat is None else L.heat.coefficients
-        return L.stability_margin(T, self._s)
+        return L.stability_margin(T, self._scalars(L))
+
+    def _scalars(self, L: LoadedModel) -> tuple[float, ...]:
+        """The piston scalars of the accepted inputs (formed here on the compiled path)."""
+        if not self._s:
+            self._s = L.scalars(self._cond, self.inp[self._i_alpha])
+        return self._s
 
     def buckled(self) -> bool:
         L = self.loaded
@@ -438,12 +481,21 @@ class SlaveCore:
                 model, options = load_for_fmu(
                     self.params, self.overridden, self.spec_by_name, self.resources
                 )
-                self.loaded = LoadedModel(model, self.out_names, self.input_specs, options)
+                self.loaded = LoadedModel(
+                    model, self.out_names, self.input_specs, options, self.runtime
+                )
             except Exception as e:
                 self.init_error = str(e)
                 return None
             self._z = np.zeros(self.loaded.ns + len(INPUT_NAMES))
             self._xbuf = np.zeros(self.loaded.ns)
+            if self.loaded.compiled is not None:
+                self.loaded.compiled.bind(self._z)
+            elif self._runtime_note is not None:
+                self.log(
+                    compiled.describe(self._runtime_note or self.loaded.compiled_why), Status.OK
+                )
+                self._runtime_note = None
             if self.loaded.n > self.n_exposed:
                 self.log(
                     f"the model has {self.loaded.n} modes > {self.n_exposed}: Q[k] and "
@@ -520,10 +572,23 @@ class SlaveCore:
             warned = self._warn_due and L.monitor.update(self.inp, self._warn)
             cond = self._cond
             held = cond == self.held
-            x = L.stepper.step(
-                self._z, h, T, self._s, held, out=self._xbuf, held_t=held and T == self.held_t
-            )
-            if not max(x.max(), -x.min()) < 1e154:  # NaN fails too; no overflow warning
+            rc = -1 if L.compiled is None else L.compiled.step(self.inp, h, held)
+            if rc == 0:  # the compiled step wrote x into self._z, its outputs into y
+                x = None
+            elif rc == compiled.OVERFLOW:
+                x = self._xbuf
+                x[0] = math.nan
+            else:  # the Python stepper: the reference, and where the C step matrix failed
+                x = L.stepper.step(
+                    self._z,
+                    h,
+                    T,
+                    self._scalars(L),
+                    held,
+                    out=self._xbuf,
+                    held_t=held and T == self.held_t,
+                )
+            if x is not None and not max(x.max(), -x.min()) < X_MAX:  # NaN fails too
                 L.monitor.restore(warned_before)  # a rejected step changes nothing
                 return self._reject(
                     t,
@@ -542,9 +607,13 @@ class SlaveCore:
             if L is not None and warned_before is not None:
                 L.monitor.restore(warned_before)
             return self._reject(t, h, f"internal error {type(e).__name__}: {e}")
-        self._z[: L.ns] = x
+        if x is None:
+            self._y, self._y_valid = L.compiled.y[:], True  # type: ignore[union-attr]
+        else:
+            self._z[: L.ns] = x
+            self._y_valid = False
         self._warn_due = False
-        self.held, self.time, self._y_valid = cond, t + h, False
+        self.held, self.time = cond, t + h
         self.held_t = T if heat is None else None  # type: ignore[assignment]
         if heat is not None:
             if field is None:

@@ -126,6 +126,16 @@ typedef struct {
 #define W_(I) ((Work *)(I)->work)
 #define LIN_(I) ((double *)((char *)(I)->work + LIN_OFFSET))
 
+/* the configuration an initialized instance runs: the baked HSV_CONFIGS[cfg], or, in
+ * the pythonfmu FMU's runtime library (runtime_api.c defines HSVN_RUNTIME), the one
+ * its caller handed in at run time */
+#ifdef HSVN_RUNTIME
+static const HsvConfig *runtime_config(const Instance *I);
+#define config_of(I) runtime_config(I)
+#else
+#define config_of(I) (&HSV_CONFIGS[M_(I)->cfg])
+#endif
+
 static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi);
 static int real_equal(double a, double b);
 
@@ -369,12 +379,12 @@ static SysCache *ensure_condition(Instance *I) {
     const double *in = m->inp;
     if (s->ok && s->cfg == m->cfg && s->order == m->order && s->key[0] == in[IN_MACH]
         && s->key[1] == in[IN_Q] && s->key[2] == in[IN_A]) return s;
-    assemble(&HSV_CONFIGS[m->cfg], m->order, in[IN_MACH], in[IN_Q], in[IN_A], in[IN_T], 0,
+    assemble(config_of(I), m->order, in[IN_MACH], in[IN_Q], in[IN_A], in[IN_T], 0,
              s->A, s->B, s->C, s->D, s->Gs);
     {   /* which parts are finite (a huge q_inf or delta_T overflows them): the
          * top rows of A are [0 I], the bottom rows [-stiffness, -damping]. The
          * tests "<= DBL_BIG" are false for NaN too. */
-        const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+        const HsvConfig *c = config_of(I);
         const int n = c->n, n2 = 2 * n;
         int i, j, rest = 1, stiff = 1, gs_ok = 1;
         double kt1 = 0.0, k = 0.0, gs = 0.0;
@@ -411,7 +421,7 @@ static const SysCache *ensure_system(Instance *I) {
     SysCache *s = ensure_condition(I);
     const double T = m->inp[IN_T];
     if (s->T != T) {
-        const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+        const HsvConfig *c = config_of(I);
         const int n = c->n, n2 = 2 * n;
         int i, j, stiff = 1;
         for (i = 0; i < n; i++)
@@ -463,8 +473,9 @@ static void input_errors(const Model *m, char *out, size_t len) {
     }
 }
 
-static int is_buckled(const Model *m) {
-    const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+static int is_buckled(const Instance *I) {
+    const Model *m = M_(I);
+    const HsvConfig *c = config_of(I);
     return c->has_buckling && m->inp[IN_T] >= c->buckling_t_ref;
 }
 
@@ -472,7 +483,7 @@ static int is_buckled(const Model *m) {
  * hold and again only after it has cleared; returns 1 if one was logged */
 static int warnings(Instance *I) {
     Model *m = M_(I);
-    const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+    const HsvConfig *c = config_of(I);
     const double mach = m->inp[IN_MACH], alpha = m->inp[IN_ALPHA], delta_T = m->inp[IN_T];
     const double tau_w = c->thickness_ratio, t_buckling = c->buckling_t_ref;
     char R[4][40];
@@ -480,7 +491,7 @@ static int warnings(Instance *I) {
     now[W_MACH_LOW] = mach < MACH_MIN_VALUE;
     now[W_MACH_THICKNESS] = mach * tau_w > MACH_THICKNESS_MAX_VALUE;
     now[W_MACH_ALPHA] = fabs(mach * alpha) > MACH_ALPHA_MAX_VALUE;
-    now[W_BUCKLED] = is_buckled(m);
+    now[W_BUCKLED] = is_buckled(I);
     (void)delta_T; (void)t_buckling; (void)alpha; (void)tau_w;
     for (k = 0; k < NWARN; k++) {
         if (now[k] && !m->warned[k]) {
@@ -666,7 +677,7 @@ static void evaluate_outputs(Instance *I) {
     m->y[2 + N_EXPOSED] = y[n + 2];
     for (i = 0; i < k; i++) m->y[3 + N_EXPOSED + i] = m->x[i];
     {   /* ProfileTemperatures.outputs */
-        const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+        const HsvConfig *c = config_of(I);
         const double T = m->inp[IN_T];
         m->yt[0] = c->t0 + T * (T >= 0.0 ? c->tau_max : c->tau_min);
         m->yt[1] = c->t0 + T * c->tau_mean;
@@ -815,7 +826,7 @@ fmi2Status model_set_integer(Instance *I, fmi2ValueReference vr, fmi2Integer v) 
 
 fmi2Status model_get_boolean(Instance *I, fmi2ValueReference vr, fmi2Boolean *v) {
     Model *m = M_(I);
-    if (vr == VR_BUCKLED) { *v = (m->cfg >= 0 && is_buckled(m)) ? fmi2True : fmi2False; return fmi2OK; }
+    if (vr == VR_BUCKLED) { *v = (m->cfg >= 0 && is_buckled(I)) ? fmi2True : fmi2False; return fmi2OK; }
     return bad_vr(I, "fmi2GetBoolean", vr);
 }
 
@@ -892,7 +903,7 @@ static int exact_from(Instance *I, double h, const double *A, const double *B, d
 static int exact_at(Instance *I, double h, const double cond[3], double T, double *E) {
     const Model *m = M_(I);
     Work *w = W_(I);
-    assemble(&HSV_CONFIGS[m->cfg], m->order, cond[0], cond[1], cond[2], T, 0, w->A, w->B, w->C, w->D, NULL);
+    assemble(config_of(I), m->order, cond[0], cond[1], cond[2], T, 0, w->A, w->B, w->C, w->D, NULL);
     return exact_from(I, h, w->A, w->B, E);
 }
 
@@ -918,7 +929,7 @@ static double row_error(int rows, int cols, const double *approx, const double *
 static int grid_spacing(Instance *I, double h, double *dT) {
     const Model *m = M_(I);
     Cache *ca = C_(I);
-    const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+    const HsvConfig *c = config_of(I);
     Work *w = W_(I);
     const int n2 = 2 * m->n, nc = n2 + NU;
     const size_t sz = (size_t)n2 * nc;
@@ -1060,7 +1071,7 @@ static void lower_product(int n, const double *Lt, const double *v, double *y) {
 
 static int taylor_step(Instance *I, double h, double *xn) {
     const Model *m = M_(I);
-    const HsvConfig *c = &HSV_CONFIGS[m->cfg];
+    const HsvConfig *c = config_of(I);
     const SysCache *s = ensure_system(I);
     Work *w = W_(I);
     const int n = m->n, n2 = 2 * n;
@@ -1158,6 +1169,26 @@ static int system_finite(Instance *I) {
     return ensure_system(I)->finite_stiff;
 }
 
+/* xn = the state after a step h from the instance's x and inputs (the held condition
+ * or not, by the FMU state: the module comment): 0, or the linalg code of the step
+ * matrix that cannot be formed (xn is then not written). Shared with runtime_api.c. */
+static int advance(Instance *I, double h, double *xn) {
+    const Model *m = M_(I);
+    const double *E;
+    int rc = 0;
+    if (m->has_held && m->held[0] == m->inp[IN_MACH] && m->held[1] == m->inp[IN_Q]
+        && m->held[2] == m->inp[IN_A]) {
+        double dT = 0.0;
+        rc = grid_spacing(I, h, &dT);
+        if (rc == 0) rc = step_matrix(I, h, dT > 0.0 ? 1 : 2, dT, &E);
+    } else {
+        if (taylor_step(I, h, xn) == 0) return 0;
+        rc = step_matrix(I, h, 2, 0.0, &E);
+    }
+    if (rc == 0) apply_matrix(m, E, xn);
+    return rc;
+}
+
 /* SlaveCore.step: one communication step [t, t + h] with the inputs held */
 fmi2Status model_do_step(Instance *I, double t, double h) {
     Model *m = M_(I);
@@ -1165,7 +1196,7 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     double *xn = W_(I)->v[7], s2 = 0.0;
     const double cond[3] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A]};
     const int n2 = 2 * m->n;
-    int i, rc = 0, warned, exact = 0;
+    int i, rc = 0, warned;
     if (!(h > 0.0 && h <= DBL_BIG)) {
         snprintf(why, sizeof why, MSG_BAD_H, fmu_repr(h, r1));
         return step_error(I, t, h, why);
@@ -1189,24 +1220,7 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
         return step_error(I, t, h, why);
     }
     warned = warnings(I);
-    if (m->has_held && m->held[0] == cond[0] && m->held[1] == cond[1] && m->held[2] == cond[2]) {
-        double dT = 0.0;
-        const double *E;
-        rc = grid_spacing(I, h, &dT);
-        if (rc == 0) rc = step_matrix(I, h, dT > 0.0 ? 1 : 2, dT, &E);
-        if (rc == 0) {
-            apply_matrix(m, E, xn);
-        }
-    } else {
-        exact = taylor_step(I, h, xn);
-        if (exact) {
-            const double *E;
-            rc = step_matrix(I, h, 2, 0.0, &E);
-            if (rc == 0) {
-                apply_matrix(m, E, xn);
-            }
-        }
-    }
+    rc = advance(I, h, xn);
     if (rc != 0) {
         step_request(m, h, req, sizeof req);
         if (rc == ZOH_TOO_LARGE)
@@ -1322,7 +1336,7 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
     fmi2Status s;
     if ((s = me_ready(I, "fmi2GetDirectionalDerivative")) > fmi2Warning) return s;
     sys = ensure_system(I);
-    c = &HSV_CONFIGS[m->cfg];
+    c = config_of(I);
     memset(vx, 0, sizeof(double) * NX);
     memset(vu, 0, sizeof(double) * NU);
     for (a = 0; a < nk; a++) {

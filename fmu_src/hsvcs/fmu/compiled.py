@@ -1,0 +1,227 @@
+"""The pythonfmu FMU's compiled runtime (issue 21; docs/fmu.md, "Compiled runtime").
+
+``libhsvcs_runtime.so``, built with the FMU into its resources/ by hsvcs build-fmu
+(:func:`hsvcs.native.build.build_runtime`), is the native FMU's held-input stepper
+(``hsvcs/native/c/hsvcs_model.c`` with ``runtime_api.c``) over a configuration handed in
+at run time. This module loads it by path with ctypes and fills its tables from the
+:class:`hsvcs.model.system.ReducedModel` the slave already built (:func:`config_arrays`:
+the one packing of those tables, also used by the native FMU's generator), and
+:class:`CompiledStepper` steps one FMU instance: one ctypes call per step into
+preallocated buffers, which writes the new modal state into the slave's own ``[x; u]``
+buffer and the exposed outputs after the step.
+
+The Python stepper (:class:`hsvcs.fmu.stepper.HeldInputStepper`) stays the reference and
+the fallback: the slave (:class:`hsvcs.fmu.slave.SlaveCore`) takes the compiled path only
+for what the C code supports (prescribed heating, classical piston theory, n <=
+``hsvrt_nmax()`` modes), and the Python path when the library is missing or does not
+load (it says so once in its log), or when :data:`FORCE_ENV` = ``python``.
+
+The FMU state stays the slave's (x, the inputs, the held condition, the time): a step
+is a pure function of them on either path, so a restored state continues bit for bit.
+
+This module does not import hsvcs.native (a layer above): it only loads a file.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import weakref
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..model.system import ReducedModel
+
+__all__ = [
+    "ABI",
+    "FORCE_ENV",
+    "LIBRARY",
+    "CompiledStepper",
+    "RuntimeLibrary",
+    "config_arrays",
+    "describe",
+    "load_runtime",
+]
+
+#: the C API version this module speaks (runtime_api.c, HSVRT_ABI)
+ABI = 1
+#: the library's file name in the FMU's resources/
+LIBRARY = "libhsvcs_runtime.so"
+#: environment variable: ``python`` makes every FMU instance use the Python stepper
+FORCE_ENV = "HSVCS_FMU_RUNTIME"
+#: hsvrt_step's results besides 0 (runtime_api.c)
+OVERFLOW = 1000  # the new state is not below the bound (or NaN): nothing written
+BAD_CALL = 1001  # h, an input or the state not finite / outside the ranges
+
+_P = ctypes.c_void_p
+
+
+def config_arrays(model: ReducedModel) -> tuple[tuple[str, np.ndarray], ...]:
+    """The tables of ``model`` as the native C model reads them (hsvcs_model.h,
+    ``HsvConfig``), in this order, each C-contiguous float64: K, KT1 (n x n) [1/s^2],
+    [1/(s^2 K)]; the aerodynamic damping, stiffness (3 x (n+2) x n) and forcing
+    (3 x (n+2) x 2) stacked over the powers p = 0, 1, 2 of the thickness slope; the
+    inertial coupling (n x 2), the tip row (n) and the structural damping's diagonal
+    2 zeta_k |omega_k| (n) [1/s]."""
+    ops, n = model.ops, int(model.n)
+    arrays = (
+        ("K", ops.K),
+        ("KT1", ops.KT1),
+        ("damping", ops.aero.damping),
+        ("stiffness", ops.aero.stiffness),
+        ("forcing", ops.aero.forcing),
+        ("inertial", ops.inertial),
+        ("tip", ops.tip),
+        ("cs", model.structural_damping.diagonal()),
+    )
+    shapes = {
+        "K": (n, n),
+        "KT1": (n, n),
+        "damping": (3, n + 2, n),
+        "stiffness": (3, n + 2, n),
+        "forcing": (3, n + 2, 2),
+        "inertial": (n, 2),
+        "tip": (n,),
+        "cs": (n,),
+    }
+    out = []
+    for name, a in arrays:
+        a = np.ascontiguousarray(a, dtype=float)
+        if a.shape != shapes[name]:
+            raise ValueError(f"table {name!r} has shape {a.shape}, expected {shapes[name]}")
+        out.append((name, a))
+    return tuple(out)
+
+
+class RuntimeLibrary:
+    """The loaded library (its functions typed once) and its compile-time sizes."""
+
+    def __init__(self, path: Path) -> None:
+        lib = ctypes.CDLL(str(path))
+        lib.hsvrt_abi.restype = ctypes.c_int
+        abi = int(lib.hsvrt_abi())
+        if abi != ABI:
+            raise OSError(f"{path} speaks the runtime C API version {abi}, not {ABI}")
+        for name in ("hsvrt_nmax", "hsvrt_nin", "hsvrt_nout"):
+            getattr(lib, name).restype = ctypes.c_int
+        lib.hsvrt_tables_len.restype = ctypes.c_size_t
+        lib.hsvrt_tables_len.argtypes = [ctypes.c_int]
+        lib.hsvrt_new.restype = _P
+        lib.hsvrt_new.argtypes = [
+            ctypes.c_int,
+            ctypes.c_int,
+            ctypes.c_double,
+            ctypes.c_int,
+            ctypes.c_double,
+            _P,
+            ctypes.c_size_t,
+            ctypes.c_double,
+        ]
+        lib.hsvrt_free.restype = None
+        lib.hsvrt_free.argtypes = [_P]
+        lib.hsvrt_step.restype = ctypes.c_int
+        lib.hsvrt_step.argtypes = [_P, _P, _P, ctypes.c_int, ctypes.c_double, _P]
+        lib.hsvrt_outputs.restype = ctypes.c_int
+        lib.hsvrt_outputs.argtypes = [_P, _P, _P, _P]
+        self.lib, self.path = lib, path
+        self.nmax, self.nin, self.nout = lib.hsvrt_nmax(), lib.hsvrt_nin(), lib.hsvrt_nout()
+
+
+_LOADED: dict[str, RuntimeLibrary] = {}
+
+
+def load_runtime(path: str | Path | None) -> tuple[RuntimeLibrary | None, str]:
+    """The library at ``path`` (loaded once per process and path) and "", or None and why
+    not (no path, :data:`FORCE_ENV`, a missing file, a library that does not load or
+    speaks another API version)."""
+    if os.environ.get(FORCE_ENV, "").strip().lower() == "python":
+        return None, f"{FORCE_ENV}=python is set"
+    if path is None:
+        return None, "no compiled runtime was given"
+    p = Path(path)
+    key = os.path.realpath(p)
+    if key in _LOADED:
+        return _LOADED[key], ""
+    if not p.is_file():
+        return None, f"{p} is missing (no C compiler when the FMU was built?)"
+    try:
+        lib = RuntimeLibrary(p)
+    except (OSError, AttributeError) as e:
+        return None, f"{p} does not load ({e})"
+    _LOADED[key] = lib
+    return lib, ""
+
+
+class CompiledStepper:
+    """One FMU instance's compiled stepper: the C runtime instance of ``model``, stepping
+    the slave's ``[x; u]`` buffer in place (:meth:`bind`).
+
+    ``n_exposed``: the exposed Q[k], q_modal[k] (must be the library's); ``x_max``: a step
+    whose new state has an entry with ``|x| >= x_max`` (or NaN) is refused
+    (:data:`OVERFLOW`). Raises ValueError if the library cannot step this model."""
+
+    def __init__(
+        self, rt: RuntimeLibrary, model: ReducedModel, n_exposed: int, x_max: float
+    ) -> None:
+        n = int(model.n)
+        if not 1 <= n <= rt.nmax:
+            raise ValueError(f"{n} modes: the compiled runtime steps 1 to {rt.nmax}")
+        if rt.nout != 3 + 2 * int(n_exposed):
+            raise ValueError(
+                f"the compiled runtime exposes {(rt.nout - 3) // 2} modes, the FMU {n_exposed}"
+            )
+        tables = np.concatenate([a.ravel() for _, a in config_arrays(model)])
+        if tables.size != rt.lib.hsvrt_tables_len(n):
+            raise ValueError(f"{tables.size} table entries: the runtime expects another layout")
+        tb = model.buckling_t_ref
+        d = model.config.discretization
+        handle = rt.lib.hsvrt_new(
+            n,
+            int(d.piston_order),
+            float(d.gamma),
+            int(tb is not None),
+            float(tb or 0.0),
+            tables.ctypes.data,
+            tables.size,
+            float(x_max),
+        )
+        if not handle:
+            raise ValueError("the compiled runtime refused the model's tables (not finite?)")
+        self.rt, self.n, self.handle = rt, n, handle
+        self._finalizer = weakref.finalize(self, rt.lib.hsvrt_free, handle)
+        self._step_fn, self._out_fn = rt.lib.hsvrt_step, rt.lib.hsvrt_outputs
+        self.inp = (ctypes.c_double * rt.nin)()  # the inputs of the call (copied in)
+        self.y = (ctypes.c_double * rt.nout)()  # the outputs after the last call
+        self._ip, self._yp = ctypes.addressof(self.inp), ctypes.addressof(self.y)
+        self._zp = 0
+
+    def bind(self, z: np.ndarray) -> None:
+        """Step ``z = [x; u]`` (float64, C-contiguous, 2 n + 5; kept by the caller) in place."""
+        if z.dtype != np.float64 or not z.flags.c_contiguous or z.size < 2 * self.n:
+            raise ValueError("the state buffer must be a contiguous float64 [x; u]")
+        self._z = z  # keeps it alive
+        self._zp = z.ctypes.data
+
+    def step(self, inp: Sequence[float], h: float, held: bool) -> int:
+        """One step h [s] at the inputs ``inp`` (value-reference order, checked by the
+        caller); ``held``: the flight condition was also held over the previous step.
+        0: x advanced and :attr:`y` the outputs there; else nothing changed:
+        :data:`OVERFLOW`, :data:`BAD_CALL` or the step matrix could not be formed."""
+        self.inp[:] = inp
+        return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp))
+
+    def outputs(self, inp: Sequence[float]) -> bool:
+        """:attr:`y` at the bound state and the inputs ``inp``; False if they are invalid."""
+        self.inp[:] = inp
+        return self._out_fn(self.handle, self._zp, self._ip, self._yp) == 0
+
+
+def describe(why: str) -> str:
+    """The one log line of an FMU instance that steps on the Python path."""
+    return (
+        f"compiled runtime not used ({why}): the held-input stepper runs in Python "
+        "(same results to rounding; a moving-condition step costs several times more: README, "
+        "which FMU)"
+    )

@@ -1,0 +1,173 @@
+/* runtime_api.c -- the compiled runtime of the pythonfmu FMU (libhsvcs_runtime):
+ * the native FMU's held-input stepper (hsvcs_model.c) over a configuration
+ * handed in at run time, for hsvcs.fmu.compiled (ctypes). Written by the hsvcs
+ * native FMU generator (hsvcs.native.generator); the project's own code, C99.
+ *
+ * One translation unit with hsvcs_model.c (included below with HSVN_RUNTIME
+ * defined), so it reaches the stepper's static functions without widening the
+ * model file's interface; config_of() of an instance is then the configuration
+ * of its Runtime. The caller (the pythonfmu FMU's SlaveCore) keeps the FMU
+ * state (x, the inputs, the held condition), checks the inputs and logs; a
+ * call here is a pure function of (x, inputs, held, h), like the native FMU's
+ * step: the caches hold values under their full keys.
+ *
+ * Exported (everything else is local: a linker version script): hsvrt_*. */
+#define HSVN_RUNTIME 1
+#include <stdlib.h>
+#include "hsvcs_model.c"
+
+#if defined(_WIN32)
+#define RT_EXPORT __declspec(dllexport)
+#else
+#define RT_EXPORT __attribute__((visibility("default")))
+#endif
+
+/* bump when a signature or the array layout below changes (hsvcs.fmu.compiled.ABI) */
+#define HSVRT_ABI 1
+/* hsvrt_step's results besides 0 (the linalg codes of the step matrix are negative
+ * or ZOH_TOO_LARGE / LINALG_NOT_FINITE: hsvcs.fmu.compiled reads them as "not formed") */
+#define HSVRT_OVERFLOW 1000       /* max |x+| >= x_max or NaN: the state is kept */
+#define HSVRT_BAD_CALL 1001       /* h, an input or the state not finite / out of range */
+
+typedef struct {
+    Instance I;                 /* first: runtime_config() casts back */
+    HsvConfig cfg;
+    double *arrays;             /* the configuration's tables, owned */
+    double x_max;
+} Runtime;
+
+static const HsvConfig *runtime_config(const Instance *I) { return &((const Runtime *)I)->cfg; }
+
+/* the doubles of the tables of an n-mode configuration, in hsvcs.fmu.compiled.config_arrays'
+ * order: K, KT1 (n x n), damping, stiffness (3 x (n+2) x n), forcing (3 x (n+2) x 2),
+ * inertial (n x 2), tip, cs (n) */
+static size_t tables_len(int n) {
+    const size_t N = (size_t)n;
+    return 2 * N * N + 2 * 3 * (N + 2) * N + 3 * (N + 2) * 2 + 2 * N + 2 * N;
+}
+
+RT_EXPORT int hsvrt_abi(void) { return HSVRT_ABI; }
+RT_EXPORT int hsvrt_nmax(void) { return NMAX; }
+RT_EXPORT int hsvrt_nin(void) { return NIN; }
+RT_EXPORT int hsvrt_nout(void) { return 3 + 2 * N_EXPOSED; }
+RT_EXPORT size_t hsvrt_tables_len(int n) { return n >= 1 && n <= NMAX ? tables_len(n) : 0; }
+
+RT_EXPORT void hsvrt_free(void *p) {
+    Runtime *rt = (Runtime *)p;
+    if (!rt) return;
+    free(rt->I.model);
+    free(rt->I.work);
+    free(rt->I.cache);
+    free(rt->arrays);
+    free(rt);
+}
+
+/* A runtime instance of an n-mode configuration (piston order, gamma of piston
+ * theory, buckling temperature t_buckling [K] if has_buckling), its tables (len
+ * doubles, copied) and the state bound x_max of a step; NULL if a value is out of
+ * range or not finite, or memory is short. */
+RT_EXPORT void *hsvrt_new(int n, int order, double gamma, int has_buckling, double t_buckling,
+                          const double *tables, size_t len, double x_max) {
+    Runtime *rt;
+    Model *m;
+    size_t i;
+    if (n < 1 || n > NMAX || order < IPAR_LO[1] || order > IPAR_HI[1] || !tables) return NULL;
+    if (len != tables_len(n) || !is_finite(gamma) || !is_flag(has_buckling) || !is_finite(t_buckling))
+        return NULL;
+    if (!(x_max > 0.0 && x_max <= DBL_BIG)) return NULL;
+    for (i = 0; i < len; i++) if (!is_finite(tables[i])) return NULL;
+    rt = (Runtime *)calloc(1, sizeof *rt);
+    if (!rt) return NULL;
+    rt->I.model = calloc(1, model_size());
+    rt->I.work = calloc(1, model_work_size());
+    rt->I.cache = calloc(1, model_cache_size());
+    rt->arrays = (double *)malloc(sizeof(double) * len);
+    if (!rt->I.model || !rt->I.work || !rt->I.cache || !rt->arrays) { hsvrt_free(rt); return NULL; }
+    memcpy(rt->arrays, tables, sizeof(double) * len);
+    {
+        const size_t N = (size_t)n, nt = N + 2;
+        double *a = rt->arrays;
+        HsvConfig *c = &rt->cfg;
+        c->name = "runtime";
+        c->n = n;
+        c->gamma = gamma;
+        c->piston_order = order;
+        c->has_buckling = has_buckling;
+        c->buckling_t_ref = t_buckling;
+        c->temperature_profile = "";
+        c->damping_text = "";
+        c->K = a; a += N * N;
+        c->KT1 = a; a += N * N;
+        c->damping = a; a += 3 * nt * N;
+        c->stiffness = a; a += 3 * nt * N;
+        c->forcing = a; a += 3 * nt * 2;
+        c->inertial = a; a += 2 * N;
+        c->tip = a; a += N;
+        c->cs = a;
+    }
+    rt->I.phase = PHASE_STEP;
+    rt->x_max = x_max;
+    model_reset(&rt->I);            /* start inputs; no logger: fmu_log is silent */
+    m = M_(&rt->I);
+    m->cfg = 0;                     /* initialized: config_of() is rt->cfg */
+    m->n = n;
+    m->order = order;
+    return rt;
+}
+
+/* the instance's model at the caller's state z = [x; u] (2n + NU) and inputs inp
+ * (NIN, value-reference order); 0 if they are finite and within the inputs' ranges */
+static int load(Runtime *rt, const double *z, const double *inp) {
+    Model *m = M_(&rt->I);
+    const int n2 = 2 * m->n;
+    int i;
+    for (i = 0; i < n2; i++) if (!is_finite(z[i])) return 1;
+    memcpy(m->x, z, sizeof(double) * (size_t)n2);
+    memcpy(m->inp, inp, sizeof m->inp);
+    m->y_ok = 0;
+    return inputs_ok(m) ? 0 : 1;
+}
+
+/* y (hsvrt_nout()): tip, Q[1..N_EXPOSED], lift, pivot_moment, q_modal[1..N_EXPOSED] */
+static void outputs(Runtime *rt, double *y) {
+    Model *m = M_(&rt->I);
+    evaluate_outputs(&rt->I);
+    memcpy(y, m->y, sizeof m->y);
+}
+
+/* One step h [s] from z with the inputs inp held; held: the flight condition of inp
+ * was also held over the previous step (the FMU state's). 0: z[0 .. 2n) is the new x
+ * and y the outputs there; else z and y are not written: HSVRT_OVERFLOW, HSVRT_BAD_CALL
+ * or the linalg code of the step matrix that cannot be formed. */
+RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double h, double *y) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    double *xn;
+    int i, rc, n2;
+    if (!rt || !z || !inp || !y || !is_flag(held) || !(h > 0.0 && h <= DBL_BIG)) return HSVRT_BAD_CALL;
+    if (load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    n2 = 2 * m->n;
+    m->has_held = held;
+    m->held[0] = inp[IN_MACH]; m->held[1] = inp[IN_Q]; m->held[2] = inp[IN_A];
+    xn = W_(&rt->I)->v[7];
+    if ((rc = advance(&rt->I, h, xn)) != 0) return rc;
+    for (i = 0; i < n2; i++) {
+        const double a = fabs(xn[i]);
+        if (!(a < rt->x_max)) return HSVRT_OVERFLOW;     /* NaN too */
+    }
+    memcpy(m->x, xn, sizeof(double) * (size_t)n2);
+    memcpy(z, xn, sizeof(double) * (size_t)n2);
+    m->y_ok = 0;
+    outputs(rt, y);
+    return 0;
+}
+
+/* The outputs at z and inp (after the inputs changed behind a step): 0, or
+ * HSVRT_BAD_CALL (y not written). */
+RT_EXPORT int hsvrt_outputs(void *p, const double *z, const double *inp, double *y) {
+    Runtime *rt = (Runtime *)p;
+    if (!rt || !z || !inp || !y || load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
+    outputs(rt, y);
+    return 0;
+}
