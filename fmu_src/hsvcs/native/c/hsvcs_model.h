@@ -4,6 +4,7 @@
 #ifndef HSVN_HSVCS_MODEL_H
 #define HSVN_HSVCS_MODEL_H
 #include "model_config.h"
+#include "aeroheat.h"
 
 /* one configuration baked at build time: the modal operators of
  * hsvcs.model.system.ReducedModel (n mass-normalized cold modes, M = I) */
@@ -35,6 +36,7 @@ typedef struct {
     const double *inertial;     /* n x 2 */
     const double *tip;          /* n */
     const double *cs;           /* n: 2 zeta_k |omega_k| [1/s], the diagonal of the modal damping */
+    const HsvThermal *thermal;  /* heating = 'aerodynamic': the chordwise thermal model (aeroheat.h) */
 } HsvConfig;
 
 extern const HsvConfig HSV_CONFIGS[NCFG];
