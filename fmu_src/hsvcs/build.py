@@ -268,6 +268,23 @@ def build_vehicle(dest: str | Path) -> Path:
     return build_fmu(VEHICLE_SCRIPT, dest, extra_packages=("ambiance",))
 
 
+def build_loop_fmu(name: str, dest: str | Path) -> Path:
+    """Build the closed-loop SSP example's slave ``name`` (``RigidVehicle`` or
+    ``SurfaceActuator``, fmu/scripts/) at ``dest``, with its base ``loop_slave.py``."""
+    base = {"loop_slave.py": (SCRIPTS / "loop_slave.py").read_text()}
+    return build_fmu(SCRIPTS / f"{name}.py", dest, ("ambiance",), extra_files=base)
+
+
+def build_rigid_vehicle(dest: str | Path) -> Path:
+    """Build RigidVehicle.fmu (the closed-loop example's vehicle and controller) at ``dest``."""
+    return build_loop_fmu("RigidVehicle", dest)
+
+
+def build_actuator(dest: str | Path) -> Path:
+    """Build SurfaceActuator.fmu (the closed-loop example's servo) at ``dest``."""
+    return build_loop_fmu("SurfaceActuator", dest)
+
+
 # -- the generated variable table (docs/variables.md) --------------------------------------
 
 
