@@ -387,15 +387,28 @@ def cmd_statespace(args: argparse.Namespace) -> int:
     else:
         fc = FlightCondition.at_altitude(args.mach, altitude_of(args))
         q, a = fc.q_inf, fc.a_inf
-    ss = linearize(cli_model(args), args.mach, q, a, args.t_ref)
-    path = ss.save_npz(args.out)
-    g = float(ss.poles.real.max())
-    print(
-        f"wrote {path}: {ss.A.shape[0]} states, inputs {', '.join(ss.input_names)}; "
-        f"outputs tip_displacement, Q[1..{(len(ss.output_names) - 3)}], lift, pivot_moment; "
-        f"Mach {args.mach:g}, q_inf {q:.6g} Pa, a_inf {a:.6g} m/s, T_ref {args.t_ref:g} K; "
-        f"max Re(pole) {g:.4g} 1/s ({'unstable' if g > 0 else 'stable'})"
-    )
+    if args.out is None and not args.me_guidance:
+        raise InputError("give --out FILE (.npz), --me-guidance, or both")
+    model = cli_model(args)
+    ss = linearize(model, args.mach, q, a, args.t_ref)
+    if args.out is not None:
+        path = ss.save_npz(args.out)
+        g = float(ss.poles.real.max())
+        print(
+            f"wrote {path}: {ss.A.shape[0]} states, inputs {', '.join(ss.input_names)}; "
+            f"outputs tip_displacement, Q[1..{(len(ss.output_names) - 3)}], lift, "
+            f"pivot_moment; Mach {args.mach:g}, q_inf {q:.6g} Pa, a_inf {a:.6g} m/s, "
+            f"T_ref {args.t_ref:g} K; max Re(pole) {g:.4g} 1/s "
+            f"({'unstable' if g > 0 else 'stable'})"
+        )
+    if args.me_guidance:
+        from ..analysis.model_exchange import guidance
+
+        print(
+            f"Model Exchange at Mach {args.mach:g}, q_inf {q:.6g} Pa, a_inf {a:.6g} m/s, "
+            f"T_ref {args.t_ref:g} K:"
+        )
+        print("\n".join(guidance(model, args.mach, q, a, args.t_ref).lines()))
     return 0
 
 
@@ -754,7 +767,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_t_ref(p, "temperature rise T_ref [K] (default 0)", default=0.0)
     add_n_modes(p)
     add_altitude(p)
-    p.add_argument("--out", required=True, help="output file (.npz)")
+    p.add_argument("--out", default=None, help="output file (.npz)")
+    p.add_argument(
+        "--me-guidance",
+        action="store_true",
+        help="print the stiffness, the largest stable explicit Euler step and the CVode "
+        "settings for the native FMU's Model Exchange (docs/native_fmu.md)",
+    )
     p.set_defaults(func=cmd_statespace)
 
     p = sub.add_parser("sweep", help="parameter sweep over taper, sweep, thickness, T_ref, Mach")
