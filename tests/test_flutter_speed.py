@@ -70,7 +70,9 @@ def _same(m: ReducedModel, fast, grid) -> list[int]:
         if q.mach is None:
             assert p.mach is None and p.kind == q.kind
             continue
-        assert p.result.bracket == q.result.bracket  # the same march, the same grid bracket
+        # the adaptive march's bracket (not the grid's) holds the same root
+        lo_b, hi_b = p.result.bracket
+        assert lo_b < p.mach <= hi_b
         assert abs(p.mach - q.mach) <= 1.01 * RTOL * q.mach
         # the fast root brackets a sign change of max Re within rtol / 100 (independently:
         # the state_matrix path, not the affine sum it iterated on), and the root that

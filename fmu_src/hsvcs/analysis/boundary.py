@@ -30,6 +30,7 @@ from functools import lru_cache
 from typing import Any, cast
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from ..model.aero import PistonTheoryWarning, check_validity, order_coefficients, warn_validity
 from ..model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
@@ -476,7 +477,7 @@ def flutter_boundary(
     # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
     # all conditions at once (threads help these large stacks; the small ones of a single
     # condition hold the GIL)
-    if affine is None or workers > 1:
+    if affine is None:
         h, g = march_grid(
             evaluate,
             T.size,
@@ -504,9 +505,44 @@ def flutter_boundary(
                 return
             j, end, step = b.stop, b.stop + step, min(2 * step, block)
 
-    def solve(i: int, roots: Roots) -> FlutterPoint:
+    Kappas = list[tuple[float, float]]  # (altitude, first step's curvature), in order
+
+    def adaptive(i: int, system: PlateFlutterSystem, roots: Roots, kappas: Kappas):
+        """The adaptive march and its Newton refinement (None: the grid's path)."""
+        assert affine is not None
+        prior = kappas[-1][1] if kappas and kappas[-1][0] == alt[i] else None
+        m = _adaptive_march(
+            affine, system, mach_min, mach_max, float(machs[1] - machs[0]), prior, tol, n_grid
+        )
+        if m is None:
+            return None
+        if m.kappa_first is not None:
+            kappas.append((float(alt[i]), m.kappa_first))
+        if m.bracket is None:
+            return InstabilityResult(
+                "stable",
+                None,
+                None,
+                rtol=rtol,
+                n_eig=m.n_eig + 1,
+                grid_machs=m.machs,
+                grid_growth=m.growth,
+            )
+        guess = m.guess if m.guess is not None else _predict(roots, float(T[i]), float(alt[i]))
+        fast = _continued_root(affine, system, m.bracket, m.g, guess, rtol, tol, skip_single_mode)
+        if fast is None or fast.mach is None:
+            return None
+        roots.append((float(T[i]), float(alt[i]), fast.mach))
+        return replace(
+            fast, grid_machs=m.machs, grid_growth=m.growth, n_eig=fast.n_eig + m.n_eig + 1
+        )
+
+    def solve(i: int, roots: Roots, kappas: Kappas) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
-        if affine is not None and workers == 1 and h0[i] <= 0.0:
+        quick = adaptive(i, system, roots, kappas) if affine is not None and h0[i] <= 0.0 else None
+        if quick is not None:
+            return _point(quick, system)
+        if affine is not None and h0[i] <= 0.0:
             march_one(i, _predict(roots, float(T[i]), float(alt[i])))
         done = ~np.isnan(h[i])
         unstable = h[i] > 0.0
@@ -556,14 +592,17 @@ def flutter_boundary(
                 grid_growth=h[i, done],
                 n_eig=res.n_eig + int(done.sum()) - 1,
             )
+        return _point(res, system)
+
+    def _point(res: InstabilityResult, system: PlateFlutterSystem) -> FlutterPoint:
         issues = (
             ()
             if res.mach is None
             else tuple(check_validity(res.mach, tau_w, model.alpha, model.theory))
         )
         pt = FlutterPoint(
-            float(T[i]),
-            float(alt[i]),
+            system.t_ref,
+            float(system.altitude_m),
             res,
             _resolution(model, res.participation),
             issues,
@@ -575,7 +614,7 @@ def flutter_boundary(
     if workers > 1 and T.size > 1:  # contiguous shares, each continued on its own
         with ThreadPoolExecutor(workers) as pool:
             shares = pool.map(
-                lambda idx: [solve(int(i), []) for i in idx],
+                lambda idx: [solve(int(i), [], []) for i in idx],
                 np.array_split(np.arange(T.size), workers),
             )
             points = [pt for share in shares for pt in share]
@@ -583,7 +622,8 @@ def flutter_boundary(
         roots: Roots = []
         if mach_guess is not None:
             roots.append((float(T[0]), float(alt[0]), float(mach_guess)))
-        points = [solve(i, roots) for i in range(T.size)]
+        kappas: Kappas = []
+        points = [solve(i, roots, kappas) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:
         example = f"T_ref = {outside[0].t_ref_k:g} K: {outside[0].piston_theory_issues[0]}"
@@ -739,7 +779,7 @@ def _continued_root(
     bracket, else at the secant point of the grid values ``growth``. Each step: one
     eigendecomposition, the bracket shrunk to the sign of g, then Newton with
     dRe(lambda_c)/dM = Re(w_c A'(M) v_c) (w_c the row of V^-1 of the critical root), pushed
-    on by half the final width so that the next point lands across the root; a step
+    on by a quarter of the final width so that the next point lands across the root; a step
     outside the bracket bisects instead. Ends when the bracket [lo, hi], on which g
     changes sign, is narrower than ``rtol / 100`` of lo. Its unstable end hi is reported,
     within rtol / 100 of a root (brentq's is within rtol), with the root of largest real
@@ -784,7 +824,7 @@ def _continued_root(
         xn = math.nan
         if slope > 0.0 and math.isfinite(slope):
             step = -gmax / slope
-            xn = x + step + math.copysign(0.5 * xtol, step)
+            xn = x + step + math.copysign(0.25 * xtol, step)
         x = xn if lo < xn < hi else 0.5 * (lo + hi)
     else:
         return None
@@ -808,6 +848,145 @@ def _continued_root(
         rtol=rtol,
         n_eig=count,
         classification=cls,
+    )
+
+
+MARCH_SAFETY = 4.0
+"""The adaptive march (``method="fast"``, :func:`_adaptive_march`) bounds each root's real part
+by its tangent plus this many times the curvature observed on the step before."""
+MARCH_GROWTH = 4.0
+"""... and takes no step longer than this many times the step before."""
+_EPS = float(np.finfo(float).eps)
+MARCH_OVERSHOOT = 1.05
+"""A step aimed at the critical root's predicted crossing goes this factor past it."""
+
+
+@dataclass(frozen=True)
+class _March:
+    """Outcome of :func:`_adaptive_march`: the points evaluated (Mach, shifted growth h), the
+    bracket (lo, hi) of the first sign change with (g_lo, g_hi) and the predicted crossing
+    (None: stable up to mach_max), the curvature of the first step (the next condition's
+    prior) and the eigenvalue problems solved."""
+
+    machs: np.ndarray
+    growth: np.ndarray
+    bracket: tuple[float, float] | None
+    g: tuple[float, float]
+    guess: float | None
+    kappa_first: float | None
+    n_eig: int
+
+
+def _slopes(
+    family: _AffineFamily, base: np.ndarray, flat: np.ndarray, x: float, p: float, a: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues lambda_i [1/s] of A(x) and their exact slopes dlambda_i/dM = (W A'(M) V)_ii
+    [1/s per unit Mach] (V right eigenvectors, W = V^-1 the left ones)."""
+    s, ds = family.scalars(x, p, a)
+    A = base + (s @ flat).reshape(base.shape)
+    lam, V = np.linalg.eig(A)
+    dA = (ds @ flat).reshape(base.shape)
+    return lam, np.einsum("ij,ji->i", np.linalg.inv(V), dA @ V)
+
+
+def _reach(r: np.ndarray, rp: np.ndarray, kappa: float) -> np.ndarray:
+    """Distance [Mach] at which r + rp d + kappa d^2 / 2 (each r < 0) first reaches 0, inf if
+    never (the stable root form of the quadratic)."""
+    disc = np.sqrt(rp * rp - 2.0 * kappa * r)
+    den = rp + disc
+    with np.errstate(divide="ignore"):
+        return np.where(den > 0.0, -2.0 * r / np.where(den > 0.0, den, 1.0), np.inf)
+
+
+def _adaptive_march(
+    family: _AffineFamily,
+    system: PlateFlutterSystem,
+    mach_min: float,
+    mach_max: float,
+    step0: float,
+    kappa0: float | None,
+    tol: float,
+    max_points: int,
+) -> _March | None:
+    """The march of ``method="fast"``: from ``mach_min`` up, each step as long as every root is
+    predicted stable over it (weaker than the grid's guarantee; docs/analysis.md, "Methods").
+
+    At each point the eigenvalues and their exact Mach slopes (:func:`_slopes`); each root's
+    real part is bounded by r + r' d + S kappa d^2 / 2 (S = MARCH_SAFETY, kappa the largest
+    |second derivative| of any root's real part observed on the step before, from the
+    prediction error and the change of slope of the roots matched by assignment), and the step
+    is the distance where the first bound reaches 0, at most MARCH_GROWTH x the step before
+    (the first step: ``step0``, the grid spacing, unless a prior ``kappa0`` from the previous
+    condition). When only the critical root's own crossing (S = 1) bounds the step, the step
+    aims MARCH_OVERSHOOT past it. Ends at the first point with h > 0 (the bracket), or at
+    ``mach_max`` (stable). None (the caller marches the grid) if the start is unstable or
+    marginal (max Re >= 0: the bound needs a margin), an eigenvector basis is singular, or
+    ``max_points`` are spent.
+    """
+    p, a = cast(float, system.p_inf), cast(float, system.a_inf)
+    base = family.A0 + system.t_ref * family.AT
+    flat = family.Aj.reshape(family.Aj.shape[0], -1)
+    xs: list[float] = []
+    hs: list[float] = []
+    x, d_prev, kappa, kappa_first = mach_min, step0, kappa0, None
+    lam = dlam = None
+    g_prev, guess = math.nan, None
+    while len(xs) < max_points:
+        try:
+            lam1, dlam1 = _slopes(family, base, flat, x, p, a)
+        except np.linalg.LinAlgError:
+            return None
+        g1 = float(lam1.real.max())
+        h1 = g1 - tol * float(np.abs(lam1).max())
+        xs.append(x)
+        hs.append(h1)
+        if lam is not None:
+            assert dlam is not None
+            pred = lam + dlam * d_prev
+            rows, cols = linear_sum_assignment(np.abs(pred[:, None] - lam1[None, :]))
+            err = np.abs(lam1[cols].real - pred[rows].real).max()
+            bend = np.abs(dlam1[cols].real - dlam[rows].real).max()
+            kappa = max(2.0 * err / d_prev**2, bend / d_prev)
+            if kappa_first is None:
+                kappa_first = kappa
+        if h1 > 0.0:
+            if len(xs) == 1:
+                return None
+            # Newton from the top with the slope of its critical root (the largest real part,
+            # largest Im among ties), better than the prediction from below
+            c = int(np.argmax(np.where(lam1.real >= g1 - 1e3 * _EPS * abs(g1), lam1.imag, -np.inf)))
+            if dlam1[c].real > 0.0:
+                guess = x - g1 / float(dlam1[c].real)
+            return _March(
+                np.array(xs), np.array(hs), (xs[-2], x), (g_prev, g1), guess, kappa_first, len(xs)
+            )
+        if g1 >= 0.0 or x >= mach_max:
+            if g1 >= 0.0:
+                return None
+            break
+        up = lam1.imag >= 0.0
+        r, rp = lam1.real[up], dlam1.real[up]
+        room = mach_max - x
+        cap = min(MARCH_GROWTH * d_prev, room)
+        guess = None
+        if kappa is None:
+            d = min(step0, room)
+        else:
+            safe = _reach(r, rp, MARCH_SAFETY * kappa)
+            c = int(np.argmin(safe))
+            cross = float(_reach(r[c : c + 1], rp[c : c + 1], kappa)[0])
+            others = float(np.delete(safe, c).min()) if safe.size > 1 else math.inf
+            aim = MARCH_OVERSHOOT * cross
+            if aim <= min(others, cap):
+                d, guess = aim, x + cross
+            else:
+                d = min(float(safe[c]), cap)
+        lam, dlam, g_prev, d_prev = lam1, dlam1, g1, d
+        x = min(x + d, mach_max)
+    else:
+        return None
+    return _March(
+        np.array(xs), np.array(hs), None, (math.nan, math.nan), None, kappa_first, len(xs)
     )
 
 
