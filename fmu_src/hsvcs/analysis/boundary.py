@@ -35,6 +35,7 @@ from scipy.optimize import linear_sum_assignment
 from ..model.aero import PistonTheoryWarning, check_validity, order_coefficients, warn_validity
 from ..model.atmosphere import THESIS_ALTITUDE_M, standard_atmosphere
 from ..model.limits import (
+    ALPHA,
     ALTITUDE,
     COUNT,
     DELTA_T,
@@ -1142,6 +1143,7 @@ def trajectory_margin(
     altitude_m: np.ndarray,
     t_ref_k: np.ndarray,
     mach_max: float = MACH_MAX,
+    alpha_rad: np.ndarray | None = None,
     **kwargs,
 ) -> TrajectoryMargin:
     """Flutter margin ``M_flutter(T_ref, altitude) / M - 1`` at every trajectory point.
@@ -1152,7 +1154,16 @@ def trajectory_margin(
     cannot hide an instability. ``kwargs`` go to :func:`flutter_boundary`; with
     ``convergence=True`` the result's ``convergence`` is that of the point whose flutter
     Mach changes most under refinement.
+
+    ``alpha_rad`` [rad, nose up] (per point; local piston theory only, the classical theory
+    does not depend on it): each point's edge flow at its own mean incidence, in place of
+    ``model.alpha``; the points of one alpha are solved together, as
+    ``model.at_incidence(alpha)`` would solve the whole trajectory.
     """
+    if alpha_rad is not None and model.theory == "local":
+        return _margin_per_alpha(
+            model, time_s, mach, altitude_m, t_ref_k, mach_max, alpha_rad, kwargs
+        )
     t = check_times("time_s", time_s)
     M, h, T = (
         check_array(name, v, rng).ravel()
@@ -1179,6 +1190,46 @@ def trajectory_margin(
     margin = np.array([flutter_margin(k, m, mi) for k, m, mi in zip(kinds, mf, M, strict=True)])
     mf[np.array([k == "buckled" for k in kinds])] = 0.0
     return TrajectoryMargin(t, M, h, T, kinds, mf, fb.frequency_hz[inverse], margin, mach_max, conv)
+
+
+def _margin_per_alpha(
+    model: ReducedModel,
+    time_s: np.ndarray,
+    mach: np.ndarray,
+    altitude_m: np.ndarray,
+    t_ref_k: np.ndarray,
+    mach_max: float,
+    alpha_rad: np.ndarray,
+    kwargs: dict[str, Any],
+) -> TrajectoryMargin:
+    """:func:`trajectory_margin` with a mean incidence per point: one call per distinct
+    alpha on its points (same Mach search top for all), merged in trajectory order."""
+    t = check_times("time_s", time_s)
+    a = check_array("alpha_rad", alpha_rad, ALPHA).ravel()
+    M = check_array("mach", mach, MACH_INPUT).ravel()
+    if a.size != t.size:
+        raise RangeError("alpha_rad must have the length of time_s")
+    if M.size == 0:
+        raise RangeError("the trajectory is empty")
+    top = max(MACH_MAX_SEARCH.check("mach_max", mach_max), 1.5 * float(M.max()))
+    cols = [np.asarray(v, dtype=float).ravel() for v in (time_s, mach, altitude_m, t_ref_k)]
+    parts = []
+    for alpha in np.unique(a):
+        rows = np.flatnonzero(a == alpha)
+        at = model.at_incidence(float(alpha))
+        ti, mi, hi, tr = (c[rows] for c in cols)
+        parts.append((rows, trajectory_margin(at, ti, mi, hi, tr, top, **kwargs)))
+    kind: list[str] = [""] * t.size
+    out = {f: np.empty(t.size) for f in ("mach_flutter", "frequency_hz", "margin")}
+    for rows, r in parts:
+        for f, v in out.items():
+            v[rows] = getattr(r, f)
+        for j, k in zip(rows, r.kind, strict=True):
+            kind[int(j)] = k
+    estimates = [r.convergence for _, r in parts if r.convergence is not None]
+    conv = max(estimates, key=lambda c: (c.value_change, c.frequency_change)) if estimates else None
+    mf, freq, margin = out["mach_flutter"], out["frequency_hz"], out["margin"]
+    return TrajectoryMargin(t, M, cols[2], cols[3], kind, mf, freq, margin, top, conv)
 
 
 def plate_loci(

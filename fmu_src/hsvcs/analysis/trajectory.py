@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.limits import ALTITUDE, DELTA_T, MACH_INPUT, InputError, Range
+from ..model.limits import ALPHA, ALTITUDE, DELTA_T, MACH_INPUT, InputError, Range
 from ..model.system import ReducedModel
 from ..model.units import K_TO_DEGF
 from .boundary import MACH_MAX, TrajectoryMargin, trajectory_margin
@@ -47,6 +47,10 @@ COLUMN_RANGES: dict[str, Range] = {
     "t_ref_k": DELTA_T,
 }
 """Allowed values of each required column."""
+
+OPTIONAL_COLUMNS: dict[str, Range] = {"alpha_rad": ALPHA}
+"""Optional columns: ``alpha_rad`` [rad, nose up], the mean incidence of each row (local
+piston theory's edge flow; :func:`margin_csv`)."""
 
 MARGIN_COLUMNS = (
     *TRAJECTORY_COLUMNS,
@@ -177,8 +181,14 @@ def margin_csv(
     mach_max: float = MACH_MAX,
     **kwargs: Any,
 ) -> TrajectoryMargin:
-    """Trajectory CSV in, margin CSV out (:func:`hsvcs.analysis.boundary.trajectory_margin`)."""
-    tr = read_trajectory(trajectory_path)
+    """Trajectory CSV in, margin CSV out (:func:`hsvcs.analysis.boundary.trajectory_margin`).
+
+    An optional ``alpha_rad`` column (:data:`OPTIONAL_COLUMNS`) sets each row's mean
+    incidence of local piston theory (in place of ``model.alpha``, i.e. of ``--alpha``); the
+    classical theory does not depend on it."""
+    tr = read_columns(
+        trajectory_path, {c: COLUMN_RANGES[c] for c in TRAJECTORY_COLUMNS}, OPTIONAL_COLUMNS
+    )
     res = trajectory_margin(
         model,
         tr["time_s"],
@@ -186,6 +196,7 @@ def margin_csv(
         tr["altitude_m"],
         tr["t_ref_k"],
         mach_max=mach_max,
+        alpha_rad=tr.get("alpha_rad"),
         **kwargs,
     )
     write_margin(res, out_path)
