@@ -3,6 +3,7 @@
     hsvcs build-fmu [--dest models/HSVControlSurface.fmu] [--config FILE ...]
                     [--variables-doc [docs/variables.md]]
     hsvcs build-fmu --native [--dest models/] [--config NAME_OR_FILE ...]
+                    [--platform linux64|win64|aarch64-linux ...]
 
 (``python build_fmu.py`` in a checkout is the same command, with the checkout's
 ``models/`` and ``docs/variables.md`` as defaults; ``--readme [FILE]`` is the deprecated
@@ -235,11 +236,17 @@ def build(dest: str | Path = DEFAULT_DEST, configs: Sequence[str | Path] = ()) -
     return path
 
 
-def build_native_fmu(dest: str | Path, configs: Sequence[str | Path] | None = None) -> Path:
+def build_native_fmu(
+    dest: str | Path,
+    configs: Sequence[str | Path] | None = None,
+    platforms: Sequence[str] | None = None,
+) -> Path:
     """Build HSVControlSurfaceNative.fmu at ``dest`` with ``configs`` (default all shipped),
     with the scenarios of the configurations given (the square plate's shipped ones by
     default) and its extra/hsvcs/fmu.json. Q[k], q_modal[k] are exposed for k <= n of the
-    default configuration ('square' if baked, else the first)."""
+    default configuration ('square' if baked, else the first). Binaries: the host's and
+    those of ``platforms`` (default every one whose cross-compiler is on PATH;
+    :mod:`hsvcs.native.platforms`)."""
     from . import __version__
     from .model.config import shipped_configs
     from .native.build import build_native
@@ -250,7 +257,9 @@ def build_native_fmu(dest: str | Path, configs: Sequence[str | Path] | None = No
     designs = _designs(given or list(shipped_configs()))
     default = next((d for d in designs if d.name == "square"), designs[0])
     n_exposed = int(default.model().n)
-    path = build_native(dest, [d.source() for d in designs], data_dir(), n_exposed)
+    path = build_native(
+        dest, [d.source() for d in designs], data_dir(), n_exposed, platforms=platforms
+    )
     info = {
         "kind": "native",
         "configs": {d.name: d.sha256() for d in designs},
@@ -412,6 +421,18 @@ def add_arguments(p: argparse.ArgumentParser, root: Path | None = None) -> None:
         action="store_true",
         help="build the native C FMU HSVControlSurfaceNative.fmu instead (hsvcs.native)",
     )
+    from .native.platforms import HOST_PLATFORM, PLATFORMS
+
+    p.add_argument(
+        "--platform",
+        action="append",
+        default=None,
+        choices=list(PLATFORMS),
+        help="--native: a platform to build the binary for (repeatable; the host's, "
+        f"{HOST_PLATFORM}, is always built; default: every platform whose cross-compiler "
+        "is on PATH: win64 with MinGW-w64, aarch64-linux with aarch64-linux-gnu-gcc; "
+        f"--platform {HOST_PLATFORM} alone: the host's only)",
+    )
     p.add_argument(
         "--config",
         action="append",
@@ -441,6 +462,9 @@ def run(args: argparse.Namespace, prog: str = "hsvcs build-fmu") -> int:
             print(f"{prog}: error: give --variables-doc or --readme, not both", file=sys.stderr)
             return 2
         doc, option = args.readme, "--readme"
+    if args.platform is not None and not args.native:
+        print(f"{prog}: error: --platform needs --native", file=sys.stderr)
+        return 2
     if args.native:
         if doc is not None:
             print(f"{prog}: error: {option} needs the Python FMU (not --native)", file=sys.stderr)
@@ -449,7 +473,7 @@ def run(args: argparse.Namespace, prog: str = "hsvcs build-fmu") -> int:
 
         dest = args.dest if args.dest is not None else base / DEFAULT_DEST.parent
         try:
-            path = build_native_fmu(dest, args.config)
+            path = build_native_fmu(dest, args.config, args.platform)
         except (ToolchainError, FileNotFoundError, ValueError) as e:
             print(f"{prog} --native: {e}", file=sys.stderr)
             return 2

@@ -7,6 +7,9 @@ which also provides the FMI 2.0 headers), into ``binaries/<platform>``
 listed in modelDescription.xml (``SourceFiles``), so that
 ``fmpy.build.build_platform_binary`` (or any FMI tool) can rebuild the binary
 on another platform.
+
+The other platforms' binaries (``win64``, ``aarch64-linux``) are cross-compiled
+into the same FMU by :mod:`hsvcs.native.platforms` (docs/native_fmu.md, "Platforms").
 """
 
 from __future__ import annotations
@@ -15,20 +18,17 @@ import shutil
 import subprocess
 import tempfile
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from . import generator
+from .platforms import ToolchainError, compile_cross, resolve_platforms
 
 #: CMake cache entries of every build: C99, the math library linked last
 CMAKE_OPTIONS: dict[str, str] = {
     "CMAKE_C_STANDARD:STRING": "99",
     "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
 }
-
-
-class ToolchainError(RuntimeError):
-    """The C compiler or CMake is missing."""
 
 
 def check_toolchain() -> None:
@@ -74,8 +74,10 @@ def compile_binary(unzipdir: str | Path) -> Path:
     return libs[0]
 
 
-def package(files: Mapping[str, str], dest: str | Path) -> Path:
-    """Write ``files`` ({path in the FMU: text}), compile the binary and zip the FMU at ``dest``."""
+def package(files: Mapping[str, str], dest: str | Path, platforms: Sequence[str] = ()) -> Path:
+    """Write ``files`` ({path in the FMU: text}), compile the host's binary and those of the
+    cross ``platforms`` (names in
+    :data:`hsvcs.native.platforms.PLATFORMS`) and zip the FMU at ``dest``."""
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="hsvcs_native_") as tmp:
@@ -85,6 +87,8 @@ def package(files: Mapping[str, str], dest: str | Path) -> Path:
             p.parent.mkdir(parents=True, exist_ok=True)
             p.write_text(text)
         compile_binary(stage)
+        for name in platforms:
+            compile_cross(stage, name)
         tmp_zip = Path(tmp) / dest.name
         with zipfile.ZipFile(tmp_zip, "w", zipfile.ZIP_DEFLATED) as z:
             for p in sorted(stage.rglob("*")):
@@ -100,16 +104,21 @@ def build_native(
     models_dir: str | Path,
     n_exposed: int,
     default: str | None = None,
+    *,
+    platforms: Iterable[str] | None = None,
 ) -> Path:
     """Build HSVControlSurfaceNative.fmu at ``dest`` (a .fmu path or a directory) with the
-    configurations ``configs`` (names of ``models_dir/<name>.toml`` or TOML files)."""
+    configurations ``configs`` (names of ``models_dir/<name>.toml`` or TOML files), with
+    the host's binary and those of the cross ``platforms`` (default: every one whose
+    cross-compiler is on PATH, :func:`resolve_platforms`)."""
     dest = Path(dest)
     if dest.suffix != ".fmu":
         dest = dest / f"{generator.MODEL_IDENTIFIER}.fmu"
     check_toolchain()
+    cross = resolve_platforms(platforms)
     baked = generator.load_configs(configs, Path(models_dir))
     files, _ = generator.generate(baked, n_exposed, default)
-    return package(files, dest)
+    return package(files, dest, cross)
 
 
 def build_trivial(dest: str | Path) -> Path:

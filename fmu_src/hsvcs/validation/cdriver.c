@@ -16,18 +16,47 @@
  * go to stderr. Exit code 0 on success. Needs only libc and libdl: it checks that the
  * native FMU runs without Python.
  *
+ * Platforms (docs/native_fmu.md, "Platforms"): the library loaded is
+ * binaries/CDRIVER_PLATFORM/<modelIdentifier>CDRIVER_LIB_SUFFIX, both defined by the
+ * compile command (hsvcs.validation.hostrun.build_cdriver takes them from
+ * hsvcs.native.platforms.PLATFORMS). Compiled with MinGW-w64 (_WIN32) it loads the DLL with
+ * LoadLibraryA / GetProcAddress / FreeLibrary and is run under Wine; a job written for
+ * it names the folder as a Windows path (Z:/...).
+ *
  * --cycles N (1..1000): the whole run N times in this process, each one loading the
  * FMU's library (dlopen), instantiating, running, terminating, freeing the instance and
  * unloading the library (dlclose), as a host does that runs a batch; each cycle's
  * OUT_FILE must equal the first one's byte for byte (else exit code 5). The process
  * then returns from main (exit handlers and library finalizers run). */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
+#if defined(_WIN32)
+#include <windows.h>
+typedef HMODULE lib_handle;
+static lib_handle lib_open(const char *path) { return LoadLibraryA(path); }
+static void *lib_sym(lib_handle lib, const char *name) { return (void *)GetProcAddress(lib, name); }
+static int lib_close(lib_handle lib) { return FreeLibrary(lib) ? 0 : 1; }
+static const char *lib_error(void)
+{
+    static char msg[64];
+    snprintf(msg, sizeof msg, "Windows error %lu", (unsigned long)GetLastError());
+    return msg;
+}
+#else
+#include <dlfcn.h>
+typedef void *lib_handle;
+static lib_handle lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *lib_sym(lib_handle lib, const char *name) { return dlsym(lib, name); }
+static int lib_close(lib_handle lib) { return dlclose(lib); }
+static const char *lib_error(void) { return dlerror(); }
+#endif
+#if !defined(CDRIVER_PLATFORM) || !defined(CDRIVER_LIB_SUFFIX)
+#error "compile with -DCDRIVER_PLATFORM=\"<binaries folder>\" -DCDRIVER_LIB_SUFFIX=\".so|.dll\""
+#endif
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -41,9 +70,9 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     va_end(ap);
 }
 
-static void *sym(void *lib, const char *name)
+static void *sym(lib_handle lib, const char *name)
 {
-    void *f = dlsym(lib, name);
+    void *f = lib_sym(lib, name);
     if (!f) { fprintf(stderr, "cdriver: the FMU has no %s\n", name); exit(3); }
     return f;
 }
@@ -71,9 +100,9 @@ static int run_once(const char *job_path, const char *out_path)
                 job_path, MAX_STEPS);
         return 2;
     }
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, mid);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "cdriver: dlopen failed: %s\n", dlerror()); return 3; }
+    snprintf(path, sizeof path, "%s/binaries/" CDRIVER_PLATFORM "/%s" CDRIVER_LIB_SUFFIX, dir, mid);
+    lib_handle lib = lib_open(path);
+    if (!lib) { fprintf(stderr, "cdriver: loading %s failed: %s\n", path, lib_error()); return 3; }
     fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)sym(lib, "fmi2Instantiate");
     fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)sym(lib, "fmi2SetupExperiment");
     fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)sym(lib, "fmi2EnterInitializationMode");
@@ -87,7 +116,8 @@ static int run_once(const char *job_path, const char *out_path)
     fmi2FreeInstanceTYPE *free_instance = (fmi2FreeInstanceTYPE *)sym(lib, "fmi2FreeInstance");
 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    /* file:///C:/x/resources for a Windows path, file:///x/resources for a POSIX one */
+    snprintf(uri, sizeof uri, "file://%s%s/resources", dir[0] == '/' ? "" : "/", dir);
     fmi2Component c = instantiate("cdriver", fmi2CoSimulation, guid, uri, &cb, fmi2False, fmi2False);
     if (!c) { fprintf(stderr, "cdriver: fmi2Instantiate returned NULL\n"); return 4; }
     fmi2Status st = setup(c, fmi2False, 0.0, start, fmi2False, 0.0);
@@ -155,7 +185,7 @@ static int run_once(const char *job_path, const char *out_path)
     free_instance(c);
     free(u); free(y); free(in_vr); free(out_vr);
     fclose(job);
-    if (dlclose(lib) != 0) { fprintf(stderr, "cdriver: dlclose failed: %s\n", dlerror()); return 3; }
+    if (lib_close(lib) != 0) { fprintf(stderr, "cdriver: unloading failed: %s\n", lib_error()); return 3; }
     return 0;
 }
 

@@ -17,7 +17,9 @@ outputs and record them at t_{k+1}; the first sample is read after
 initialization with u(t_0) set. Run in a subprocess: the pythonfmu FMU embeds
 Python and imports its own copy of hsvcs, which must not meet another FMU's
 copy or the host's in one interpreter. Imports nothing from hsvcs's model (only the
-C-compile helper of hsvcs.fmu.shim, for the C driver).
+C-compile helper of hsvcs.fmu.shim and the platforms of hsvcs.native.platforms, for the
+C driver). ``--platform win64`` / ``aarch64-linux`` (cdriver only) runs the FMU's binary
+of that platform in an hsvcs-cdriver cross-compiled for it, under Wine / qemu-aarch64.
 """
 
 from __future__ import annotations
@@ -184,28 +186,77 @@ def run_ecospy(fmu: str, ex: Experiment) -> np.ndarray:
 CDRIVER_SOURCE = Path(__file__).with_name("cdriver.c")
 
 
-def build_cdriver(dest: Path) -> Path:
-    """Compile hsvcs-cdriver (cdriver.c, a plain C FMI 2.0 host) into ``dest`` [folder];
-    returns the executable."""
+def build_cdriver(dest: Path, platform: str | None = None) -> Path:
+    """Compile hsvcs-cdriver (cdriver.c, a plain C FMI 2.0 host) into ``dest`` [folder]
+    for ``platform`` (a name in hsvcs.native.platforms.PLATFORMS; default the host's: the
+    cross ones with their cross-compiler, e.g. a win64 hsvcs-cdriver.exe for Wine);
+    returns the executable, which loads ``binaries/<platform folder>/`` of an FMU."""
     from ..fmu.shim import compile_c
+    from ..native.platforms import HOST_PLATFORM
+    from ..native.platforms import platform as platform_of
 
-    exe = Path(dest) / "hsvcs-cdriver"
+    name = platform or HOST_PLATFORM
+    p = platform_of(name)
+    exe = Path(dest) / ("hsvcs-cdriver" if name == HOST_PLATFORM else f"hsvcs-cdriver-{name}")
+    if p.suffix == ".dll":
+        exe = exe.with_suffix(".exe")
+    defines = (f'-DCDRIVER_PLATFORM="{p.folder}"', f'-DCDRIVER_LIB_SUFFIX="{p.suffix}"')
     if not exe.is_file() or exe.stat().st_mtime < CDRIVER_SOURCE.stat().st_mtime:
         Path(dest).mkdir(parents=True, exist_ok=True)
-        compile_c([CDRIVER_SOURCE], exe)
+        if name == HOST_PLATFORM:
+            compile_c([CDRIVER_SOURCE], exe, flags=defines)
+        else:
+            cc = p.compiler()
+            if cc is None:
+                raise RuntimeError(f"{p.cc} not on PATH (Debian: apt-get install {p.packages})")
+            # static libgcc (win64) as for the FMU's DLL; no libdl on Windows
+            libs = () if p.suffix == ".dll" else ("-ldl",)
+            compile_c([CDRIVER_SOURCE], exe, flags=(*defines, *p.flags), libs=libs, cc=cc)
     return exe
 
 
-def run_cdriver(fmu: str, ex: Experiment) -> np.ndarray:
-    """The FMU in hsvcs-cdriver, run with an empty environment (no Python, no PATH)."""
+def cdriver_command(
+    platform: str | None, exe: Path, job: Path, out: Path, wineprefix: Path | None = None
+) -> tuple[list[str], dict[str, str]]:
+    """The command and environment that run ``exe`` (from :func:`build_cdriver`) on ``job``:
+    the host's with an empty environment (no Python, no PATH); a cross platform's under its
+    runner (Wine, qemu-aarch64) with only HOME, PATH and the runner's variables (Wine: the
+    prefix ``wineprefix``, default ``$WINEPREFIX`` or Wine's own)."""
+    from ..native.platforms import HOST_PLATFORM
+    from ..native.platforms import platform as platform_of
+
+    if platform is None or platform == HOST_PLATFORM:
+        return [str(exe), str(job), str(out)], {}
+    p = platform_of(platform)
+    why = p.runner_missing()
+    if why:
+        raise RuntimeError(f"cannot run the {platform} hsvcs-cdriver: {why}")
+    env = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp"), **dict(p.runner_env)}
+    prefix = wineprefix or os.environ.get("WINEPREFIX")
+    if p.suffix == ".dll" and prefix:
+        env["WINEPREFIX"] = str(prefix)
+    cmd = [*p.runner, str(exe), p.path_for_runner(job), p.path_for_runner(out)]
+    return cmd, env
+
+
+def run_cdriver(
+    fmu: str, ex: Experiment, platform: str | None = None, wineprefix: Path | None = None
+) -> np.ndarray:
+    """The FMU in hsvcs-cdriver, run with an empty environment (no Python, no PATH); with
+    ``platform`` (a cross one of hsvcs.native.platforms.PLATFORMS) the FMU's binary of that
+    platform, in the hsvcs-cdriver of that platform under its runner
+    (:func:`cdriver_command`)."""
     import subprocess
     import tempfile
     import zipfile
     from xml.etree.ElementTree import fromstring
 
+    from ..native.platforms import platform as platform_of
+
     with tempfile.TemporaryDirectory(prefix="hsvcs_cdriver_") as tmp:
         d = Path(tmp)
-        exe = build_cdriver(d)
+        exe = build_cdriver(d, platform)
+        where = platform_of(platform).path_for_runner if platform else str
         with zipfile.ZipFile(fmu) as z:
             z.extractall(d / "fmu")
             md = fromstring(z.read("modelDescription.xml"))
@@ -219,7 +270,7 @@ def run_cdriver(fmu: str, ex: Experiment) -> np.ndarray:
             vrs[name] = sv.get("valueReference", "")
             kinds[name] = next(iter(sv)).tag
         lines = [
-            f"{d / 'fmu'} {cs.get('modelIdentifier')} {md.get('guid')} {ex.start!r} "
+            f"{where(d / 'fmu')} {cs.get('modelIdentifier')} {md.get('guid')} {ex.start!r} "
             f"{ex.step!r} {ex.n}"
         ]
         for name, value in ex.params.items():
@@ -230,9 +281,10 @@ def run_cdriver(fmu: str, ex: Experiment) -> np.ndarray:
         lines.append(f"O {len(ex.outputs)} " + " ".join(vrs[n] for n in ex.outputs))
         lines += [" ".join(repr(v) for v in ex.inputs_at(t)) for t in ex.times()]
         (d / "job.txt").write_text("\n".join(lines) + "\n")
+        cmd, env = cdriver_command(platform, exe, d / "job.txt", d / "out.txt", wineprefix)
         r = subprocess.run(
-            [str(exe), str(d / "job.txt"), str(d / "out.txt")],
-            env={},
+            cmd,
+            env=env,
             capture_output=True,
             text=True,
             timeout=600,
@@ -259,11 +311,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--opt", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--params", default=None, help="JSON file: parameter start values")
+    ap.add_argument(
+        "--platform",
+        default=None,
+        help="cdriver only: run the FMU's binary of this platform (win64 under Wine, "
+        "aarch64-linux under qemu-aarch64; hsvcs.native.platforms.PLATFORMS)",
+    )
     a = ap.parse_args(argv)
     params = json.loads(Path(a.params).read_text()) if a.params else {}
     ex = Experiment(a.in_csv, a.ref, a.opt, params)
+    if a.platform is not None and a.host != "cdriver":
+        ap.error("--platform needs the cdriver host")
     t0 = time.perf_counter()
-    rows = RUNNERS[a.host](a.fmu, ex)
+    rows = run_cdriver(a.fmu, ex, a.platform) if a.platform else RUNNERS[a.host](a.fmu, ex)
     _write_csv(a.out, ["time", *ex.outputs], rows)
     print(json.dumps({"seconds": time.perf_counter() - t0}), flush=True)
     return 0
