@@ -206,19 +206,23 @@ def plot_flutter_mach(
     reference: Sequence[tuple[str, np.ndarray]] = (),
     outside: Sequence[np.ndarray] = (),
     degf: bool = False,
+    companions: Sequence[tuple[str, np.ndarray]] = (),
 ) -> Path:
     """Flutter Mach against T_ref [K] (``degf``: with the thesis' degF axis on top,
     Figs. 12-13).
 
     ``curves``: (label, Mach per temperature; NaN where buckled/stable) drawn
     solid; ``reference`` curves are drawn thin and dashed; ``outside``: per curve,
-    True where the point lies outside piston theory's range (ringed in red)."""
+    True where the point lies outside piston theory's range (ringed in red);
+    ``companions``: per curve, a second one (another theory) dashed in its colour."""
     fig = new_figure((6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for i, (label, mach) in enumerate(curves):
         ax.plot(t_ref_k, mach, color=f"C{i}", marker="o", ms=3, lw=1.4, label=label)
         if i < len(outside):
             mark_outside(ax, t_ref_k, mach, outside[i], label=i == 0)
+    for i, (label, mach) in enumerate(companions):
+        ax.plot(t_ref_k, mach, color=f"C{i}", ls="--", marker="s", ms=2.5, lw=1.2, label=label)
     for label, mach in reference:
         ax.plot(t_ref_k, mach, color="0.5", ls="--", lw=1.0, label=label)
     ax.set_xlim(t_ref_k[0], t_ref_k[-1])

@@ -121,6 +121,8 @@ class StudyContext:
     fmu: Path | None = (
         None  # HSVControlSurface.fmu of Fig. 15 (None: hsvcs.analysis.fig15.DEFAULT_FMU)
     )
+    aero: str | None = None  # "local": Figs. 12-13 add local piston theory's curves
+    alpha: float = 0.0  # rad, mean incidence of those curves' edge flow
     artifacts: list[Artifact] = field(default_factory=list)
     _models: dict[tuple[str, int | None], ReducedModel] = field(default_factory=dict, repr=False)
     _boundaries: dict[str, FlutterBoundary] = field(default_factory=dict, repr=False)
@@ -133,13 +135,18 @@ class StudyContext:
             self._models[key] = load_model(thesis_config(name), n_modes=n)
         return self._models[key]
 
-    def boundary(self, name: str) -> FlutterBoundary:
-        """Flutter boundary of a geometry over ``t_ref_k`` at the study altitude (cached)."""
-        if name not in self._boundaries:
-            self._boundaries[name] = flutter_boundary(
-                self.model(name), self.t_ref_k, self.altitude_m
-            )
-        return self._boundaries[name]
+    def boundary(self, name: str, local: bool = False) -> FlutterBoundary:
+        """Flutter boundary of a geometry over ``t_ref_k`` at the study altitude (cached);
+        ``local``: with local piston theory at mean incidence :attr:`alpha` in place of the
+        configuration's (the thesis') classical theory."""
+        key = f"{name}:local" if local else name
+        if key not in self._boundaries:
+            m = self.model(name)
+            if local:
+                cfg = thesis_config(name, theory="local")
+                m = load_model(cfg, n_modes=self.n_modes).at_incidence(self.alpha)
+            self._boundaries[key] = flutter_boundary(m, self.t_ref_k, self.altitude_m)
+        return self._boundaries[key]
 
     def path(self, filename: str) -> Path:
         return self.out / filename
@@ -293,9 +300,14 @@ def _flutter_figure(
 ) -> Artifact:
     header = ["t_ref_k", "t_ref_degf"]
     cols: list[Any] = [ctx.t_ref_k, ctx.t_ref_k * K_TO_DEGF]
+    local = ctx.aero == "local"
     for name in (*names, *reference):
         b = ctx.boundary(name)
         header += [f"mach_{name}", f"frequency_hz_{name}", f"kind_{name}"]
+        cols += [b.mach, b.frequency_hz, b.kind]
+    for name in names if local else ():
+        b = ctx.boundary(name, local=True)
+        header += [f"mach_{name}_local", f"frequency_hz_{name}_local", f"kind_{name}_local"]
         cols += [b.mach, b.frequency_hz, b.kind]
     csv_path = _write_csv(
         ctx.path(f"{fig}_flutter_mach.csv"), header, list(zip(*cols, strict=True))
@@ -313,15 +325,19 @@ def _flutter_figure(
             np.array([bool(p.piston_theory_issues) for p in ctx.boundary(n).points]) for n in names
         ],
         degf=True,  # a thesis figure: its degF axis on top
+        companions=[(lab(n) + " LPT", ctx.boundary(n, local=True).mach) for n in names]
+        if local
+        else (),
     )
+    runs = [(n, False) for n in (*names, *reference)] + [(n, True) for n in names if local]
     rows = [
         [
-            lab(n),
-            ctx.boundary(n).mach[0],
-            ctx.boundary(n).mach[-1],
-            ", ".join(sorted(set(ctx.boundary(n).kind))),
+            lab(n) + (" (local)" if lpt else ""),
+            ctx.boundary(n, lpt).mach[0],
+            ctx.boundary(n, lpt).mach[-1],
+            ", ".join(sorted(set(ctx.boundary(n, lpt).kind))),
         ]
-        for n in (*names, *reference)
+        for n, lpt in runs
     ]
     desc = (
         "Flutter Mach against T_ref at constant altitude (p-method, rtol 1e-4).",
@@ -329,8 +345,55 @@ def _flutter_figure(
         *_md_table(
             ["plate", "M_f cold", f"M_f at {ctx.t_ref_k[-1] * K_TO_DEGF:.0f} degF", "kinds"], rows
         ),
+        *(_local_difference(ctx, names) if local else ()),
     )
     return Artifact(title, (csv_path, png), desc)
+
+
+def _local_difference(ctx: StudyContext, names: Sequence[str]) -> tuple[str, ...]:
+    """Where local piston theory (dashed, same colour) differs from the classical curves,
+    and why: the largest relative difference of the flutter Mach and its M tau_w."""
+    tau = ctx.model(names[0]).config.airfoil.thickness_ratio
+    out = [
+        "",
+        f"Dashed, same colour: local piston theory (each face's shock-expansion edge flow, "
+        f"mean incidence {ctx.alpha:g} rad; docs/model.md). Relative difference "
+        "local / classical - 1 of the flutter Mach:",
+        "",
+    ]
+    rows = []
+    for n in names:
+        c, lo = ctx.boundary(n).mach, ctx.boundary(n, local=True).mach
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = lo / c - 1.0
+        ok = np.isfinite(d)
+        if not ok.any():
+            rows.append([THESIS_GEOMETRIES[n][0], "-", "-", "-", "-"])
+            continue
+        i = int(np.nanargmax(np.where(ok, np.abs(d), np.nan)))
+        rows.append(
+            [
+                THESIS_GEOMETRIES[n][0],
+                f"{100 * d[ok][0]:+.1f} %",
+                f"{100 * d[ok][-1]:+.1f} %",
+                f"{100 * d[i]:+.1f} % at {ctx.t_ref_k[i] * K_TO_DEGF:.0f} degF",
+                f"{c[i] * tau:.2f}",
+            ]
+        )
+    out += _md_table(["plate", "cold", "hot", "largest", "M tau_w there"], rows)
+    mt = np.concatenate([ctx.boundary(n).mach for n in names]) * tau
+    mt = mt[np.isfinite(mt)]
+    span = f"{mt.min():.2f}-{mt.max():.2f}" if mt.size else "-"
+    out += [
+        "",
+        "The two theories coincide only in the limit M tau_w -> 0 (tests/test_lpt.py); on "
+        f"these curves M tau_w = {span}, so they differ throughout. Classical piston theory "
+        "expands about the free stream: its second-order rear-face coefficient "
+        "1 - (gamma + 1)/2 M tau_w is negative above Mach 24.8 (the rear faces' perturbation "
+        "pressure reverses sign), while local piston theory takes each face's own density, "
+        "sound speed and velocity behind the shock or in the expansion.",
+    ]
+    return tuple(out)
 
 
 def fig12(ctx: StudyContext) -> Artifact:
@@ -568,12 +631,17 @@ def run_thesis_study(
     progress: bool = True,
     fmu: str | Path | None = None,
     steps: Sequence[FigureFn] | None = None,
+    aero: str | None = None,
+    alpha: float = 0.0,
 ) -> StudyContext:
     """Run the study steps (default :data:`FIGURES`) into ``out`` with a progress
     bar; write ``report.md``.
 
     ``n_temps`` temperatures from 0 to 300 degF (166.67 K); ``n_modes`` None = config
     default; ``fmu``: the FMU of Fig. 15 (default :data:`hsvcs.analysis.fig15.DEFAULT_FMU`).
+    ``aero = "local"``: Figs. 12 and 13 add local piston theory's curves at mean incidence
+    ``alpha`` [rad] beside the thesis' classical ones (their CSVs the ``*_local`` columns,
+    the report where the two differ); "classical" or None: the thesis' alone.
     """
     from .progress import progress_bar
 
@@ -587,6 +655,8 @@ def run_thesis_study(
         float(altitude_m),
         n_modes,
         None if fmu is None else Path(fmu),
+        aero,
+        float(alpha),
     )
     bar = progress_bar(
         list(FIGURES if steps is None else steps),

@@ -417,14 +417,14 @@ def cmd_study(args: argparse.Namespace) -> int:
     (Fig. 15 scenario and the SSP ascent): CSV + PNG and report.md."""
     from ..analysis import studies
 
-    for opt in ("--aero", "--alpha"):
-        if getattr(args, opt[2:], None) is not None:
-            raise InputError(
-                f"{opt} is not supported by 'study' yet (issue 19: the thesis figures use the "
-                "configurations' own theory); use flutter, margin or vg with --aero"
-            )
-
+    if args.alpha is not None and args.aero != "local":
+        raise InputError("--alpha of 'study thesis' needs --aero local")
     if args.name == "heating":
+        if args.aero is not None:
+            raise InputError(
+                "--aero is an option of 'hsvcs study thesis' only (the heating study uses "
+                "the configurations' own theory)"
+            )
         for opt, v in (
             ("--n-temps", args.n_temps),
             ("--fmu", args.fmu),
@@ -454,6 +454,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         n_modes=args.n_modes,
         progress=not args.no_progress,
         fmu=fmu,
+        aero=args.aero,
+        alpha=0.0 if args.alpha is None else args.alpha,
     )
     n = sum(len(a.files) for a in ctx.artifacts)
     print(f"wrote {n} files and {ctx.out / 'report.md'}")
