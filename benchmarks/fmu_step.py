@@ -13,9 +13,11 @@ examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
 0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
 the ascent and the manoeuvre with heating = 'aerodynamic' (the field computed from the
 flight, updated every thermal_step = 0.01 s; issue target for the ascent: at most 2x the
-prescribed ascent).
-Prints the step times and their ratio to
-the trivial FMU's.
+prescribed ascent). The prescribed cases run through the FMU's compiled runtime
+(hsvcs.fmu.compiled, issue 21) and, marked "Python path", once more with it switched off
+(HSVCS_FMU_RUNTIME=python at instantiation).
+Prints the step times, their ratio to the trivial FMU's and to the floor FMU's (issue 21's
+targets: <= 2x floor for the ascent, <= 1.3x floor for the heating ramp).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from pathlib import Path
 from harness import interleaved, open_fmu
 
 from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
+from hsvcs.fmu.compiled import FORCE_ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,8 +95,10 @@ FLOOR = textwrap.dedent("""
 
 CASES = {
     "ascent: every input changes": "ascent",
+    "ascent, Python path": "ascent_python",
     "ascent, aerodynamic heating": "ascent_heating",
     "manoeuvre + heating ramp": "ramp",
+    "heating ramp, Python path": "ramp_python",
     "manoeuvre, constant delta_T": "constant",
     "manoeuvre, aerodynamic heating": "manoeuvre_heating",
 }
@@ -104,6 +109,7 @@ def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
     (Mach 8 -> 12, q_inf and a_inf falling, delta_T 0 -> 150 K, pitch and plunge: every
     input changes every step), or the Fig. 15 manoeuvre with its 0-300 degF heating ramp,
     or at a constant delta_T = 100 K."""
+    case = case.removesuffix("_python")
     man = ascent() if case.startswith("ascent") else thesis_fig15()
     man = dataclasses.replace(man, duration=steps * h)  # the ramps span the whole run
     if case == "constant":
@@ -165,7 +171,12 @@ def main(argv: list[str] | None = None) -> int:
         insts = [floor]
         for case in CASES.values():
             params = {"heating": "aerodynamic"} if case.endswith("heating") else None
-            f, v = open_fmu(tmp / "HSVControlSurface.fmu", case, params)
+            if case.endswith("_python"):
+                os.environ[FORCE_ENV] = "python"
+            try:
+                f, v = open_fmu(tmp / "HSVControlSurface.fmu", case, params)
+            finally:
+                os.environ.pop(FORCE_ENV, None)
             insts.append(f)
             rows = input_rows(args.steps, h, case)
             cases.append((f, [v[n] for n in names], rows, [v["tip_displacement"]]))
@@ -179,13 +190,15 @@ def main(argv: list[str] | None = None) -> int:
         f"trivial pythonfmu FMU (1 input, 1 output)     : {1 / t_triv:8.0f} steps/s "
         f"({t_triv * 1e6:5.1f} us/step, median {m_triv * 1e6:5.1f})"
     )
+    t_floor, m_floor = results[0][1]
     for label, (t_hsv, m_hsv) in results:
         who = "" if label.startswith("floor") else "HSVControlSurface, "
         print(
             f"{who}{label:29s}: {1 / t_hsv:8.0f} steps/s "
             f"({t_hsv * 1e6:5.1f} us/step, "
             f"median {m_hsv * 1e6:5.1f})  ratio of step times {t_hsv / t_triv:.2f} "
-            f"(medians {m_hsv / m_triv:.2f})"
+            f"(medians {m_hsv / m_triv:.2f}), to the floor {t_hsv / t_floor:.2f} "
+            f"(medians {m_hsv / m_floor:.2f})"
         )
     print(
         f"({args.steps} steps of h = {h} s in interleaved chunks of {args.chunk}, {len(names)} "

@@ -89,6 +89,7 @@ def build_fmu(
     extra_files: dict[str, str] | None = None,
     shim: bool = True,
     data_files: dict[str, Path] | None = None,
+    runtime: bool = False,
 ) -> Path:
     """Build the pythonfmu slave ``script`` into ``dest`` (a .fmu path or a directory).
 
@@ -101,7 +102,9 @@ def build_fmu(
     (name -> text); ``data_files`` (config name -> TOML, copied into ``_hsvcs_fmu/data/``).
     With ``shim`` the linux64 binary is wrapped by
     :func:`hsvcs.fmu.shim.wrap_fmu` (errors and warnings reach the host's logger,
-    a logged error is fmi2Error)."""
+    a logged error is fmi2Error). With ``runtime`` the compiled runtime
+    ``libhsvcs_runtime.so`` (:mod:`hsvcs.fmu.compiled`) is built into resources/ when a C
+    compiler is found; without one the FMU steps in Python (build info ``runtime``: why)."""
     import importlib
 
     from pythonfmu.builder import FmuBuilder
@@ -110,11 +113,21 @@ def build_fmu(
     if dest.suffix != ".fmu":
         dest = dest / f"{script.stem}.fmu"
     dest.parent.mkdir(parents=True, exist_ok=True)
-    files_text = {BUILD_INFO: json.dumps(build_info()) + "\n", **(extra_files or {})}
+    info = build_info()
     data = dict(data_files or {})
     with tempfile.TemporaryDirectory(prefix="hsvcs_fmu_") as tmp:
         stage = Path(tmp)
         files = [stage / EMBEDDED]
+        if runtime:
+            from .fmu.compiled import LIBRARY
+            from .native.build import build_runtime
+
+            try:
+                files.append(build_runtime(stage / LIBRARY, data_dir(), info["n_exposed"]))
+                info["runtime"] = LIBRARY
+            except RuntimeError as e:  # no compiler: the Python stepper (README, which FMU)
+                info["runtime"] = f"not built: {str(e).splitlines()[0]}"
+        files_text = {BUILD_INFO: json.dumps(info) + "\n", **(extra_files or {})}
         ignore = shutil.ignore_patterns(
             "__pycache__", "*.pyc", "*.pyo", "*.egg-info", ".*", SCRIPTS.name
         )
@@ -221,7 +234,7 @@ def build(dest: str | Path = DEFAULT_DEST, configs: Sequence[str | Path] = ()) -
                 )
             continue
         bake[d.name] = Path(d.file)
-    path = build_fmu(SCRIPT, dest, data_files=bake)
+    path = build_fmu(SCRIPT, dest, data_files=bake, runtime=True)
     carried = {n: Design(n).sha256() for n in shipped_configs()}
     carried.update({d.name: d.sha256() for d in designs})
     info = {

@@ -1,8 +1,9 @@
 """The pythonfmu FMU's runtime (docs/fmu.md).
 
 - :mod:`.variables`: the variable table both FMUs are generated from;
-- :mod:`.stepper`: the exact held-input stepper; :mod:`.heating`: the wall temperatures
-  and the aerodynamic-heating field; :mod:`.monitor`: the validity warnings;
+- :mod:`.stepper`: the exact held-input stepper (:mod:`.compiled`: its compiled runtime);
+  :mod:`.heating`: the wall temperatures and the aerodynamic-heating field;
+  :mod:`.monitor`: the validity warnings;
 - :mod:`.slave`: :class:`~.slave.SlaveCore`, the coordinator the slave script adapts;
 - :mod:`.shim`: the C shim in front of pythonfmu's binary; ``scripts/``: the pythonfmu
   slaves (package data, they import the FMU's private copy ``_hsvcs_fmu``).
@@ -16,7 +17,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_SUBMODULES = frozenset({"heating", "monitor", "shim", "slave", "stepper", "variables"})
+_SUBMODULES = frozenset({"compiled", "heating", "monitor", "shim", "slave", "stepper", "variables"})
 
 
 def __getattr__(name: str) -> Any:

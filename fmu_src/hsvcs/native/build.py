@@ -121,6 +121,41 @@ def build_native(
     return package(files, dest, cross)
 
 
+def build_runtime(dest: str | Path, models_dir: str | Path, n_exposed: int) -> Path:
+    """Compile the pythonfmu FMU's runtime library (:func:`generator.runtime_sources`, bound
+    by :mod:`hsvcs.fmu.compiled`) into the file ``dest`` with the C compiler of
+    :func:`hsvcs.fmu.shim.compile_c` (no CMake); only its ``hsvrt_*`` functions are exported
+    (the FMI layer it links for its logging helpers stays local). Raises RuntimeError with
+    the compiler's output (or what to install) on failure."""
+    from ..fmu.shim import compile_c
+
+    dest = Path(dest)
+    files = generator.runtime_sources(
+        generator.load_configs(["square"], Path(models_dir)), n_exposed
+    )
+    with tempfile.TemporaryDirectory(prefix="hsvcs_runtime_") as tmp:
+        src = Path(tmp)
+        for name, text in files.items():
+            (src / name).write_text(text)
+        script = src / "exports.map"
+        script.write_text("{ global: hsvrt_*; local: *; };\n")
+        compile_c(
+            [src / f for f in generator.RUNTIME_SOURCES],
+            dest,
+            # -O3 (after compile_c's -O2) as the native FMU's CMake Release build: the
+            # vectorized Taylor step of a moving condition takes half the time of -O2's
+            flags=(
+                "-O3",
+                "-shared",
+                "-fPIC",
+                "-fvisibility=hidden",
+                f"-Wl,--version-script={script}",
+            ),
+            libs=("-lm", "-lpthread"),
+        )
+    return dest
+
+
 def build_trivial(dest: str | Path) -> Path:
     """Build the benchmark's trivial native FMU (1 input, 1 output) at ``dest`` (.fmu path)."""
     files, _ = generator.trivial_sources()

@@ -821,6 +821,30 @@ def generate(
     return files, guid
 
 
+#: the largest number of modes the pythonfmu FMU's runtime library steps (a model with
+#: more runs on the Python stepper); its sizes (NMAX) are fixed at compile time
+RUNTIME_NMAX = 64
+#: the runtime library's compiled files: the native FMU's, with runtime_api.c in place of
+#: hsvcs_model.c (which it includes)
+RUNTIME_SOURCES = ("runtime_api.c", *(f for f in SOURCE_FILES if f != "hsvcs_model.c"))
+
+
+def runtime_sources(configs: Sequence[BakedConfig], n_exposed: int) -> dict[str, str]:
+    """The sources of the pythonfmu FMU's compiled runtime (``libhsvcs_runtime``, bound by
+    :mod:`hsvcs.fmu.compiled`): the native FMU's sources (:func:`generate`) with
+    ``runtime_api.c``, sized for up to :data:`RUNTIME_NMAX` modes and with the common
+    variable table's inputs, ranges and messages; ``configs`` (one is enough) only fill
+    ``HSV_CONFIGS``: the configuration is handed in at run time. {file name: text}."""
+    native, _ = generate(configs, n_exposed)
+    files = {k.removeprefix("sources/"): t for k, t in native.items() if k.startswith("sources/")}
+    lay = layout(configs, n_exposed)
+    lay = Layout(lay.specs, lay.n_exposed, max(RUNTIME_NMAX, lay.nmax))
+    files["runtime_api.c"] = (TEMPLATES / "runtime_api.c").read_text()
+    files["model_data.c"] = model_data_c(lay, configs)
+    files["model_config.h"] = model_config_h(lay, configs, "{hsvcs-runtime}", 0)
+    return files
+
+
 def trivial_sources() -> tuple[dict[str, str], str]:
     """A trivial native FMU for benchmarks: 1 input u, 1 output y = u, no
     states, on the same generic layer (fmi2_layer.c)."""
