@@ -2,6 +2,7 @@
 
     python examples/ssp/run_ssp.py [--ssp out/ssp/ascent.ssp] [--stop 20] [--step 1e-3]
                                    [--out out/ssp] [--cases rigid,cold,heated]
+                                   [--set COMPONENT.NAME=VALUE ...]
 
 Why libcosim and not fmpy's SSP support: fmpy's ``simulate_ssp`` starts every
 connector at 0.0 and passes connections only after each step, so the control
@@ -230,8 +231,25 @@ def main(argv: list[str] | None = None) -> int:
         default=",".join(CASES),
         help=f"closed loop: comma-separated cases of {', '.join(CASES)} (default all)",
     )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="COMPONENT.NAME=VALUE",
+        help="closed loop: a parameter of every case (a number, else a string; repeatable)",
+    )
     args = ap.parse_args(argv)
     ssp, out = Path(args.ssp), Path(args.out)
+    extra: dict[str, dict[str, float | str]] = {}
+    for item in args.set:
+        key, eq, value = item.partition("=")
+        comp, dot, name = key.partition(".")
+        if not (eq and dot and comp and name):
+            ap.error(f"--set {item!r}: expected COMPONENT.NAME=VALUE")
+        try:
+            extra.setdefault(comp, {})[name] = float(value)
+        except ValueError:
+            extra.setdefault(comp, {})[name] = value
     if not ssp.exists():
         from build_ssp import build
 
@@ -247,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     for case in cases:
         t0 = _time.perf_counter()
-        results[case] = run(ssp, args.stop, args.step, CASES[case])
+        params = {c: {**CASES[case].get(c, {}), **v} for c, v in extra.items()}
+        results[case] = run(ssp, args.stop, args.step, {**CASES[case], **params})
         print(f"{case}: {args.stop:g} s simulated in {_time.perf_counter() - t0:.1f} s")
     print(f"wrote {write_loop(results, out)}")
     return 0
