@@ -207,13 +207,14 @@ def test_unstable_branch_on_the_coarse_grid_is_the_fine_tracking_label(name, t_r
 
 
 def test_a_callers_guess_changes_no_answer():
-    """``mach_guess`` only sets where the march's first block ends and Newton starts: the
-    same bracket and the same root to rtol / 100 for a good, a low and a high guess."""
+    """``mach_guess`` only sets where the adaptive march aims and Newton starts: the same
+    root to rtol / 100 (each within rtol / 100 of it) for a good, a low and a high guess."""
     m = _model("square")
     ref = _quiet(flutter_point, m, 100.0)
     for guess in (ref.mach, 10.0, 90.0):
         p = _quiet(flutter_point, m, 100.0, mach_guess=guess)
-        assert p.result.bracket == ref.result.bracket
+        lo, hi = p.result.bracket
+        assert lo < ref.mach < hi
         assert abs(p.mach - ref.mach) <= 2 * 0.01 * RTOL * ref.mach
     with pytest.raises(RangeError, match="mach_guess"):
         flutter_point(m, 100.0, mach_guess=0.5)

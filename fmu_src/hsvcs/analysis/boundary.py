@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
-from typing import Any, cast
+from typing import Any, Literal, cast, overload
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -506,19 +506,21 @@ def flutter_boundary(
                 return
             j, end, step = b.stop, b.stop + step, min(2 * step, block)
 
-    Kappas = list[tuple[float, float]]  # (altitude, first step's curvature), in order
-
-    def adaptive(i: int, system: PlateFlutterSystem, roots: Roots, kappas: Kappas):
+    def adaptive(i: int, system: PlateFlutterSystem, roots: Roots) -> InstabilityResult | None:
         """The adaptive march and its Newton refinement (None: the grid's path)."""
         assert affine is not None
-        prior = kappas[-1][1] if kappas and kappas[-1][0] == alt[i] else None
         m = _adaptive_march(
-            affine, system, mach_min, mach_max, float(machs[1] - machs[0]), prior, tol, n_grid
+            affine,
+            system,
+            mach_min,
+            mach_max,
+            float(machs[1] - machs[0]),
+            _predict(roots, float(T[i]), float(alt[i])),
+            tol,
+            n_grid,
         )
         if m is None:
             return None
-        if m.kappa_first is not None:
-            kappas.append((float(alt[i]), m.kappa_first))
         if m.bracket is None:
             return InstabilityResult(
                 "stable",
@@ -538,9 +540,9 @@ def flutter_boundary(
             fast, grid_machs=m.machs, grid_growth=m.growth, n_eig=fast.n_eig + m.n_eig + 1
         )
 
-    def solve(i: int, roots: Roots, kappas: Kappas) -> FlutterPoint:
+    def solve(i: int, roots: Roots) -> FlutterPoint:
         system = PlateFlutterSystem(model, float(T[i]), float(alt[i]), float(p[i]), float(a[i]))
-        quick = adaptive(i, system, roots, kappas) if affine is not None and h0[i] <= 0.0 else None
+        quick = adaptive(i, system, roots) if affine is not None and h0[i] <= 0.0 else None
         if quick is not None:
             return _point(quick, system)
         if affine is not None and h0[i] <= 0.0:
@@ -615,7 +617,7 @@ def flutter_boundary(
     if workers > 1 and T.size > 1:  # contiguous shares, each continued on its own
         with ThreadPoolExecutor(workers) as pool:
             shares = pool.map(
-                lambda idx: [solve(int(i), [], []) for i in idx],
+                lambda idx: [solve(int(i), []) for i in idx],
                 np.array_split(np.arange(T.size), workers),
             )
             points = [pt for share in shares for pt in share]
@@ -623,8 +625,7 @@ def flutter_boundary(
         roots: Roots = []
         if mach_guess is not None:
             roots.append((float(T[0]), float(alt[0]), float(mach_guess)))
-        kappas: Kappas = []
-        points = [solve(i, roots, kappas) for i in range(T.size)]
+        points = [solve(i, roots) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:
         example = f"T_ref = {outside[0].t_ref_k:g} K: {outside[0].piston_theory_issues[0]}"
@@ -710,13 +711,22 @@ class _AffineFamily:
         base = self.A0 + t_ref[:, None, None] * self.AT
         return base[:, None] + np.tensordot(np.stack(s, axis=-1), self.Aj, 1)
 
-    def scalars(self, mach: float, p_inf: float, a_inf: float) -> tuple[np.ndarray, np.ndarray]:
-        """(s_j(M), ds_j/dM), each (m,)."""
-        s, d = [], []
+    @overload
+    def scalars(self, mach: float, p_inf: float, a_inf: float) -> tuple[np.ndarray, np.ndarray]: ...
+    @overload
+    def scalars(
+        self, mach: float, p_inf: float, a_inf: float, second: Literal[True]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def scalars(self, mach: float, p_inf: float, a_inf: float, second: bool = False) -> Any:
+        """(s_j(M), ds_j/dM), each (m,), and with ``second`` d^2 s_j / dM^2."""
+        s, d, d2 = [], [], []
         for p, kp in zip(self.powers, self.k, strict=True):
             c = 2.0 * self.gamma * p_inf * kp * mach ** (p + 1)
             s += [c, c / (mach * a_inf)]
             d += [(p + 1) * c / mach, p * c / (mach * mach * a_inf)]
+            d2 += [(p + 1) * p * c / mach**2, p * (p - 1) * c / (mach**3 * a_inf)]
+        if second:
+            return np.array(s), np.array(d), np.array(d2)
         return np.array(s), np.array(d)
 
 
@@ -859,35 +869,44 @@ MARCH_GROWTH = 4.0
 """... and takes no step longer than this many times the step before."""
 _EPS = float(np.finfo(float).eps)
 MARCH_OVERSHOOT = 1.05
-"""A step aimed at the critical root's predicted crossing goes this factor past it."""
+"""A step aimed at the critical root's predicted crossing goes this factor past it ..."""
+MARCH_PAST = 2e-3
+"""... or, aimed at the root continued from the previous conditions (:func:`_predict`), this
+fraction of its Mach past it."""
 
 
 @dataclass(frozen=True)
 class _March:
     """Outcome of :func:`_adaptive_march`: the points evaluated (Mach, shifted growth h), the
     bracket (lo, hi) of the first sign change with (g_lo, g_hi) and the predicted crossing
-    (None: stable up to mach_max), the curvature of the first step (the next condition's
-    prior) and the eigenvalue problems solved."""
+    (None: stable up to mach_max), and the eigenvalue problems solved."""
 
     machs: np.ndarray
     growth: np.ndarray
     bracket: tuple[float, float] | None
     g: tuple[float, float]
     guess: float | None
-    kappa_first: float | None
     n_eig: int
 
 
 def _slopes(
     family: _AffineFamily, base: np.ndarray, flat: np.ndarray, x: float, p: float, a: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues lambda_i [1/s] of A(x) and their exact slopes dlambda_i/dM = (W A'(M) V)_ii
-    [1/s per unit Mach] (V right eigenvectors, W = V^-1 the left ones)."""
-    s, ds = family.scalars(x, p, a)
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigenvalues lambda_i [1/s] of A(x), their exact slopes dlambda_i/dM = (W A'(M) V)_ii
+    [1/s per unit Mach] (V right eigenvectors, W = V^-1 the left ones) and second derivatives
+    lambda_i'' [1/s per Mach^2] (second-order perturbation theory: large where two roots come
+    close)."""
+    s, ds, d2s = family.scalars(x, p, a, second=True)
     A = base + (s @ flat).reshape(base.shape)
     lam, V = np.linalg.eig(A)
-    dA = (ds @ flat).reshape(base.shape)
-    return lam, np.einsum("ij,ji->i", np.linalg.inv(V), dA @ V)
+    W = np.linalg.inv(V)
+    B = W @ ((ds @ flat).reshape(base.shape) @ V)  # W A' V
+    gap = lam[:, None] - lam[None, :]
+    np.fill_diagonal(gap, np.inf)
+    # second-order perturbation theory: lambda_i'' = (W A'' V)_ii + 2 sum_j B_ij B_ji / gap_ij
+    d2 = np.einsum("ij,ji->i", W, (d2s @ flat).reshape(base.shape) @ V)
+    d2 = d2 + 2.0 * (B * B.T / gap).sum(axis=1)
+    return lam, np.diagonal(B).copy(), d2
 
 
 def _reach(r: np.ndarray, rp: np.ndarray, kappa: float) -> np.ndarray:
@@ -905,37 +924,42 @@ def _adaptive_march(
     mach_min: float,
     mach_max: float,
     step0: float,
-    kappa0: float | None,
+    predicted: float | None,
     tol: float,
     max_points: int,
 ) -> _March | None:
     """The march of ``method="fast"``: from ``mach_min`` up, each step as long as every root is
     predicted stable over it (weaker than the grid's guarantee; docs/analysis.md, "Methods").
 
-    At each point the eigenvalues and their exact Mach slopes (:func:`_slopes`); each root's
-    real part is bounded by r + r' d + S kappa d^2 / 2 (S = MARCH_SAFETY, kappa the largest
-    |second derivative| of any root's real part observed on the step before, from the
-    prediction error and the change of slope of the roots matched by assignment), and the step
-    is the distance where the first bound reaches 0, at most MARCH_GROWTH x the step before
-    (the first step: ``step0``, the grid spacing, unless a prior ``kappa0`` from the previous
-    condition). When only the critical root's own crossing (S = 1) bounds the step, the step
-    aims MARCH_OVERSHOOT past it. Ends at the first point with h > 0 (the bracket), or at
-    ``mach_max`` (stable). None (the caller marches the grid) if the start is unstable or
-    marginal (max Re >= 0: the bound needs a margin), an eigenvector basis is singular, or
-    ``max_points`` are spent.
+    At each point the eigenvalues with their exact first and second Mach derivatives
+    (:func:`_slopes`); each root's real part is bounded by r + r' d + S kappa d^2 / 2
+    (S = MARCH_SAFETY; kappa the largest |Re lambda''| of any root: at this point, or observed
+    over the step before, from the prediction error and the change of slope of the roots
+    matched by assignment, whichever is larger), and the step ends where the first bound
+    reaches 0, at most MARCH_GROWTH x the step before (``step0``, the grid spacing, before the
+    first). Where the critical root's own best estimate of its crossing (S = 1, or
+    ``predicted``, the root continued from the previous conditions, if nearer) is near (within
+    twice its bounded step, or continued) and the other roots' bounds reach beyond it, the step
+    aims past it (MARCH_OVERSHOOT, MARCH_PAST). Ends at the first point with h > 0 (the bracket
+    and a guess of the root from the top, with its r' and r''), or at ``mach_max`` (stable).
+    None (the caller marches the grid) if the start is unstable or marginal (max Re >= 0: the
+    bound needs a margin), an eigenvector basis is singular, or ``max_points`` are spent.
     """
     p, a = cast(float, system.p_inf), cast(float, system.a_inf)
     base = family.A0 + system.t_ref * family.AT
     flat = family.Aj.reshape(family.Aj.shape[0], -1)
     xs: list[float] = []
     hs: list[float] = []
-    x, d_prev, kappa, kappa_first = mach_min, step0, kappa0, None
+    x, d_prev = mach_min, step0
     lam = dlam = None
     g_prev, guess = math.nan, None
     while len(xs) < max_points:
         try:
-            lam1, dlam1 = _slopes(family, base, flat, x, p, a)
+            lam1, dlam1, d2lam1 = _slopes(family, base, flat, x, p, a)
         except np.linalg.LinAlgError:
+            return None
+        kappa = float(np.abs(d2lam1.real).max())
+        if not math.isfinite(kappa):
             return None
         g1 = float(lam1.real.max())
         h1 = g1 - tol * float(np.abs(lam1).max())
@@ -947,20 +971,22 @@ def _adaptive_march(
             rows, cols = linear_sum_assignment(np.abs(pred[:, None] - lam1[None, :]))
             err = np.abs(lam1[cols].real - pred[rows].real).max()
             bend = np.abs(dlam1[cols].real - dlam[rows].real).max()
-            kappa = max(2.0 * err / d_prev**2, bend / d_prev)
-            if kappa_first is None:
-                kappa_first = kappa
+            kappa = max(kappa, 2.0 * err / d_prev**2, bend / d_prev)
         if h1 > 0.0:
             if len(xs) == 1:
                 return None
-            # Newton from the top with the slope of its critical root (the largest real part,
-            # largest Im among ties), better than the prediction from below
+            # from the top back to the crossing of its critical root (largest real part,
+            # largest Im among ties): its real part r + r' e + r'' e^2 / 2 = 0, the root e < 0
+            # nearest the top; Newton's -r / r' without a real one
             c = int(np.argmax(np.where(lam1.real >= g1 - 1e3 * _EPS * abs(g1), lam1.imag, -np.inf)))
-            if dlam1[c].real > 0.0:
-                guess = x - g1 / float(dlam1[c].real)
-            return _March(
-                np.array(xs), np.array(hs), (xs[-2], x), (g_prev, g1), guess, kappa_first, len(xs)
-            )
+            r1, s1 = float(lam1[c].real), float(dlam1[c].real)
+            kc = float(d2lam1[c].real)
+            disc = s1 * s1 - 2.0 * kc * r1
+            if s1 > 0.0 and disc >= 0.0:
+                guess = x - 2.0 * r1 / (s1 + math.sqrt(disc))
+            elif s1 > 0.0:
+                guess = x - r1 / s1
+            return _March(np.array(xs), np.array(hs), (xs[-2], x), (g_prev, g1), guess, len(xs))
         if g1 >= 0.0 or x >= mach_max:
             if g1 >= 0.0:
                 return None
@@ -970,25 +996,22 @@ def _adaptive_march(
         room = mach_max - x
         cap = min(MARCH_GROWTH * d_prev, room)
         guess = None
-        if kappa is None:
-            d = min(step0, room)
+        safe = _reach(r, rp, MARCH_SAFETY * kappa)
+        c = int(np.argmin(safe))
+        cross = float(_reach(r[c : c + 1], rp[c : c + 1], kappa)[0])
+        near, aim = cross <= 2.0 * float(safe[c]), MARCH_OVERSHOOT * cross
+        if predicted is not None and x < predicted <= x + cross:  # continued from before
+            near, aim, cross = True, predicted * (1.0 + MARCH_PAST) - x, predicted - x
+        others = float(np.delete(safe, c).min()) if safe.size > 1 else math.inf
+        if near and aim <= min(others, cap):
+            d, guess = aim, x + cross
         else:
-            safe = _reach(r, rp, MARCH_SAFETY * kappa)
-            c = int(np.argmin(safe))
-            cross = float(_reach(r[c : c + 1], rp[c : c + 1], kappa)[0])
-            others = float(np.delete(safe, c).min()) if safe.size > 1 else math.inf
-            aim = MARCH_OVERSHOOT * cross
-            if aim <= min(others, cap):
-                d, guess = aim, x + cross
-            else:
-                d = min(float(safe[c]), cap)
+            d = min(float(safe[c]), cap)
         lam, dlam, g_prev, d_prev = lam1, dlam1, g1, d
         x = min(x + d, mach_max)
     else:
         return None
-    return _March(
-        np.array(xs), np.array(hs), None, (math.nan, math.nan), None, kappa_first, len(xs)
-    )
+    return _March(np.array(xs), np.array(hs), None, (math.nan, math.nan), None, len(xs))
 
 
 def _check_search(mach_min: float, mach_max: float) -> None:
