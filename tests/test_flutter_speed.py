@@ -21,6 +21,7 @@ from hsvcs.analysis.boundary import (
     _AffineFamily,
     _continued_root,
     _predict,
+    _slopes,
     flutter_boundary,
     flutter_point,
 )
@@ -90,16 +91,93 @@ def _same(m: ReducedModel, fast, grid) -> list[int]:
 
 @pytest.mark.parametrize("name", GEOMETRIES)
 def test_fast_equals_grid_on_the_thesis_sweep(name):
+    """Every one of the 31 temperatures of Figs. 12 and 13 (124 points over the four
+    geometries): the adaptive march (its weaker guarantee, docs/analysis.md "Methods") finds
+    the same first root as the grid march, with fewer eigenvalue problems."""
     m = _model(name)
-    fast = _quiet(flutter_boundary, m, SAMPLE)
-    grid = _quiet(flutter_boundary, m, SAMPLE, method="grid")
+    temps = np.linspace(0.0, THESIS_T_MAX_K, 31)
+    fast = _quiet(flutter_boundary, m, temps)
+    grid = _quiet(flutter_boundary, m, temps, method="grid")
     assert all(p.kind == "flutter" for p in grid.points)
     assert _same(m, fast, grid) == []
-    # the continued iteration: at most 4 eigendecompositions a point after the first
-    # (brentq: 5-7 and a classification); n_eig counts the march too, equal in both
-    assert all(
-        p.result.n_eig <= q.result.n_eig for p, q in zip(fast.points, grid.points, strict=True)
-    )
+    for p, q in zip(fast.points, grid.points, strict=True):
+        assert p.result.n_eig < q.result.n_eig
+        # the adaptive march stayed stable up to its bracket, like the grid below its own
+        assert p.result.grid_growth is not None and np.all(p.result.grid_growth[:-1] <= 0.0)
+        assert p.result.grid_growth[-1] > 0.0
+
+
+def test_slopes_are_the_eigenvalue_derivatives():
+    """The march's first and second Mach derivatives of every eigenvalue (left/right
+    eigenvectors, second-order perturbation theory) against central differences of the
+    eigenvalues from the model's own state_matrix (another path): the difference is within
+    the finite differences' own error, estimated from two step sizes (Richardson: the error
+    of step h is about 4/3 |D(h) - D(h/2)|; factor 3 for the estimate) plus their rounding,
+    eps |lambda| / h and eps |lambda| / h^2."""
+    m = _model("taper_075_sweep_5")
+    system = PlateFlutterSystem(m, 80.0)
+    fam = _AffineFamily.of(m)
+    base = fam.A0 + 80.0 * fam.AT
+    flat = fam.Aj.reshape(fam.Aj.shape[0], -1)
+    x = 30.0
+    lam, d1, d2 = _slopes(fam, base, flat, x, system.p_inf, system.a_inf)
+
+    def at(ms):
+        ev = np.linalg.eigvals(system.state_matrices(np.asarray(ms)))
+        # each root matched to the nearest of lam (roots at least 25 1/s apart, the steps
+        # move them far less)
+        return ev[:, np.argmin(np.abs(ev[:, :, None] - lam[None, None, :]), axis=1)[0]]
+
+    eps = np.finfo(float).eps
+    scale = np.abs(lam).max()
+
+    def differences(h):
+        e = at([x - h, x, x + h])
+        return (e[2] - e[0]) / (2 * h), (e[2] - 2 * e[1] + e[0]) / h**2
+
+    h = 0.05
+    (a1, a2), (b1, b2) = differences(h), differences(h / 2)
+    bound1 = 3 * 4 / 3 * np.abs(a1 - b1) + 100 * eps * scale / h
+    bound2 = 3 * 4 / 3 * np.abs(a2 - b2) + 100 * eps * scale / (h / 2) ** 2
+    assert np.all(np.abs(d1 - b1) <= bound1)
+    assert np.all(np.abs(d2 - b2) <= bound2)
+    assert np.abs(d1.real).max() > 10 * bound1.max()  # the slopes are resolved
+
+
+@pytest.mark.slow
+def test_fast_equals_grid_on_the_heating_study_rows(monkeypatch):
+    """``hsvcs study heating``'s 813 flutter boundaries (computed heating row by row, continued
+    from the previous row; the prescribed ramp's trajectory margin): each equals the grid
+    method's root."""
+    import hsvcs.analysis.boundary as boundary
+    import hsvcs.analysis.heating_history as history
+    from hsvcs.analysis.studies import HEATING_PLATES, heating_case, heating_scenarios
+
+    pairs = []
+    whole = boundary.flutter_boundary
+
+    def both_point(model, t_ref, altitude_m, **kw):
+        fast = whole(model, t_ref, altitude_m, **kw)[0]
+        kw.pop("mach_guess", None)
+        pairs.append((model, fast, whole(model, t_ref, altitude_m, method="grid", **kw)[0]))
+        return fast
+
+    def both_boundary(model, *a, **kw):
+        fast = whole(model, *a, **kw)
+        grid = whole(model, *a, method="grid", **kw)
+        pairs.extend((model, p, q) for p, q in zip(fast.points, grid.points, strict=True))
+        return fast
+
+    monkeypatch.setattr(history, "flutter_point", both_point)
+    monkeypatch.setattr(boundary, "flutter_boundary", both_boundary)
+    for scenario in heating_scenarios():
+        for plate in HEATING_PLATES:
+            _quiet(heating_case, scenario, plate)
+    assert len(pairs) > 1500
+    for model, p, q in pairs:
+        assert (p.kind, p.instability) == (q.kind, q.instability)
+        if q.mach is not None:
+            assert abs(p.mach - q.mach) <= 1.01 * RTOL * q.mach, (model.config.name, p.t_ref_k)
 
 
 def test_two_threads_share_the_refinements():
