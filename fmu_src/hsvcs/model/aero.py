@@ -370,7 +370,7 @@ def _unit_local_flow(mach: float, a_inf: float, alpha: float, tau: float) -> Loc
     hit = _LOCAL_CACHE.get(key)
     if hit is not None:
         return hit
-    faces = edgeflow.face_states(mach, 1.0, a_inf, alpha, tau)
+    faces = edgeflow.unit_face_states(mach, a_inf, alpha, tau)  # shared with the heating
     d, s, p = _halves(faces)
     if abs(alpha) >= ALPHA_SECANT_MIN:
         sec = [v / alpha for v in p]

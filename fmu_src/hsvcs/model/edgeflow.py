@@ -40,6 +40,8 @@ __all__ = [
     "inverse_prandtl_meyer",
     "turn",
     "face_states",
+    "unit_face_states",
+    "at_dynamic_pressure",
 ]
 
 GAMMA = 1.4
@@ -309,3 +311,34 @@ def face_states(
     uf = turn(inf, theta - alpha)
     lf = turn(inf, theta + alpha)
     return uf, turn(uf, -2.0 * theta), lf, turn(lf, -2.0 * theta)
+
+
+_UNIT_FACES: dict[tuple[float, float, float, float], tuple[GasState, ...]] = {}
+UNIT_FACES_CACHE_SIZE = 4096
+"""Conditions :func:`unit_face_states` keeps (cleared when full)."""
+
+
+def unit_face_states(
+    mach: float, a_inf: float, alpha: float, thickness_ratio: float
+) -> tuple[GasState, ...]:
+    """:func:`face_states` at q_inf = 1 Pa, cached per (mach, a_inf, alpha, thickness_ratio):
+    the one edge-flow evaluation per flight condition that local piston theory
+    (:mod:`hsvcs.model.aero`) and the heating (:mod:`hsvcs.model.heating`) share. The
+    edge Mach numbers and temperatures do not depend on q_inf and the pressures are
+    proportional to it (:func:`at_dynamic_pressure`). Errors are raised, not cached."""
+    key = (float(mach), float(a_inf), float(alpha), float(thickness_ratio))
+    hit = _UNIT_FACES.get(key)
+    if hit is None:
+        hit = face_states(key[0], 1.0, key[1], key[2], key[3])
+        if len(_UNIT_FACES) >= UNIT_FACES_CACHE_SIZE:
+            _UNIT_FACES.clear()
+        _UNIT_FACES[key] = hit
+    return hit
+
+
+def at_dynamic_pressure(states: tuple[GasState, ...], q_inf: float) -> tuple[GasState, ...]:
+    """The edge states of :func:`unit_face_states` at dynamic pressure ``q_inf`` [Pa]: the
+    pressures times q_inf (so the densities), Mach numbers and temperatures unchanged."""
+    if not q_inf >= 0.0:
+        raise InputError(f"q_inf = {q_inf!r} Pa is outside the allowed range [0, inf)")
+    return tuple(GasState(s.mach, s.pressure * q_inf, s.temperature) for s in states)

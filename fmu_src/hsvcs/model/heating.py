@@ -50,7 +50,15 @@ import scipy.linalg
 from scipy.linalg.lapack import dptsv, dpttrs
 
 from .config import SurfaceConfig
-from .edgeflow import CP_AIR, FACES, GAMMA, R_AIR, GasState, face_states
+from .edgeflow import (
+    CP_AIR,
+    FACES,
+    GAMMA,
+    R_AIR,
+    GasState,
+    at_dynamic_pressure,
+    unit_face_states,
+)
 from .limits import Range
 
 __all__ = [
@@ -446,7 +454,9 @@ class PlateThermal:
     ) -> HeatingCondition:
         """Edge flow and cell weights at a flight condition: Mach [-], q_inf [Pa],
         a_inf [m/s], alpha [rad] nose up. Raises DetachedShockError for a detached shock."""
-        states = face_states(mach, q_inf, a_inf, alpha, self.thickness_ratio)
+        # one edge-flow evaluation per condition, shared with local piston theory
+        unit = unit_face_states(mach, a_inf, alpha, self.thickness_ratio)
+        states = at_dynamic_pressure(unit, q_inf)
         g = self._grid
         half = 0.5 * self.chord
         lam, turb = g.m
