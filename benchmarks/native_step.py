@@ -14,7 +14,10 @@ the fastest chunk counts) and prints the ratios of the step times:
   and delta_T = 100 K (a cached step matrix: one small matrix-vector product);
 - constant flight condition with the Fig. 15 heating ramp (delta_T changes
   every step at a held condition: quintic interpolation of cached exact step
-  matrices on the T grid, a few small products per step).
+  matrices on the T grid, a few small products per step);
+- aerodynamic mode, moving: the ascent with heating = 'aerodynamic' (the computed
+  field, updated every thermal_step = 0.1 s: a ROS2 step of 400 cells and the
+  field's KT every 100 steps; issue 21's target: <= 3x the trivial native FMU).
 
 Then compiles tests/native_driver.c and reports the absolute step time in that
 C host (no Python), moving and constant, and, for comparison, moving with the
@@ -38,6 +41,7 @@ from harness import interleaved, open_fmu
 from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.fmu.shim import compile_c
 from hsvcs.native.build import build_native, build_trivial
+from hsvcs.native.generator import SOURCE_FILES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,7 +66,7 @@ def c_driver(tmp: Path, fmu: Path, steps: int) -> dict[str, float]:
     # the same sources with exact matrix exponentials for the moving condition
     lib_expm = tmp / "expm_variant.so"
     compile_c(
-        [d / "sources" / f for f in ("fmi2_layer.c", "hsvcs_model.c", "linalg.c", "model_data.c")],
+        [d / "sources" / f for f in SOURCE_FILES],
         lib_expm,
         flags=(
             "-O3",
@@ -137,9 +141,14 @@ def main(argv: list[str] | None = None) -> int:
             ),
             "constant condition + heating ramp (Fig. 15)": thesis_fig15(),
         }
+        # the aerodynamic mode ignores delta_T: held at 0 (no warning)
+        scen["aerodynamic mode, moving (ascent)"] = dataclasses.replace(ascent(), t_ref_end=0.0)
         insts = []
         for label, man in scen.items():
-            f, v = open_fmu(fmu, label.split()[0], {"config": args.config})
+            params = {"config": args.config}
+            if label.startswith("aerodynamic"):
+                params["heating"] = "aerodynamic"
+            f, v = open_fmu(fmu, label.split()[0], params)
             insts.append(f)
             cases.append(
                 (f, [v[n] for n in SIGNALS], rows(man, args.steps, h), [v["tip_displacement"]])

@@ -29,7 +29,7 @@ from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs.analysis import manoeuvre as man
 from hsvcs.fmu.variables import MODEL_OVERRIDES
 from hsvcs.model.system import load_model
-from tolerance import eigenvalue, rounding
+from tolerance import eigenvalue, rounding, summed
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"  # links to the shipped configurations
@@ -641,23 +641,19 @@ def test_fixed_and_bad_parameters_are_errors(native, params, fragment):
     assert nat.step() == ERROR
 
 
-HEATING_NATIVE = (
-    "parameter 'heating' = {!r} is not supported by the native FMU: "
-    "HSVControlSurfaceNative.fmu supports only heating = 'prescribed' (the profile scaled "
-    "by the input delta_T); HSVControlSurface.fmu (pythonfmu) computes aerodynamic heating. "
-    "Call fmi2Reset and set valid parameters (docs/fmu.md)."
-)
-
-
 @pytest.mark.parametrize("value", ["aerodynamic", " aerodynamic\n"])
 @pytest.mark.parametrize("config", ["square", "taper_075"])
-def test_aerodynamic_heating_is_an_initialization_error(native, value, config):
+def test_aerodynamic_heating_initializes_and_resets(native, value, config, models):
+    """Both heating modes run natively (issue 21; tests/test_native_heating.py): the value
+    is stripped as check_parameters strips it; the field starts at T_0."""
     nat = Inst(native, params={"config": config, "heating": value}, logging_on=False)
-    assert nat.init_status == ERROR
-    errs = [m for s, m in nat.messages if s == ERROR]
-    assert errs == [HEATING_NATIVE.format(value)], errs
-    assert nat.step() == ERROR
-    # fmi2Reset, then 'prescribed' (the check strips, as check_parameters does)
+    assert nat.init_status == OK, nat.messages
+    t0 = models[config].config.thermal.initial_wall_temperature
+    t_max, t_mean, t_eq = nat.get(["T_wall_max", "T_wall_mean", "delta_T_equivalent"])
+    assert (t_max, t_eq) == (t0, 0.0)  # the largest cell; no rise
+    assert abs(t_mean - t0) <= summed(np.full(400, t0)) / 400  # the mean of 400 cells
+    assert nat.step() == OK
+    # fmi2Reset, then 'prescribed'
     nat.fmu.reset()
     nat.fmu.setupExperiment(startTime=0.0)
     nat.fmu.enterInitializationMode()

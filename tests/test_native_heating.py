@@ -13,15 +13,20 @@
 from __future__ import annotations
 
 import ctypes
-import math
+import re
 import shutil
 import subprocess
+import sys
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 
+from fmu_instance import ERROR, OK, WARNING, Inst
+from hsvcs.analysis import manoeuvre as man
 from hsvcs.model import edgeflow as E
 from hsvcs.model.atmosphere import standard_atmosphere
 from hsvcs.model.config import shipped_configs
@@ -29,6 +34,7 @@ from hsvcs.model.coupling import ThermalCoupling
 from hsvcs.model.limits import InputError
 from hsvcs.model.system import load_model
 from hsvcs.native import generator
+from hsvcs.native.platforms import HOST_PLATFORM
 
 #: the C entry points the tests read the baked thermal model through (test code only)
 _SHIM = """
@@ -81,7 +87,7 @@ def lib(tmp_path_factory) -> tuple[ctypes.CDLL, list[str]]:
     )
     L = ctypes.CDLL(str(so))
     D, I, P = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
-    L.hsv_face_states.argtypes = [D, D, D, D, D, ctypes.POINTER(Gas * 4)]
+    L.hsv_face_states.argtypes = [D, D, D, D, D, ctypes.POINTER(Gas * 4), P]
     L.hsv_max_deflection.argtypes = [D]
     L.hsv_max_deflection.restype = D
     L.hsv_detachment.argtypes = [D, D, D, ctypes.POINTER(D), ctypes.POINTER(D)]
@@ -89,7 +95,7 @@ def lib(tmp_path_factory) -> tuple[ctypes.CDLL, list[str]]:
     L.t_thermal.restype = P
     L.t_cond_size.restype = ctypes.c_ulong
     L.t_work_size.restype = ctypes.c_ulong
-    L.hsv_heat_condition.argtypes = [P, D, D, D, D, P]
+    L.hsv_heat_condition.argtypes = [P, D, D, D, D, P, P]
     L.hsv_heat_flux.argtypes = [P, P, P, P, P]
     L.hsv_heat_advance.argtypes = [P, P, P, D, P, P]
     L.hsv_heat_coefficients.argtypes = [P, P, P]
@@ -120,7 +126,7 @@ def test_edge_flow_equals_python(lib) -> None:
     n_detached = n_vacuum = 0
     for mach, q, a, alpha in _grid():
         faces = (Gas * 4)()
-        rc = L.hsv_face_states(mach, q, a, alpha, tau, ctypes.byref(faces))
+        rc = L.hsv_face_states(mach, q, a, alpha, tau, ctypes.byref(faces), None)
         why = E.detachment(mach, alpha, tau)
         if why is not None:
             n_detached += 1
@@ -150,7 +156,7 @@ def test_edge_flow_equals_python(lib) -> None:
         assert E.detachment(mach, alpha, 0.1) is not None
         assert _rel(dmax.value, E.max_deflection(mach)) <= 1e-12
         faces = (Gas * 4)()
-        assert L.hsv_face_states(mach, 1e4, 300.0, alpha, 0.1, ctypes.byref(faces)) == 2
+        assert L.hsv_face_states(mach, 1e4, 300.0, alpha, 0.1, ctypes.byref(faces), None) == 2
     assert n_detached == 0  # tau_w = 0.0336 stays attached over the grid
     assert n_vacuum == 3  # Mach 30, alpha 0.2: the upper rear face at three altitudes
 
@@ -171,7 +177,7 @@ def test_heating_equals_python(lib) -> None:
         work = ctypes.create_string_buffer(L.t_work_size())
         field = th.initial_state() + np.linspace(0.0, 300.0, th.n_cells)
         for mach, q, a, alpha in _grid()[:: 1 if ci == 0 else 5]:
-            rc = L.hsv_heat_condition(pth, mach, q, a, alpha, cond)
+            rc = L.hsv_heat_condition(pth, mach, q, a, alpha, cond, None)
             try:
                 ref = th.condition(mach, q, a, alpha)
             except E.DetachedShockError:
@@ -202,3 +208,208 @@ def test_heating_equals_python(lib) -> None:
             want_o = [ow[k] for k in ("t_wall_max_k", "t_wall_mean_k", "t_leading_edge_k")]
             assert np.abs(o[:3] - want_o).max() <= 1e-12 * max(want_o)
             assert _rel(o[3], ow["t_ref_equivalent_k"]) <= 1e-12
+
+
+# -- the FMUs --------------------------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the outputs compared: the structural ones and the wall temperatures
+STRUCTURAL = ("tip_displacement", "lift", "pivot_moment", "Q[1]", "Q[2]", "q_modal[1]")
+THERMAL = ("T_wall_max", "T_wall_mean", "T_leading_edge", "delta_T_equivalent")
+AERO = {"heating": "aerodynamic"}
+
+
+def _unpack(fmu: Path, dest: Path) -> dict:
+    md = read_model_description(str(fmu))
+    return {
+        "md": md,
+        "dir": extract(str(fmu), str(dest)),
+        "vr": {v.name: v for v in md.modelVariables},
+    }
+
+
+@pytest.fixture(scope="module")
+def fmus(fmu_path, tmp_path_factory) -> dict[str, dict]:
+    """The native FMU (build_fmu.py --native, fresh) and the session's pythonfmu FMU."""
+    d = tmp_path_factory.mktemp("native_heat")
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "build_fmu.py"), "--native", "--dest", str(d)]
+        + ["--platform", HOST_PLATFORM],  # the host's binary only
+        cwd=d,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    return {
+        "native": _unpack(d / "HSVControlSurfaceNative.fmu", d / "x_native"),
+        "py": _unpack(fmu_path, d / "x_py"),
+    }
+
+
+def _run(b: dict, scn: man.Manoeuvre, h: float, n: int, params: dict) -> tuple[np.ndarray, list]:
+    t = np.arange(n + 1) * h
+    sig = scn.inputs(t)
+    inst = Inst(b, params=params, inputs={k: float(sig[k][0]) for k in man.SIGNALS})
+    assert inst.init_status in (OK, WARNING), inst.messages
+    names = [*STRUCTURAL, *THERMAL]
+    rows = [inst.get(names)]
+    for i in range(n):
+        assert inst.step(h) in (OK, WARNING), inst.messages[-2:]
+        inst.set(**{k: float(sig[k][i + 1]) for k in man.SIGNALS})
+        rows.append(inst.get(names))
+    msgs = inst.messages
+    inst.free()
+    return np.array(rows), msgs
+
+
+@pytest.mark.parametrize("scenario", ["ascent", "thesis_fig15"])
+def test_native_aerodynamic_mode_equals_the_pythonfmu_fmu(fmus, scenario) -> None:
+    """20 s at h = 2 ms (the field updated every thermal_step = 0.1 s): each structural
+    output to 1e-9 of its peak, each wall temperature to 1e-9 of the temperature rise
+    (delta_T_equivalent: of its peak); the same warnings (delta_T is ignored)."""
+    scn = getattr(man, scenario)()
+    out = {k: _run(b, scn, 2e-3, 10_000, AERO) for k, b in fmus.items()}
+    a, b = out["native"][0], out["py"][0]
+    ns = len(STRUCTURAL)
+    for j, name in enumerate(STRUCTURAL):
+        peak = np.abs(b[:, j]).max()
+        assert peak > 0.0, name
+        assert np.abs(a[:, j] - b[:, j]).max() <= 1e-9 * peak, name
+    rise = np.abs(b[:, ns] - b[0, ns]).max()
+    assert rise > 100.0  # the leading edge heats by hundreds of K in 20 s
+    for j, name in enumerate(THERMAL, start=ns):
+        scale = np.abs(b[:, j]).max() if name == "delta_T_equivalent" else rise
+        assert np.abs(a[:, j] - b[:, j]).max() <= 1e-9 * scale, name
+    warnings = {k: [m for m in v[1] if m[0] >= WARNING] for k, v in out.items()}
+    assert warnings["native"] == warnings["py"] and warnings["py"], warnings
+
+
+def _inst(b: dict, **params) -> Inst:
+    inst = Inst(b, params={**AERO, **params}, inputs={"delta_T": 0.0})
+    assert inst.init_status == OK, inst.messages
+    return inst
+
+
+@pytest.mark.parametrize(
+    ("inputs", "fragment"),
+    [
+        ({"mach": 3.0, "alpha": 0.6}, "front face detaches"),  # a detached shock
+        ({"mach": 30.0, "alpha": 0.2}, "the expansion reaches vacuum"),  # the upper rear face
+    ],
+)
+def test_refused_steps_say_the_same_in_both_fmus(fmus, inputs, fragment) -> None:
+    msgs = {}
+    for k, b in fmus.items():
+        inst = _inst(b, thermal_step=0.001)
+        assert inst.step() == OK
+        before = inst.get([*STRUCTURAL, *THERMAL])
+        inst.set(**inputs)
+        inst.new_messages()
+        assert inst.step() == ERROR
+        msgs[k] = [m for s, m in inst.new_messages() if s == ERROR]
+        inst.set(mach=12.0, alpha=0.0)  # the state was kept: the outputs as before
+        assert inst.get([*STRUCTURAL, *THERMAL]) == before
+        inst.free()
+    assert msgs["native"] == msgs["py"] and fragment in msgs["native"][0], msgs
+
+
+def test_detached_start_values_are_an_initialization_error(fmus) -> None:
+    msgs = {}
+    for k, b in fmus.items():
+        inst = Inst(b, params=AERO, inputs={"mach": 3.0, "alpha": 0.6, "delta_T": 0.0})
+        assert inst.init_status == ERROR
+        msgs[k] = [m for s, m in inst.messages if s == ERROR]
+        inst.free()
+    assert msgs["native"] == msgs["py"] and "invalid start values" in msgs["native"][0]
+
+
+def _ascent_inputs(i: int, h: float) -> dict[str, float]:
+    """The ascent's inputs at step i, delta_T held at 0 (the aerodynamic mode ignores it)."""
+    return {k: float(v) for k, v in man.ascent().inputs(i * h).items()} | {"delta_T": 0.0}
+
+
+def test_a_state_saved_mid_run_continues_bit_for_bit(fmus) -> None:
+    """Saved 0.35 s in (thermal_step 0.1 s: 0.05 s elapsed since the last update), restored
+    into a fresh instance: the next 0.3 s (three updates) give the same outputs exactly."""
+    h, b = 5e-3, fmus["native"]
+    a = _inst(b, thermal_step=0.1)
+    for i in range(70):
+        a.set(**_ascent_inputs(i, h))
+        assert a.step(h) == OK
+    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    c = _inst(b, thermal_step=0.1)
+    c.fmu.setFMUstate(c.fmu.deSerializeFMUstate(blob))
+    c.t = a.t
+    rows = {}
+    for inst, key in ((a, "a"), (c, "c")):
+        out = []
+        for i in range(70, 130):
+            inst.set(**_ascent_inputs(i, h))
+            assert inst.step(h) == OK
+            out.append(inst.get([*STRUCTURAL, *THERMAL]))
+        rows[key] = out
+    assert rows["a"] == rows["c"]
+    assert rows["a"][-1][len(STRUCTURAL)] > rows["a"][0][len(STRUCTURAL)]  # the field moved
+    a.free()
+    c.free()
+
+
+HEADER, CHECKSUM_AT = 104, 96  # fmu_model.h StateHeader (tests/test_native_fmu.py)
+
+
+def _fnv1a64(data: bytes) -> int:
+    h = 0xCBF29CE484222325
+    for byte in data:
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _reseal(blob: bytearray) -> bytes:
+    h = _fnv1a64(bytes(blob[:CHECKSUM_AT]) + bytes(blob[CHECKSUM_AT + 8 :]))
+    blob[CHECKSUM_AT : CHECKSUM_AT + 8] = h.to_bytes(8, sys.byteorder)
+    return bytes(blob)
+
+
+def _sizes(b: dict) -> tuple[int, int]:
+    """HEAT_NCELLS_MAX, HEAT_NKT_MAX of the FMU's generated edgeflow_data.h."""
+    text = (Path(b["dir"]) / "sources" / "edgeflow_data.h").read_text()
+    n = [
+        int(re.search(rf"#define {k} (\d+)", text).group(1))
+        for k in ("HEAT_NCELLS_MAX", "HEAT_NKT_MAX")
+    ]
+    return n[0], n[1]
+
+
+def test_a_corrupted_field_in_a_saved_state_is_refused(fmus) -> None:
+    """The field, elapsed and the coefficients end the model struct (hsvcs_model.c):
+    a cell made NaN, a cell moved (its coefficients no longer match) and a negative
+    elapsed, each resealed so that only model_check_state can refuse them."""
+    b = fmus["native"]
+    cells, nkt = _sizes(b)
+    inst = _inst(b, thermal_step=0.01)
+    for _ in range(30):
+        assert inst.step(1e-3) == OK
+    blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    end = len(blob)
+    kc_at = end - 8 * nkt
+    field_at = kc_at - 8 * cells
+    elapsed_at = field_at - 8
+    t_le = np.frombuffer(blob[field_at : field_at + 8])[0]
+    assert t_le == inst.get(["T_leading_edge"])[0]  # the layout: the leading-edge cell
+    cases = {
+        "temperature field cell 3 = nan K is not finite": (field_at + 24, np.nan),
+        "is not the Legendre coefficient": (field_at + 8, t_le + 1.0),
+        "field 'elapsed' = -1.0 s is not in [0": (elapsed_at, -1.0),
+    }
+    before = inst.get([*STRUCTURAL, *THERMAL])
+    for fragment, (at, value) in cases.items():
+        bad = bytearray(blob)
+        bad[at : at + 8] = np.float64(value).tobytes()
+        inst.new_messages()
+        with pytest.raises(FMICallException):
+            inst.fmu.deSerializeFMUstate(_reseal(bad))
+        errs = [m for s, m in inst.new_messages() if s == ERROR]
+        assert errs and fragment in errs[0], (fragment, errs)
+        assert inst.get([*STRUCTURAL, *THERMAL]) == before  # the state is kept
+    inst.free()

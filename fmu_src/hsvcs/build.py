@@ -277,11 +277,11 @@ def build_native_fmu(
         "kind": "native",
         "configs": {d.name: d.sha256() for d in designs},
         "config_files": False,
-        "heating": [HEATING_NATIVE],
+        "heating": list(HEATING_NATIVE),
         "hsvcs_version": __version__,
     }
     embed = designs if given else [SQUARE]
-    embed_scenarios(path, embed, [HEATING_NATIVE], info, log=print if given else None)
+    embed_scenarios(path, embed, list(HEATING_NATIVE), info, log=print if given else None)
     return path
 
 

@@ -48,6 +48,16 @@ HEATING_WARNINGS: dict[str, str] = {
 }
 
 
+#: why a step (or the start values) of the aerodynamic mode is refused: ``why`` is
+#: :data:`hsvcs.model.edgeflow.DETACHED_MESSAGE`
+DETACHED_INPUTS = (
+    "inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: {why}; heating = 'aerodynamic' "
+    "needs attached shocks (docs/model.md §13)"
+)
+#: the episode suffix of :meth:`AerodynamicHeating.update_warnings`
+ONCE = " (reported once until the condition clears)."
+
+
 @dataclass(frozen=True)
 class ProfileTemperatures:
     """Wall temperatures of the prescribed field T_0 + delta_T tau(eta) [K].
@@ -146,10 +156,7 @@ class AerodynamicHeating:
         if self._detach is None or self._detach[0] != key:
             why = self._detachment(mach, alpha, self.thickness_ratio)
             if why is not None:
-                why = (
-                    f"inputs 'mach' = {mach!r}, 'alpha' = {alpha!r} rad: {why}; heating = "
-                    f"'aerodynamic' needs attached shocks (docs/model.md §13)"
-                )
+                why = DETACHED_INPUTS.format(mach=mach, alpha=alpha, why=why)
             self._detach = (key, why)
         return self._detach[1]
 
@@ -201,7 +208,7 @@ class AerodynamicHeating:
                 text = HEATING_WARNINGS[k].format(
                     delta_T=delta_T, t_max=t_max, t_eq=t_eq, time=time
                 )
-                log(text + " (reported once until the condition clears).")
+                log(text + ONCE)
                 logged = True
         self.warned = now
         return logged

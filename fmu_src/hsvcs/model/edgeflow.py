@@ -51,6 +51,18 @@ R_AIR = 287.05
 CP_AIR = GAMMA * R_AIR / (GAMMA - 1.0)
 """Specific heat at constant pressure [J/(kg K)] (1004.675)."""
 
+#: the messages of :func:`detachment` and :func:`inverse_prandtl_meyer` (the native FMU's
+#: C formats are generated from them, hsvcs.native.spec)
+DETACHED_MESSAGE = (
+    "the shock on the {face} front face detaches: a flow deflection of {deflection_deg:.4g} "
+    "deg at Mach {mach:.4g} exceeds the attached-shock maximum {max_deg:.4g} deg "
+    "(thickness_ratio and |alpha| too large for this Mach number)"
+)
+VACUUM_MESSAGE = (
+    "Prandtl-Meyer angle {nu_deg:.4g} deg is outside [0, {max_deg:.4g}) deg: the expansion "
+    "reaches vacuum"
+)
+
 FACES = ("upper_front", "upper_rear", "lower_front", "lower_rear")
 """The four faces of the double wedge, in the order of :func:`face_states`."""
 
@@ -231,8 +243,7 @@ def inverse_prandtl_meyer(nu: float, gamma: float = GAMMA) -> float:
     nu_max = 0.5 * math.pi * (math.sqrt((gamma + 1.0) / (gamma - 1.0)) - 1.0)
     if not 0.0 <= nu < nu_max:
         raise InputError(
-            f"Prandtl-Meyer angle {math.degrees(nu):.4g} deg is outside [0, "
-            f"{math.degrees(nu_max):.4g}) deg: the expansion reaches vacuum"
+            VACUUM_MESSAGE.format(nu_deg=math.degrees(nu), max_deg=math.degrees(nu_max))
         )
     if nu == 0.0:
         return 1.0
@@ -289,11 +300,11 @@ def detachment(
     dmax = max_deflection(mach, gamma)
     if turn_ <= dmax:
         return None
-    return (
-        f"the shock on the {'lower' if alpha >= 0 else 'upper'} front face detaches: a flow "
-        f"deflection of {math.degrees(turn_):.4g} deg at Mach {mach:.4g} exceeds the "
-        f"attached-shock maximum {math.degrees(dmax):.4g} deg (thickness_ratio and |alpha| "
-        "too large for this Mach number)"
+    return DETACHED_MESSAGE.format(
+        face="lower" if alpha >= 0 else "upper",
+        deflection_deg=math.degrees(turn_),
+        mach=mach,
+        max_deg=math.degrees(dmax),
     )
 
 

@@ -257,7 +257,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
     # the wall temperatures: consecutive, in ProfileTemperatures.outputs' order
     tw = [vr[k] for k in S.THERMAL_OUTPUT_NAMES]
     assert tw == list(range(tw[0], tw[0] + 4)), tw
-    assert S.HEATING_MODES[0] == S.HEATING_NATIVE, S.HEATING_MODES
+    assert S.HEATING_NATIVE == ("prescribed", "aerodynamic"), S.HEATING_NATIVE
     assert S.THEORIES[0] == S.AERO_NATIVE, S.THEORIES
     d = {
         "MODEL_GUID": _cstr(guid),

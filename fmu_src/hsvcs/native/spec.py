@@ -95,8 +95,8 @@ FIXED_PARAMETERS: tuple[str, ...] = (
 #: parameters that the native FMU applies at run time. ``heating`` and
 #: ``thermal_step`` are options of the FMU, not of the model (hsvcs.fmu.slave.FMU_OPTIONS):
 #: nothing of them is baked. Both are checked as check_parameters checks them; the
-#: native FMU implements heating = HEATING_NATIVE only (another allowed value is an
-#: initialization error), and thermal_step has no effect there.
+#: native FMU implements both heating modes (HEATING_NATIVE), thermal_step as the
+#: pythonfmu FMU does.
 RUNTIME_PARAMETERS: tuple[str, ...] = (
     "config",
     "piston_order",
@@ -106,9 +106,10 @@ RUNTIME_PARAMETERS: tuple[str, ...] = (
 )
 assert set(FIXED_PARAMETERS) | set(RUNTIME_PARAMETERS) == set(PARAMETER_NAMES)
 assert not set(FIXED_PARAMETERS) & set(RUNTIME_PARAMETERS)
-#: the one heating mode of the native FMU: the profile scaled by the input delta_T
-HEATING_NATIVE = "prescribed"
-assert HEATING_NATIVE in HEATING_MODES
+#: the heating modes of the native FMU: all of the pythonfmu FMU's ('prescribed': the
+#: profile scaled by the input delta_T; 'aerodynamic': the computed field, aeroheat.c)
+HEATING_NATIVE: tuple[str, ...] = tuple(HEATING_MODES)
+assert HEATING_NATIVE == ("prescribed", "aerodynamic"), HEATING_NATIVE  # hsvcs_model.c's order
 #: the one aerodynamic theory of the native FMU (aero_theory = 'local' is an initialization
 #: error there: it needs the edge flow in C, issue 19)
 AERO_NATIVE = "classical"
@@ -498,6 +499,48 @@ def parameter_messages() -> dict[str, tuple[Message | None, Message | None]]:
     return out
 
 
+def heating_messages() -> dict[str, Message]:
+    """The aerodynamic mode's messages (hsvcs.fmu.heating, hsvcs.model.edgeflow) as the
+    native FMU prints them: the refused detached shock (arguments mach, alpha, the face,
+    the deflection and its maximum in degrees), the expansion to vacuum of a field update,
+    and the two warnings."""
+    from ..fmu.heating import DETACHED_INPUTS, HEATING_WARNINGS, ONCE
+    from ..model.edgeflow import DETACHED_MESSAGE, VACUUM_MESSAGE
+
+    mach, alpha = _Sym(12.0, "mach"), _Sym(0.0, "alpha")
+    why = DETACHED_MESSAGE.format(
+        face=_mark("face", "s"),
+        deflection_deg=_Sym(1.0, "turn_deg"),
+        mach=mach,
+        max_deg=_Sym(1.0, "dmax_deg"),
+    )
+    vacuum = VACUUM_MESSAGE.format(nu_deg=_Sym(1.0, "nu_deg"), max_deg=_Sym(1.0, "max_deg"))
+    t = {k: _Sym(1.0, k) for k in ("delta_T", "t_max", "t_eq", "time")}
+    return {
+        "heat_detached": _expect(
+            _to_c(DETACHED_INPUTS.format(mach=mach, alpha=alpha, why=why)),
+            ("mach", "alpha", "face", "turn_deg", "mach", "dmax_deg"),
+            "detached shock",
+        ),
+        # hsvcs.fmu.slave.SlaveCore.step's prefix of a field update that raises
+        "heat_vacuum": _expect(
+            _to_c("the temperature field cannot be advanced: " + vacuum),
+            ("nu_deg", "max_deg"),
+            "expansion to vacuum",
+        ),
+        "heat_warn_delta_t": _expect(
+            _to_c(HEATING_WARNINGS["delta_T_ignored"].format(**t) + ONCE),
+            ("delta_T",),
+            "delta_T_ignored",
+        ),
+        "heat_warn_buckled": _expect(
+            _to_c(HEATING_WARNINGS["field_buckled"].format(**t) + ONCE),
+            ("t_max", "t_eq", "time"),
+            "field_buckled",
+        ),
+    }
+
+
 def messages() -> dict[str, Message]:
     """All printf formats of the native FMU's messages by name (see the module
     docstring); the arguments' order is checked against what hsvcs_model.c passes."""
@@ -514,13 +557,7 @@ def messages() -> dict[str, Message]:
         "--config FILE",
         (("name", "s"), ("v", "s"), ("baked", "s"), ("config", "q")),
     )
-    out["heating_native"] = Message(
-        "parameter 'heating' = %s is not supported by the native FMU: "
-        f"HSVControlSurfaceNative.fmu supports only heating = {HEATING_NATIVE!r} (the "
-        "profile scaled by the input delta_T); HSVControlSurface.fmu (pythonfmu) "
-        "computes aerodynamic heating",
-        (("heating", "q"),),
-    )
+    out.update(heating_messages())
     out["aero_native"] = Message(
         "parameter 'aero_theory' = %s: " + AERO_NATIVE_MESSAGE.replace("%", "%%"),
         (("aero", "q"),),

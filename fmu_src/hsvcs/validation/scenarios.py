@@ -1305,7 +1305,12 @@ def fmu_info(fmu: str | Path) -> dict[str, Any]:
     from ..fmu.variables import HEATING_MODES
 
     if 'generationTool="hsvcs.native' in md:
-        return {"kind": "native", "configs": None, "config_files": False, "heating": ["prescribed"]}
+        return {
+            "kind": "native",
+            "configs": None,
+            "config_files": False,
+            "heating": list(HEATING_MODES),
+        }
     prefix = "resources/_hsvcs_fmu/data/"
     carried = sorted(
         m[len(prefix) : -5]

@@ -19,12 +19,12 @@ static double transition_length(const HsvGas *e, double re) {
 }
 
 int hsv_heat_condition(const HsvThermal *th, double mach, double q_inf, double a_inf, double alpha,
-                       HsvHeatCond *cond) {
+                       HsvHeatCond *cond, double *nu_bad) {
     const int n = th->n_cells, half = n / 2 + 1;
     const double hc = 0.5 * th->chord;
     int f, r, j, rc;
     if (n < 2 || n > HEAT_NCELLS_MAX) return HEAT_NOT_FINITE;
-    rc = hsv_face_states(mach, q_inf, a_inf, alpha, th->thickness_ratio, cond->faces);
+    rc = hsv_face_states(mach, q_inf, a_inf, alpha, th->thickness_ratio, cond->faces, nu_bad);
     if (rc != EDGE_OK) return rc;
     cond->t_inf = a_inf * a_inf / (EDGE_GAMMA * EDGE_R);
     for (f = 0; f < HSV_NFACES; f++) {
@@ -298,4 +298,24 @@ void hsv_heat_stiffness(const HsvThermal *th, int n, const double *c, double *kt
     for (i = 0; i < nn; i++) kt[i] = 0.0;
     for (j = 0; j < th->nkt; j++)
         for (i = 0; i < nn; i++) kt[i] += c[j] * th->modal_kt[(size_t)j * nn + i];
+}
+
+int hsv_heat_buckled(int n, const double *K, const double *KT, double *L) {
+    int i, j, k;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++)
+            L[i * n + j] = 0.5 * ((K[i * n + j] + KT[i * n + j]) + (K[j * n + i] + KT[j * n + i]));
+    for (j = 0; j < n; j++) {           /* Cholesky, column by column (lower) */
+        double d = L[j * n + j];
+        for (k = 0; k < j; k++) d -= L[j * n + k] * L[j * n + k];
+        if (!(d > 0.0)) return 1;
+        d = sqrt(d);
+        L[j * n + j] = d;
+        for (i = j + 1; i < n; i++) {
+            double v = L[i * n + j];
+            for (k = 0; k < j; k++) v -= L[i * n + k] * L[j * n + k];
+            L[i * n + j] = v / d;
+        }
+    }
+    return 0;
 }

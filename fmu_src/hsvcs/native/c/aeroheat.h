@@ -49,9 +49,12 @@ typedef struct { double v[10][HEAT_NCELLS_MAX]; } HsvHeatWork;
 #define HEAT_TOO_MANY_STEPS 11      /* dt / max_substep above HEAT_MAX_STEPS */
 #define HEAT_SINGULAR 12            /* the stage matrix is singular */
 
-/* EDGE_* codes of the edge flow, or HEAT_OK */
+/* EDGE_* codes of the edge flow (nu_bad, may be NULL: the angle of an EDGE_VACUUM), or HEAT_OK */
 int hsv_heat_condition(const HsvThermal *th, double mach, double q_inf, double a_inf, double alpha,
-                       HsvHeatCond *cond);
+                       HsvHeatCond *cond, double *nu_bad);
+/* 1 if K + KT (n x n, row-major) is not positive definite (its symmetric part has no
+ * Cholesky factor); work: n x n */
+int hsv_heat_buckled(int n, const double *K, const double *KT, double *work);
 /* cell-averaged convective flux of all faces [W/m^2] and (dq != NULL) its slope */
 void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq);
 /* one ROS2 step of h [s]: out may not alias field */

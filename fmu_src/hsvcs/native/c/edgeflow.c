@@ -105,9 +105,13 @@ double hsv_prandtl_meyer(double mach) {
     return g * atan(b / g) - atan(b);
 }
 
-int hsv_inverse_prandtl_meyer(double nu, double *out) {
+double hsv_nu_max(void) {
     const double g = EDGE_GAMMA;
-    const double nu_max = 0.5 * PI_ * (sqrt((g + 1.0) / (g - 1.0)) - 1.0);
+    return 0.5 * PI_ * (sqrt((g + 1.0) / (g - 1.0)) - 1.0);
+}
+
+int hsv_inverse_prandtl_meyer(double nu, double *out) {
+    const double g = EDGE_GAMMA, nu_max = hsv_nu_max();
     double y, lo = 1.0, hi = HUGE_VAL, mach;
     int k;
     if (!(0.0 <= nu && nu < nu_max)) return EDGE_VACUUM;
@@ -138,7 +142,7 @@ int hsv_inverse_prandtl_meyer(double nu, double *out) {
     return EDGE_NO_CONVERGENCE;
 }
 
-int hsv_turn(const HsvGas *in, double defl, HsvGas *out) {
+int hsv_turn(const HsvGas *in, double defl, HsvGas *out, double *nu_bad) {
     const double g = EDGE_GAMMA, M = in->mach;
     double beta, p, t, m2, tr;
     int rc;
@@ -149,7 +153,10 @@ int hsv_turn(const HsvGas *in, double defl, HsvGas *out) {
         out->temperature = in->temperature * t;
         return EDGE_OK;
     }
-    if ((rc = hsv_inverse_prandtl_meyer(hsv_prandtl_meyer(M) - defl, &m2)) != EDGE_OK) return rc;
+    if ((rc = hsv_inverse_prandtl_meyer(hsv_prandtl_meyer(M) - defl, &m2)) != EDGE_OK) {
+        if (nu_bad) *nu_bad = hsv_prandtl_meyer(M) - defl;
+        return rc;
+    }
     tr = (1.0 + 0.5 * (g - 1.0) * M * M) / (1.0 + 0.5 * (g - 1.0) * m2 * m2);
     out->mach = m2;
     out->pressure = in->pressure * pow(tr, g / (g - 1.0));
@@ -164,15 +171,16 @@ int hsv_detachment(double mach, double alpha, double thickness_ratio, double *tu
 }
 
 int hsv_face_states(double mach, double q_inf, double a_inf, double alpha, double thickness_ratio,
-                    HsvGas faces[HSV_NFACES]) {
+                    HsvGas faces[HSV_NFACES], double *nu_bad) {
     HsvGas inf;
     double turn, dmax, theta;
     int rc;
     if ((rc = hsv_free_stream(mach, q_inf, a_inf, &inf)) != EDGE_OK) return rc;
     if (hsv_detachment(mach, alpha, thickness_ratio, &turn, &dmax)) return EDGE_DETACHED;
     theta = atan(thickness_ratio);
-    if ((rc = hsv_turn(&inf, theta - alpha, &faces[HSV_UPPER_FRONT])) != EDGE_OK) return rc;
-    if ((rc = hsv_turn(&inf, theta + alpha, &faces[HSV_LOWER_FRONT])) != EDGE_OK) return rc;
-    if ((rc = hsv_turn(&faces[HSV_UPPER_FRONT], -2.0 * theta, &faces[HSV_UPPER_REAR])) != EDGE_OK) return rc;
-    return hsv_turn(&faces[HSV_LOWER_FRONT], -2.0 * theta, &faces[HSV_LOWER_REAR]);
+    if ((rc = hsv_turn(&inf, theta - alpha, &faces[HSV_UPPER_FRONT], nu_bad)) != EDGE_OK) return rc;
+    if ((rc = hsv_turn(&inf, theta + alpha, &faces[HSV_LOWER_FRONT], nu_bad)) != EDGE_OK) return rc;
+    if ((rc = hsv_turn(&faces[HSV_UPPER_FRONT], -2.0 * theta, &faces[HSV_UPPER_REAR], nu_bad)) != EDGE_OK)
+        return rc;
+    return hsv_turn(&faces[HSV_LOWER_FRONT], -2.0 * theta, &faces[HSV_LOWER_REAR], nu_bad);
 }

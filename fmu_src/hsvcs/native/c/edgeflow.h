@@ -33,12 +33,14 @@ double hsv_max_deflection(double mach);          /* [rad] */
 int hsv_oblique_shock(double mach, double deflection, double *beta, double *p, double *t, double *m2);
 double hsv_prandtl_meyer(double mach);            /* nu(M) [rad] */
 int hsv_inverse_prandtl_meyer(double nu, double *mach);
-int hsv_turn(const HsvGas *in, double deflection, HsvGas *out);
+/* nu_bad (may be NULL): the Prandtl-Meyer angle [rad] of an EDGE_VACUUM */
+int hsv_turn(const HsvGas *in, double deflection, HsvGas *out, double *nu_bad);
+double hsv_nu_max(void);                          /* the vacuum's Prandtl-Meyer angle [rad] */
 /* 1 if the shock on a front face detaches at (mach, alpha [rad]): then *turn
  * [rad] is atan(tau_w) + |alpha| and *dmax the attached maximum [rad] */
 int hsv_detachment(double mach, double alpha, double thickness_ratio, double *turn, double *dmax);
 /* the face states (upper front, upper rear, lower front, lower rear) */
 int hsv_face_states(double mach, double q_inf, double a_inf, double alpha, double thickness_ratio,
-                    HsvGas faces[HSV_NFACES]);
+                    HsvGas faces[HSV_NFACES], double *nu_bad);
 
 #endif

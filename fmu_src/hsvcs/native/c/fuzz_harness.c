@@ -196,6 +196,12 @@ static fmi2Component ready(Slot *s, Rng *r, fmi2Type type, char *name) {
     if (CALL(s, fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)) != fmi2OK) fail(s, "setup");
     if (CALL(s, fmi2EnterInitializationMode(c)) != fmi2OK) fail(s, "enter");
     if (set_str(s, c, VR_CONFIG, config_name(r)) != fmi2OK) fail(s, "config");
+    if (rint_(r, 2)) {      /* the aerodynamic mode: the temperature field is part of the state */
+        fmi2ValueReference tv = VR_TSTEP;
+        const double ts = rint_(r, 2) ? 1e-3 : 2.5e-3;     /* updates within a few steps */
+        if (set_str(s, c, VR_HEATING, "aerodynamic") != fmi2OK) fail(s, "heating");
+        if (CALL(s, fmi2SetReal(c, &tv, 1, &ts)) != fmi2OK) fail(s, "thermal_step");
+    }
     if (CALL(s, fmi2SetReal(c, vr, NIN, u)) != fmi2OK) fail(s, "inputs");
     if (CALL(s, fmi2ExitInitializationMode(c)) > fmi2Warning) fail(s, "exit initialization");
     return c;

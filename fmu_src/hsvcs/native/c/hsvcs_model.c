@@ -81,6 +81,15 @@ typedef struct {
     int y_ok; double y[3 + 2 * N_EXPOSED];
     double yt[NTWALL];          /* held T_wall_max, T_wall_mean, T_leading_edge, delta_T_equivalent */
     int out_error_logged;
+    /* heating = 'aerodynamic' (hsvcs.fmu.heating.AerodynamicHeating; heat_on 0: prescribed,
+     * the rest 0): the field [K] of the last update on the configuration's n_cells cells
+     * (the rest 0), the time elapsed since [s], its Legendre coefficients c_j [K] (nkt of
+     * them, the rest 0: KT = sum c_j KT_j) and the episodes of the two heating warnings */
+    int heat_on;
+    int heat_warned[2];
+    double elapsed;
+    double field[HEAT_NCELLS_MAX];
+    double kc[HEAT_NKT_MAX];
 } Model;
 
 /* the cache area: each entry is a value of a pure function of its key */
@@ -91,6 +100,8 @@ typedef struct {
     double Gs[NMAX * NMAX];                        /* the aerodynamic stiffness of the modes */
     int finite_rest, finite_stiff;                 /* A and B finite: besides, in the stiffness block */
     double kt1_max, k_gs_max;                      /* max |KT1|, max |K| + max |G_stiff| */
+    int kt_on, kt_cfg;                             /* aerodynamic: the field's KT and its key */
+    double kc[HEAT_NKT_MAX], KTf[NMAX * NMAX];
 } SysCache;
 typedef struct { int ok, cfg, order; double h, dT; } GridCache;        /* dT = 0: no grid */
 typedef struct {
@@ -100,14 +111,18 @@ typedef struct {
 typedef struct {
     int ok, cfg, order, kind; double h, cond[3], T; /* kind 1: interpolated, 2: exact */
     double E[NX * NCMAX];
+    int heat; double kc[HEAT_NKT_MAX];             /* the field's coefficients (aerodynamic) */
 } MatCache;
-typedef struct { int ok, cfg, order; double key[4], margin; } MarginCache;
+typedef struct { int ok, cfg, order, heat; double key[4], kc[HEAT_NKT_MAX], margin; } MarginCache;
+/* the thermal condition of a field update, a function of (mach, q_inf, a_inf, alpha) */
+typedef struct { int ok, cfg; double key[4]; HsvHeatCond c; } HeatCondCache;
 typedef struct {
     SysCache sys;
     GridCache grid[NGRID]; int grid_next;
     NodeCache node[NNODE]; unsigned long clock;
     MatCache mat;
     MarginCache margin;
+    HeatCondCache heat;
 } Cache;
 
 /* scratch */
@@ -117,6 +132,10 @@ typedef struct {
     double E1[NX * NCMAX], E2[NX * NCMAX], E3[NX * NCMAX];
     double At[NX * NX];
     double v[8][NCMAX];
+    HsvHeatWork heat;
+    double field[HEAT_NCELLS_MAX];                 /* the field of a step, before it is kept */
+    double kc[HEAT_NKT_MAX];
+    double chol[NMAX * NMAX];
 } Work;
 /* linalg work after it, 64-byte aligned relative to the (malloc-aligned) area */
 #define LIN_OFFSET (((sizeof(Work) + 63) / 64) * 64)
@@ -138,6 +157,160 @@ static const HsvConfig *runtime_config(const Instance *I);
 
 static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi);
 static int real_equal(double a, double b);
+
+/* ------------------------------------------------ aerodynamic heating */
+
+static const char *strip(const char *s, char *buf, size_t len);
+
+/* The aerodynamic mode (heating = 'aerodynamic', hsvcs.fmu.heating.AerodynamicHeating):
+ * the field of the last update is part of the state (Model.field, .elapsed, .kc), the
+ * structure sees KT = sum_j c_j KT_j of it. The system is assembled as in the prescribed
+ * mode with KT1 replaced by that KT and delta_T by 1 (sys_config, sys_T); the field's KT
+ * lives in the system cache under its coefficients, and the step matrix and margin
+ * caches are keyed on them too (kc_equal), so results depend on the state alone. */
+
+static int kc_equal(const Model *m, int heat, const double *kc) {
+    return heat == m->heat_on && memcmp(kc, m->kc, sizeof m->kc) == 0;
+}
+
+/* the system cache's KT of the field: recomputed (and the system with it) when the
+ * mode or the field's coefficients changed */
+static void refresh_kt(Instance *I) {
+    const Model *m = M_(I);
+    SysCache *s = &C_(I)->sys;
+    if (s->kt_on == m->heat_on && (!m->heat_on || (s->kt_cfg == m->cfg && kc_equal(m, 1, s->kc)))) return;
+    if (m->heat_on) {
+        const HsvConfig *c = config_of(I);
+        hsv_heat_stiffness(c->thermal, c->n, m->kc, s->KTf);
+    }
+    s->kt_on = m->heat_on;
+    s->kt_cfg = m->cfg;
+    memcpy(s->kc, m->kc, sizeof s->kc);
+    s->ok = 0;
+}
+
+/* the configuration the system is assembled from (tmp: its copy with the field's KT) */
+static const HsvConfig *sys_config(Instance *I, HsvConfig *tmp) {
+    const HsvConfig *c = config_of(I);
+    if (!M_(I)->heat_on) return c;
+    refresh_kt(I);
+    *tmp = *c;
+    tmp->KT1 = C_(I)->sys.KTf;
+    return tmp;
+}
+
+/* the temperature factor of KT1 in A: delta_T, or 1 (the field's KT) */
+static double sys_T(const Model *m) { return m->heat_on ? 1.0 : m->inp[IN_T]; }
+
+static double degrees(double rad) { return rad / (3.141592653589793 / 180.0); }
+
+/* AerodynamicHeating.check: 1 and the message if a front-face shock detaches */
+static int heat_detached(const Model *m, const HsvConfig *c, char *why, size_t len) {
+    const double mach = m->inp[IN_MACH], alpha = m->inp[IN_ALPHA];
+    double turn, dmax;
+    char r1[40], r2[40];
+    if (!hsv_detachment(mach, alpha, c->thickness_ratio, &turn, &dmax)) return 0;
+    snprintf(why, len, MSG_HEAT_DETACHED, fmu_repr(mach, r1), fmu_repr(alpha, r2), alpha >= 0 ? "lower" : "upper",
+             degrees(turn), mach, degrees(dmax));
+    return 1;
+}
+
+/* no field (prescribed mode, or before initialization) */
+static void heat_clear(Model *m) {
+    m->heat_on = 0;
+    m->heat_warned[0] = m->heat_warned[1] = 0;
+    m->elapsed = 0.0;
+    memset(m->field, 0, sizeof m->field);
+    memset(m->kc, 0, sizeof m->kc);
+}
+
+/* AerodynamicHeating.reset: the uniform field at T_0, nothing elapsed */
+static void heat_start(Instance *I) {
+    Model *m = M_(I);
+    char hv[64];
+    const HsvThermal *th;
+    int i;
+    heat_clear(m);
+    strip(m->heating, hv, sizeof hv);
+    if (strcmp(hv, HEATING_ALLOWED[1]) != 0) return;
+    th = config_of(I)->thermal;
+    m->heat_on = 1;
+    for (i = 0; i < th->n_cells; i++) m->field[i] = th->t0;
+    hsv_heat_coefficients(th, m->field, m->kc);
+}
+
+/* AerodynamicHeating.check and .advance at the current inputs over a step h: *due 1 and
+ * the new field in W_(I)->field if an update is due; *elapsed the time since the last
+ * update after the step. 1 and why if the step must be refused. The state is kept. */
+static int heat_advance(Instance *I, double h, int *due, double *elapsed, char *why, size_t len) {
+    const Model *m = M_(I);
+    const HsvConfig *c = config_of(I);
+    HeatCondCache *hc = &C_(I)->heat;
+    Work *w = W_(I);
+    const double key[4] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A], m->inp[IN_ALPHA]};
+    int rc;
+    *due = 0;
+    if (heat_detached(m, c, why, len)) return 1;
+    *elapsed = m->elapsed + h;
+    if (*elapsed < m->rpar[RPAR_TSTEP] * (1.0 - 1e-12)) return 0;
+    if (!(hc->ok && hc->cfg == m->cfg && memcmp(hc->key, key, sizeof key) == 0)) {
+        double nu = 0.0;
+        hc->ok = 0;
+        rc = hsv_heat_condition(c->thermal, key[0], key[1], key[2], key[3], &hc->c, &nu);
+        if (rc == EDGE_VACUUM) {
+            snprintf(why, len, MSG_HEAT_VACUUM, degrees(nu), degrees(hsv_nu_max()));
+            return 1;
+        }
+        if (rc != HEAT_OK) {
+            snprintf(why, len, "the temperature field cannot be advanced: the edge flow at mach = %g, alpha = "
+                     "%g rad cannot be computed (error %d)", key[0], key[3], rc);
+            return 1;
+        }
+        memcpy(hc->key, key, sizeof key);
+        hc->cfg = m->cfg;
+        hc->ok = 1;
+    }
+    rc = hsv_heat_advance(c->thermal, &hc->c, m->field, *elapsed, w->field, &w->heat);
+    if (rc != HEAT_OK) {
+        char r1[40];
+        snprintf(why, len, "the temperature field cannot be advanced over %s s: %s", fmu_repr(*elapsed, r1),
+                 rc == HEAT_TOO_MANY_STEPS ? "more thermal steps than the bound" :
+                 rc == HEAT_SINGULAR ? "a stage matrix of the thermal step is singular" :
+                 "the thermal step met a field or flight condition that is not finite");
+        return 1;
+    }
+    *due = 1;
+    *elapsed = 0.0;
+    return 0;
+}
+
+/* ThermalCoupling.buckled: K + KT(field) not positive definite */
+static int heat_buckled(Instance *I) {
+    const HsvConfig *c = config_of(I);
+    refresh_kt(I);
+    return hsv_heat_buckled(c->n, c->K, C_(I)->sys.KTf, W_(I)->chol);
+}
+
+/* AerodynamicHeating.update_warnings: 1 if one was logged */
+static int heat_warnings(Instance *I) {
+    Model *m = M_(I);
+    int now[2], k, logged = 0;
+    double o[4];
+    char r[40];
+    if (!m->heat_on) return 0;
+    now[0] = m->inp[IN_T] != 0.0;
+    now[1] = heat_buckled(I);
+    hsv_heat_outputs(config_of(I)->thermal, m->field, o);
+    for (k = 0; k < 2; k++) {
+        if (now[k] && !m->heat_warned[k]) {
+            logged = 1;
+            if (k == 0) fmu_log(I, fmi2Warning, "logStatusWarning", MSG_HEAT_WARN_DELTA_T, fmu_repr(m->inp[IN_T], r));
+            else fmu_log(I, fmi2Warning, "logStatusWarning", MSG_HEAT_WARN_BUCKLED, o[0], o[3], fmu_repr(I->time, r));
+        }
+        m->heat_warned[k] = now[k];
+    }
+    return logged;
+}
 
 size_t model_size(void) { return sizeof(Model); }
 size_t model_cache_size(void) { return sizeof(Cache); }
@@ -262,6 +435,55 @@ int model_check_state(const void *state, char *why, size_t len) {
             }
         }
     }
+    {   /* the aerodynamic mode's field (AerodynamicHeating's state): on exactly when an
+         * initialized model has heating = 'aerodynamic'; the field finite on the
+         * configuration's cells and 0 beyond, elapsed in [0, thermal_step) as the step
+         * leaves it, c_j the coefficients of the field (recomputed, bit for bit) */
+        char hv[64], r2[40];
+        const HsvThermal *th = m->cfg >= 0 ? HSV_CONFIGS[m->cfg].thermal : NULL;
+        const int cells = th ? th->n_cells : 0, nkt = th ? th->nkt : 0;
+        double kc[HEAT_NKT_MAX];
+        strip(m->heating, hv, sizeof hv);
+        if (!is_flag(m->heat_on) || !is_flag(m->heat_warned[0]) || !is_flag(m->heat_warned[1])) {
+            snprintf(why, len, "flags heat_on = %d, heat_warned = %d, %d must be 0 or 1", m->heat_on,
+                     m->heat_warned[0], m->heat_warned[1]);
+            return 1;
+        }
+        if (m->heat_on != (m->cfg >= 0 && strcmp(hv, HEATING_ALLOWED[1]) == 0)) {
+            snprintf(why, len, "field 'heat_on' = %d does not match heating = '%s' of a model with cfg = %d",
+                     m->heat_on, hv, m->cfg);
+            return 1;
+        }
+        if (th && (cells < 2 || cells > HEAT_NCELLS_MAX || nkt < 1 || nkt > HEAT_NKT_MAX)) {
+            snprintf(why, len, "configuration %d has no valid thermal model", m->cfg);
+            return 1;
+        }
+        if (!m->heat_on && (m->elapsed != 0.0 || m->heat_warned[0] || m->heat_warned[1])) {
+            snprintf(why, len, "a model without a computed field has elapsed = %s s or heating warnings",
+                     fmu_repr(m->elapsed, r));
+            return 1;
+        }
+        if (m->heat_on && !(m->elapsed >= 0.0 && m->elapsed < m->rpar[RPAR_TSTEP] * (1.0 - 1e-12))) {
+            snprintf(why, len, "field 'elapsed' = %s s is not in [0, thermal_step = %s s)", fmu_repr(m->elapsed, r),
+                     fmu_repr(m->rpar[RPAR_TSTEP], r2));
+            return 1;
+        }
+        for (i = 0; i < HEAT_NCELLS_MAX; i++)
+            if (m->heat_on && i < cells ? !is_finite(m->field[i]) : m->field[i] != 0.0) {
+                snprintf(why, len, "temperature field cell %d = %s K is not %s", i, fmu_repr(m->field[i], r),
+                         m->heat_on && i < cells ? "finite" : "0 (no such cell)");
+                return 1;
+            }
+        memset(kc, 0, sizeof kc);
+        if (m->heat_on) hsv_heat_coefficients(th, m->field, kc);
+        for (i = 0; i < HEAT_NKT_MAX; i++)
+            if (memcmp(&kc[i], &m->kc[i], sizeof kc[i]) != 0) {
+                snprintf(why, len, "field 'kc' [%d] = %s K is not the Legendre coefficient of the temperature field "
+                         "(%s K)", i, fmu_repr(m->kc[i], r), fmu_repr(kc[i], r2));
+                return 1;
+            }
+        (void)nkt;
+    }
     return 0;
 }
 
@@ -377,14 +599,16 @@ static SysCache *ensure_condition(Instance *I) {
     const Model *m = M_(I);
     SysCache *s = &C_(I)->sys;
     const double *in = m->inp;
+    HsvConfig tmp;
+    refresh_kt(I);
     if (s->ok && s->cfg == m->cfg && s->order == m->order && s->key[0] == in[IN_MACH]
         && s->key[1] == in[IN_Q] && s->key[2] == in[IN_A]) return s;
-    assemble(config_of(I), m->order, in[IN_MACH], in[IN_Q], in[IN_A], in[IN_T], 0,
+    assemble(sys_config(I, &tmp), m->order, in[IN_MACH], in[IN_Q], in[IN_A], sys_T(m), 0,
              s->A, s->B, s->C, s->D, s->Gs);
     {   /* which parts are finite (a huge q_inf or delta_T overflows them): the
          * top rows of A are [0 I], the bottom rows [-stiffness, -damping]. The
          * tests "<= DBL_BIG" are false for NaN too. */
-        const HsvConfig *c = config_of(I);
+        const HsvConfig *c = sys_config(I, &tmp);
         const int n = c->n, n2 = 2 * n;
         int i, j, rest = 1, stiff = 1, gs_ok = 1;
         double kt1 = 0.0, k = 0.0, gs = 0.0;
@@ -406,7 +630,7 @@ static SysCache *ensure_condition(Instance *I) {
         s->kt1_max = kt1;
         s->k_gs_max = gs_ok ? k + gs : HUGE_VAL;   /* a non-finite G_stiff: the entries decide */
     }
-    s->key[0] = in[IN_MACH]; s->key[1] = in[IN_Q]; s->key[2] = in[IN_A]; s->T = in[IN_T];
+    s->key[0] = in[IN_MACH]; s->key[1] = in[IN_Q]; s->key[2] = in[IN_A]; s->T = sys_T(m);
     s->cfg = m->cfg;
     s->order = m->order;
     s->ok = 1;
@@ -419,9 +643,10 @@ static SysCache *ensure_condition(Instance *I) {
 static const SysCache *ensure_system(Instance *I) {
     const Model *m = M_(I);
     SysCache *s = ensure_condition(I);
-    const double T = m->inp[IN_T];
+    const double T = sys_T(m);
     if (s->T != T) {
-        const HsvConfig *c = config_of(I);
+        HsvConfig tmp;
+        const HsvConfig *c = sys_config(I, &tmp);
         const int n = c->n, n2 = 2 * n;
         int i, j, stiff = 1;
         for (i = 0; i < n; i++)
@@ -476,6 +701,7 @@ static void input_errors(const Model *m, char *out, size_t len) {
 static int is_buckled(const Instance *I) {
     const Model *m = M_(I);
     const HsvConfig *c = config_of(I);
+    if (m->heat_on) return heat_buckled((Instance *)I);
     return c->has_buckling && m->inp[IN_T] >= c->buckling_t_ref;
 }
 
@@ -491,7 +717,7 @@ static int warnings(Instance *I) {
     now[W_MACH_LOW] = mach < MACH_MIN_VALUE;
     now[W_MACH_THICKNESS] = mach * tau_w > MACH_THICKNESS_MAX_VALUE;
     now[W_MACH_ALPHA] = fabs(mach * alpha) > MACH_ALPHA_MAX_VALUE;
-    now[W_BUCKLED] = is_buckled(I);
+    now[W_BUCKLED] = !m->heat_on && is_buckled(I);     /* aerodynamic: heat_warnings */
     (void)delta_T; (void)t_buckling; (void)alpha; (void)tau_w;
     for (k = 0; k < NWARN; k++) {
         if (now[k] && !m->warned[k]) {
@@ -577,10 +803,6 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
         if (!ok) { snprintf(err, len, MSG_AERO, fmu_str_repr(m->aero, q1, sizeof q1)); return; }
     }
     /* allowed, but not implemented here (native only) */
-    if ((m->set_mask & (1u << P_HEATING)) && strcmp(hv, HEATING_ALLOWED[0]) != 0) {
-        snprintf(err, len, MSG_HEATING_NATIVE, fmu_str_repr(m->heating, q1, sizeof q1));
-        return;
-    }
     if ((m->set_mask & (1u << P_AERO)) && strcmp(av, AERO_ALLOWED[0]) != 0) {
         snprintf(err, len, MSG_AERO_NATIVE, fmu_str_repr(m->aero, q1, sizeof q1));
         return;
@@ -631,6 +853,7 @@ fmi2Status model_exit_init(Instance *I) {
     m->y_ok = 0;
     m->has_held = 0;
     for (k = 0; k < NWARN; k++) m->warned[k] = 0;
+    heat_clear(m);
     check_parameters(m, &cfg, err, sizeof err);
     if (err[0]) {
         snprintf(m->init_error, sizeof m->init_error, "%s", err);
@@ -642,6 +865,7 @@ fmi2Status model_exit_init(Instance *I) {
     m->n = c->n;
     m->order = (m->set_mask & (1u << P_ORDER)) ? m->ipar[1] : c->piston_order;
     m->init_error[0] = '\0';
+    heat_start(I);
     if (c->n > N_EXPOSED) {
         fmu_log(I, fmi2Warning, "logStatusWarning", MSG_MODES, c->n, N_EXPOSED, N_EXPOSED);
         status = fmi2Warning;
@@ -651,7 +875,13 @@ fmi2Status model_exit_init(Instance *I) {
         fmu_log(I, fmi2Error, "logStatusError", MSG_START_VALUES, why);
         return fmi2Error;
     }
-    return warnings(I) ? fmi2Warning : status;
+    if (m->heat_on && heat_detached(m, c, why, sizeof why)) {
+        fmu_log(I, fmi2Error, "logStatusError", MSG_START_VALUES, why);
+        return fmi2Error;
+    }
+    k = warnings(I);
+    k = heat_warnings(I) || k;
+    return k ? fmi2Warning : status;
 }
 
 /* --------------------------------------------------------- outputs */
@@ -676,7 +906,8 @@ static void evaluate_outputs(Instance *I) {
     m->y[1 + N_EXPOSED] = y[n + 1];
     m->y[2 + N_EXPOSED] = y[n + 2];
     for (i = 0; i < k; i++) m->y[3 + N_EXPOSED + i] = m->x[i];
-    {   /* ProfileTemperatures.outputs */
+    if (m->heat_on) hsv_heat_outputs(config_of(I)->thermal, m->field, m->yt);   /* ThermalCoupling.outputs */
+    else {   /* ProfileTemperatures.outputs */
         const HsvConfig *c = config_of(I);
         const double T = m->inp[IN_T];
         m->yt[0] = c->t0 + T * (T >= 0.0 ? c->tau_max : c->tau_min);
@@ -695,7 +926,8 @@ static double stability_margin(Instance *I) {
     int rc;
     if (m->cfg < 0 || !inputs_ok(m)) return NAN;
     if (mc->ok && mc->cfg == m->cfg && mc->order == m->order && mc->key[0] == in[IN_MACH]
-        && mc->key[1] == in[IN_Q] && mc->key[2] == in[IN_A] && mc->key[3] == in[IN_T])
+        && mc->key[1] == in[IN_Q] && mc->key[2] == in[IN_A] && mc->key[3] == in[IN_T]
+        && kc_equal(m, mc->heat, mc->kc))
         return mc->margin;
     rc = max_real_eig(2 * m->n, ensure_system(I)->A, &r, LIN_(I));
     if (rc == 0) mc->margin = -r;
@@ -715,6 +947,7 @@ static double stability_margin(Instance *I) {
         }
     }
     mc->key[0] = in[IN_MACH]; mc->key[1] = in[IN_Q]; mc->key[2] = in[IN_A]; mc->key[3] = in[IN_T];
+    mc->heat = m->heat_on; memcpy(mc->kc, m->kc, sizeof mc->kc);
     mc->cfg = m->cfg;
     mc->order = m->order;
     mc->ok = 1;
@@ -1010,7 +1243,8 @@ static int step_matrix(Instance *I, double h, int kind, double dT, const double 
     const size_t sz = (size_t)n2 * (n2 + NU);
     int rc;
     if (mc->ok && mc->cfg == m->cfg && mc->order == m->order && mc->kind == kind && mc->h == h
-        && mc->T == T && mc->cond[0] == cond[0] && mc->cond[1] == cond[1] && mc->cond[2] == cond[2]) {
+        && mc->T == T && mc->cond[0] == cond[0] && mc->cond[1] == cond[1] && mc->cond[2] == cond[2]
+        && kc_equal(m, mc->heat, mc->kc)) {
         *E = mc->E;
         return 0;
     }
@@ -1033,6 +1267,7 @@ static int step_matrix(Instance *I, double h, int kind, double dT, const double 
                        + wt[4] * N[4][e] + wt[5] * N[5][e];
     }
     mc->cfg = m->cfg; mc->order = m->order; mc->kind = kind; mc->h = h; mc->T = T;
+    mc->heat = m->heat_on; memcpy(mc->kc, m->kc, sizeof mc->kc);
     mc->cond[0] = cond[0]; mc->cond[1] = cond[1]; mc->cond[2] = cond[2];
     mc->ok = 1;
     *E = mc->E;
@@ -1161,7 +1396,7 @@ static const char *step_request(const Model *m, double h, char *buf, size_t len)
  * overflow them; kept with the cached system) */
 static int system_finite(Instance *I) {
     const SysCache *s = ensure_condition(I);
-    const double T = M_(I)->inp[IN_T];
+    const double T = sys_T(M_(I));
     if (!s->finite_rest) return 0;
     /* every stiffness entry -((K + T KT1) + G_stiff) is then below DBL_BIG / 2 (a
      * bound: the held steps need not form A); else the entries decide */
@@ -1178,8 +1413,8 @@ static int advance(Instance *I, double h, double *xn) {
     int rc = 0;
     if (m->has_held && m->held[0] == m->inp[IN_MACH] && m->held[1] == m->inp[IN_Q]
         && m->held[2] == m->inp[IN_A]) {
-        double dT = 0.0;
-        rc = grid_spacing(I, h, &dT);
+        double dT = 0.0;       /* the aerodynamic mode: exact steps (no T grid), as in Python */
+        if (!m->heat_on) rc = grid_spacing(I, h, &dT);
         if (rc == 0) rc = step_matrix(I, h, dT > 0.0 ? 1 : 2, dT, &E);
     } else {
         if (taylor_step(I, h, xn) == 0) return 0;
@@ -1196,7 +1431,8 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     double *xn = W_(I)->v[7], s2 = 0.0;
     const double cond[3] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A]};
     const int n2 = 2 * m->n;
-    int i, rc = 0, warned;
+    int i, rc = 0, warned, due = 0;
+    double elapsed = 0.0;
     if (!(h > 0.0 && h <= DBL_BIG)) {
         snprintf(why, sizeof why, MSG_BAD_H, fmu_repr(h, r1));
         return step_error(I, t, h, why);
@@ -1214,6 +1450,8 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
         input_errors(m, why, sizeof why);
         return step_error(I, t, h, why);
     }
+    /* the field of the last update and, if due, the next one at these inputs */
+    if (m->heat_on && heat_advance(I, h, &due, &elapsed, why, sizeof why)) return step_error(I, t, h, why);
     if (!system_finite(I)) {
         snprintf(why, sizeof why, "%s: the system matrices A, B overflow (are not finite)",
                  step_request(m, h, req, sizeof req));
@@ -1244,6 +1482,15 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     m->has_held = 1;
     I->time = t + h;
     m->y_ok = 0;
+    if (m->heat_on) {
+        const HsvThermal *th = config_of(I)->thermal;
+        m->elapsed = elapsed;
+        if (due) {
+            memcpy(m->field, W_(I)->field, sizeof(double) * (size_t)th->n_cells);
+            hsv_heat_coefficients(th, m->field, m->kc);
+        }
+        warned = heat_warnings(I) || warned;
+    }
     return warned ? fmi2Warning : fmi2OK;
 }
 
@@ -1354,6 +1601,7 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
             return fmi2Error;
         }
     }
+    if (m->heat_on) vp[3] = 0.0;        /* the computed field: delta_T has no effect */
     for (i = 0; i < n2; i++) {
         double acc = 0.0;
         for (j = 0; j < n2; j++) acc += sys->A[(size_t)i * n2 + j] * vx[j];
