@@ -119,6 +119,9 @@ OUTPUTS = {
     "alpha_vehicle": ("vehicle angle-of-attack perturbation theta - gamma [rad]", "Angle"),
 }
 
+#: the parameters of the trim schedule (fields of hsvcs.analysis.manoeuvre.Manoeuvre)
+SCHEDULE = tuple(k for k in PARAMETERS if k in Manoeuvre.__dataclass_fields__)
+
 
 class RigidVehicle(LoopSlave):
     description = (
@@ -137,19 +140,18 @@ class RigidVehicle(LoopSlave):
     def _condition(self, t: float) -> dict[str, float]:
         """Trim flight condition at t (evaluated once per communication point; the
         schedule is rebuilt only when its parameters change)."""
-        names = [k for k in PARAMETERS if k in Manoeuvre.__dataclass_fields__]
-        key = tuple(float(getattr(self, k)) for k in names)
+        key = tuple(float(getattr(self, k)) for k in SCHEDULE)
         if self._schedule[0] != key or self._schedule[1] is None:
             m = Manoeuvre(
-                alpha_amplitude=0.0, plunge_amplitude=0.0, **dict(zip(names, key, strict=True))
+                alpha_amplitude=0.0, plunge_amplitude=0.0, **dict(zip(SCHEDULE, key, strict=True))
             )
             self._schedule = (key, m)
-        if self._cond[0] != (t, *key):
+        # keyed by the time in whole nanoseconds (libcosim's unit): the end of one step and
+        # the start of the next (t + h, and the master's next time) share one evaluation
+        ns = (round(t * 1e9), *key)
+        if self._cond[0] != ns:
             s = self._schedule[1].inputs(t)
-            self._cond = (
-                (t, *key),
-                {k: float(s[k]) for k in ("mach", "q_inf", "a_inf", "delta_T")},
-            )
+            self._cond = (ns, {k: float(s[k]) for k in ("mach", "q_inf", "a_inf", "delta_T")})
         return self._cond[1]
 
     def begin_step(self, t: float, h: float, x: list[float]) -> list[float]:
