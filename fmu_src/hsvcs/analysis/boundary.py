@@ -54,6 +54,7 @@ from .flutter import (
     Loci,
     SkippedRoot,
     _classify_with,
+    _critical_index,
     _critical_of,
     _root,
     critical_parameter,
@@ -821,10 +822,7 @@ def _continued_root(
             lo = x
         if hi - lo <= xtol:
             break
-        cand = np.flatnonzero(
-            lam.real >= gmax - max(tol, 1e3 * np.finfo(float).eps) * np.abs(lam).max()
-        )
-        c = int(cand[np.argmax(lam.imag[cand])])
+        c = _critical_index(lam, tol)
         e[:] = 0.0
         e[c] = 1.0
         try:
@@ -867,7 +865,6 @@ MARCH_SAFETY = 4.0
 by its tangent plus this many times the curvature observed on the step before."""
 MARCH_GROWTH = 4.0
 """... and takes no step longer than this many times the step before."""
-_EPS = float(np.finfo(float).eps)
 MARCH_OVERSHOOT = 1.05
 """A step aimed at the critical root's predicted crossing goes this factor past it ..."""
 MARCH_PAST = 2e-3
@@ -978,7 +975,7 @@ def _adaptive_march(
             # from the top back to the crossing of its critical root (largest real part,
             # largest Im among ties): its real part r + r' e + r'' e^2 / 2 = 0, the root e < 0
             # nearest the top; Newton's -r / r' without a real one
-            c = int(np.argmax(np.where(lam1.real >= g1 - 1e3 * _EPS * abs(g1), lam1.imag, -np.inf)))
+            c = _critical_index(lam1, tol)
             r1, s1 = float(lam1[c].real), float(dlam1[c].real)
             kc = float(d2lam1[c].real)
             disc = s1 * s1 - 2.0 * kc * r1

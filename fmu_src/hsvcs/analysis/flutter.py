@@ -188,11 +188,7 @@ def _critical_of(
         single = _labels(A, lam, V, n_dof, skip, structural)[0]
         if not single.all():
             re = np.where(single, -np.inf, re)
-    gmax = re.max()
-    # among roots tied (to tol) with the largest real part, take the one with
-    # the largest imaginary part (the Im >= 0 member of a conjugate pair)
-    cand = np.flatnonzero(re >= gmax - max(tol, 1e3 * _EPS) * scale)
-    i = cand[np.argmax(lam.imag[cand])]
+    i = _critical_index(lam, tol, re)
     v = V[:, i]
     q = v[:n_dof]
     k = int(np.argmax(np.abs(q)))
@@ -201,8 +197,17 @@ def _critical_of(
         q = v[:n_dof]
     w = np.abs(q) ** 2
     participation = w / w.sum() if w.sum() > 0 else w
-    is_complex = abs(lam[i].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny)
-    return complex(lam[i]), v, participation, is_complex
+    return complex(lam[i]), v, participation, bool(_complex_roots(lam[i], scale))
+
+
+def _critical_index(lam: np.ndarray, tol: float, re: np.ndarray | None = None) -> int:
+    """Index of the critical root of one matrix's roots ``lam``: among the roots tied (to
+    ``tol`` x max|lambda|, at least 1e3 eps) with the largest real part (of ``re``, default
+    Re lam), the one with the largest imaginary part (the Im >= 0 member of a pair)."""
+    re = lam.real if re is None else re
+    scale = np.abs(lam).max()
+    cand = np.flatnonzero(re >= re.max() - max(tol, 1e3 * _EPS) * scale)
+    return int(cand[np.argmax(lam.imag[cand])])
 
 
 DOMINANCE = 0.5
@@ -242,6 +247,12 @@ class RootClass:
         }
 
 
+def _complex_roots(lam: Any, scale: Any) -> Any:
+    """Whether roots ``lam`` are complex: |Im| > sqrt(eps) ``scale`` (the largest |lambda| of
+    their matrix; the one threshold of the searches and :func:`classify_root`)."""
+    return np.abs(np.imag(lam)) > math.sqrt(_EPS) * np.maximum(scale, np.finfo(float).tiny)
+
+
 def _labels(
     A: np.ndarray,
     lam: np.ndarray,
@@ -249,9 +260,12 @@ def _labels(
     n_dof: int,
     dominance: float,
     structural: np.ndarray | None = None,
+    scale: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vectorized :func:`classify_root` over the roots (last axis) of one or a stack of
-    matrices: (single_mode, complex, dominant coordinate, share, own damping)."""
+    matrices: (single_mode, complex, dominant coordinate, share, own damping). ``scale``:
+    the largest |lambda| of the matrix when ``lam`` holds only some of its roots (default:
+    from ``lam``)."""
     q = V[..., :n_dof, :]
     w = np.abs(q) ** 2
     tot = w.sum(axis=-2)
@@ -261,8 +275,7 @@ def _labels(
     diag = -np.diagonal(A, axis1=-2, axis2=-1)[..., n_dof:]
     own = np.take_along_axis(diag, k, axis=-1)
     floor = _floor(diag, structural)
-    scale = np.abs(lam).max(axis=-1, keepdims=True)
-    cplx = np.abs(lam.imag) > math.sqrt(_EPS) * np.maximum(scale, np.finfo(float).tiny)
+    cplx = _complex_roots(lam, np.abs(lam).max(axis=-1, keepdims=True) if scale is None else scale)
     single = cplx & (share >= dominance) & (own < floor)
     return single, cplx, k, share, own
 
@@ -317,14 +330,11 @@ def _classify_with(
     n = A.shape[-1] // 2 if n_dof is None else int(n_dof)
     v = np.asarray(eigenvector, dtype=complex)[:, None]
     lam = np.array([complex(eigenvalue)])
-    _, _, k, share, own = _labels(A, lam, v, n, dominance, structural)
     # complex: against the scale of all roots of A (as the search's critical root)
-    scale = float(np.abs(lam_all).max())
-    label: Label = "coalescence"
-    if not abs(lam[0].imag) > math.sqrt(_EPS) * max(scale, np.finfo(float).tiny):
-        label = "divergence"
-    elif share[0] >= dominance and own[0] < _floor(-np.diag(A)[n:], structural)[0]:
-        label = "single_mode"
+    single, cplx, k, share, own = _labels(
+        A, lam, v, n, dominance, structural, scale=float(np.abs(lam_all).max())
+    )
+    label: Label = "single_mode" if single[0] else "coalescence" if cplx[0] else "divergence"
     return RootClass(label, int(k[0]), float(share[0]), float(own[0]))
 
 
