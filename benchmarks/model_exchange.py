@@ -7,10 +7,10 @@ guidance of :mod:`hsvcs.analysis.model_exchange` at the FMU's start condition (M
 85,000 ft, T_ref 0). Then runs the moving-input scenario of tests/test_model_exchange.py
 (the Fig. 15 pitch/plunge manoeuvre at 2 Hz / 1 Hz, sampled every 50 ms and held, 1 s,
 the heating ramp over the same second): co-simulation (the exact held-input step, 1 ms)
-against Model Exchange with fmpy's CVode at relative tolerances 1e-4 ... 1e-12, and prints
-the difference of tip_displacement in units of its peak and the wall time. With CVode's
-max step forced to 1e-4 ... 0.2 s (fmpy's is stop / 50) and a 10 ms communication
-interval, to show what limits accuracy. The results chose
+against Model Exchange with fmpy's CVode at relative tolerances 1e-4 ... 1e-12 (fmpy's
+default: 1e-5), and prints the difference of tip_displacement in units of its peak and
+the wall time. With CVode's max step forced to 1e-4 ... 0.2 s (fmpy's is stop / 50) and a
+10 ms communication interval, to show what limits accuracy. The results chose
 ``CVODE_RELATIVE_TOLERANCE`` and ``CVODE_OUTPUT_INTERVAL_MAX`` there.
 """
 
@@ -77,7 +77,7 @@ def main() -> None:
             output=["tip_displacement"],
         )["tip_displacement"]
         peak = np.abs(cs).max()
-        for rtol in (1e-4, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
+        for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
             t0 = time.perf_counter()
             y = me(fmu, me_sig, rtol)["tip_displacement"]
             dt = time.perf_counter() - t0

@@ -69,11 +69,13 @@ def test_euler_bound_of_the_damped_plate_at_zero_flow(fmus):
 
 
 def test_cvode_at_the_recommended_tolerance_matches_co_simulation(fmus):
-    """Held moving inputs (pitch/plunge at 2 Hz / 1 Hz, Mach 12, heating ramp; every input
-    changes every 50 ms): ME with CVode at CVODE_RELATIVE_TOLERANCE is within 1e-6 of peak
+    """Held moving inputs (pitch/plunge at 2 Hz / 1 Hz, Mach 12, heating 0 -> 167 K in 1 s;
+    the inputs change every 50 ms): ME with CVode at CVODE_RELATIVE_TOLERANCE is within 1e-6 of peak
     of CS. At an input step an output with feedthrough (lift, pivot_moment) jumps: ME
     records the right limit, CS the left, so those two are compared between the steps."""
-    man = dataclasses.replace(thesis_fig15(), alpha_frequency=2.0, plunge_frequency=1.0)
+    man = dataclasses.replace(
+        thesis_fig15(), alpha_frequency=2.0, plunge_frequency=1.0, duration=STOP
+    )  # the heating ramp 0 -> 167 K within the second (benchmarks/model_exchange.py)
     cs_sig, me_sig = mex.held_manoeuvre(man, STOP, HOLD, H)
     outs = ["tip_displacement", "lift", "pivot_moment"]
     common = {"stop_time": STOP, "output_interval": H, "output": outs}
