@@ -93,3 +93,18 @@ def test_cli_margin_with_alpha_rad(tmp_path, capsys):
     args = ["margin", "square", str(traj), "--aero", "local", "--n-modes", "6"]
     assert main([*args, "--out", str(tmp_path / "m.csv")]) == 0
     assert "wrote" in capsys.readouterr().out
+
+
+def test_computed_heating_history_takes_each_rows_alpha(local):
+    """``margin --heating aerodynamic``: a constant alpha_rad column gives the flutter Mach of
+    the model at that incidence (the same heating), and the incidence matters."""
+    from hsvcs.analysis.heating_history import heating_history
+    from hsvcs.model.coupling import ThermalCoupling
+
+    t, m, h = T[:3], MACH[:3], ALT[:3]
+    a = np.full(3, 0.03)
+    got = heating_history(ThermalCoupling.of(local, n_cells=40), t, m, h, a)
+    ref = heating_history(ThermalCoupling.of(local.at_incidence(0.03), n_cells=40), t, m, h, a)
+    assert np.array_equal(got.flutter_mach, ref.flutter_mach)
+    zero = heating_history(ThermalCoupling.of(local, n_cells=40), t, m, h, np.zeros(3))
+    assert not np.array_equal(got.flutter_mach, zero.flutter_mach)

@@ -68,7 +68,9 @@ def heating_history(
     With ``flutter``, the flutter Mach of the heated plate at every row is the
     p-method of :func:`hsvcs.analysis.boundary.flutter_point` on :meth:`ThermalCoupling.model_at`,
     searched to at least 1.5 x the largest flight Mach (and ``mach_max``, default
-    :data:`hsvcs.analysis.boundary.MACH_MAX`).
+    :data:`hsvcs.analysis.boundary.MACH_MAX`). With local piston theory and ``alpha_rad``
+    given, each row's flutter point takes its edge flow at that row's alpha (in place of
+    the model's own incidence), as the heating does.
     """
     t = check_times("time_s", time_s)
     M = check_array("mach", mach, MACH_INPUT).ravel()
@@ -111,12 +113,14 @@ def heating_history(
     kinds, mf, fr, mg = [], [], [], []
     outside: list[str] = []
     guess: float | None = None  # the previous row's flutter Mach (continuation, speed only)
+    per_row_alpha = alpha_rad is not None and coupling.model.theory == "local"
     for i in range(t.size if flutter else 0):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            pt = flutter_point(
-                coupling.model_at(F[i]), 1.0, float(h[i]), mach_max=mach_max, mach_guess=guess
-            )
+            mi = coupling.model_at(F[i])
+            if per_row_alpha:
+                mi = mi.at_incidence(float(al[i]))
+            pt = flutter_point(mi, 1.0, float(h[i]), mach_max=mach_max, mach_guess=guess)
         guess = pt.mach if pt.mach is not None and pt.mach >= MACH_MIN else None
         for w in caught:  # "T_ref = 1 K" is the computed field at this row
             if not isinstance(w.message, PistonTheoryWarning):
