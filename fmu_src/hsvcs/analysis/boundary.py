@@ -865,9 +865,9 @@ MARCH_SAFETY = 4.0
 by its tangent plus this many times the curvature observed on the step before."""
 MARCH_GROWTH = 4.0
 """... and takes no step longer than this many times the step before."""
-MARCH_OVERSHOOT = 1.05
+MARCH_OVERSHOOT = 1.02
 """A step aimed at the critical root's predicted crossing goes this factor past it ..."""
-MARCH_PAST = 2e-3
+MARCH_PAST = 1e-3
 """... or, aimed at the root continued from the previous conditions (:func:`_predict`), this
 fraction of its Mach past it."""
 
@@ -893,26 +893,24 @@ def _slopes(
     [1/s per unit Mach] (V right eigenvectors, W = V^-1 the left ones) and second derivatives
     lambda_i'' [1/s per Mach^2] (second-order perturbation theory: large where two roots come
     close)."""
-    s, ds, d2s = family.scalars(x, p, a, second=True)
-    A = base + (s @ flat).reshape(base.shape)
-    lam, V = np.linalg.eig(A)
+    N = base.shape[0]
+    pieces = (np.array(family.scalars(x, p, a, second=True)) @ flat).reshape(3, N, N)
+    lam, V = np.linalg.eig(base + pieces[0])
     W = np.linalg.inv(V)
-    B = W @ ((ds @ flat).reshape(base.shape) @ V)  # W A' V
+    X = pieces[1:].reshape(2 * N, N) @ V  # [A' V; A'' V]
+    B = W @ X[:N]  # W A' V
     gap = lam[:, None] - lam[None, :]
     np.fill_diagonal(gap, np.inf)
     # second-order perturbation theory: lambda_i'' = (W A'' V)_ii + 2 sum_j B_ij B_ji / gap_ij
-    d2 = np.einsum("ij,ji->i", W, (d2s @ flat).reshape(base.shape) @ V)
-    d2 = d2 + 2.0 * (B * B.T / gap).sum(axis=1)
+    d2 = np.einsum("ij,ji->i", W, X[N:]) + 2.0 * (B * B.T / gap).sum(axis=1)
     return lam, np.diagonal(B).copy(), d2
 
 
 def _reach(r: np.ndarray, rp: np.ndarray, kappa: float) -> np.ndarray:
     """Distance [Mach] at which r + rp d + kappa d^2 / 2 (each r < 0) first reaches 0, inf if
     never (the stable root form of the quadratic)."""
-    disc = np.sqrt(rp * rp - 2.0 * kappa * r)
-    den = rp + disc
-    with np.errstate(divide="ignore"):
-        return np.where(den > 0.0, -2.0 * r / np.where(den > 0.0, den, 1.0), np.inf)
+    den = rp + np.sqrt(rp * rp - 2.0 * kappa * r)
+    return np.divide(-2.0 * r, den, out=np.full(r.shape, np.inf), where=den > 0.0)
 
 
 def _adaptive_march(
@@ -995,11 +993,11 @@ def _adaptive_march(
         guess = None
         safe = _reach(r, rp, MARCH_SAFETY * kappa)
         c = int(np.argmin(safe))
-        cross = float(_reach(r[c : c + 1], rp[c : c + 1], kappa)[0])
+        cross = float(_reach(r[c : c + 1], rp[c : c + 1], kappa)[0])  # S = 1
         near, aim = cross <= 2.0 * float(safe[c]), MARCH_OVERSHOOT * cross
         if predicted is not None and x < predicted <= x + cross:  # continued from before
             near, aim, cross = True, predicted * (1.0 + MARCH_PAST) - x, predicted - x
-        others = float(np.delete(safe, c).min()) if safe.size > 1 else math.inf
+        others = float(np.partition(safe, 1)[1]) if safe.size > 1 else math.inf
         if near and aim <= min(others, cap):
             d, guess = aim, x + cross
         else:
