@@ -1,11 +1,13 @@
 """Speed of the flutter sweeps (issue 18, part 6): ``flutter_boundary(method="fast")`` (the
-default: Newton on the critical eigenvalue, continued in T_ref) against ``method="grid"``
-(brentq, the method before it) on the same grid march, so both prove the same thing: h <= 0 at
-every grid point below the bracket.
+default: the adaptive march on the eigenvalues' exact Mach derivatives, then Newton on the
+critical eigenvalue, continued in T_ref) against ``method="grid"`` (the grid march and brentq,
+the method before it). "fast" proves less than "grid" (docs/analysis.md, "Methods"), so the
+tests here check that it finds the same first root on every thesis point of Figs. 12-13, the
+issue's design and (slow) every flutter point of ``hsvcs study heating``.
 
 Tolerances: brentq stops within ``rtol`` (relative) of a root, the fast method within
 ``rtol / 100`` (a sign change of max Re(lambda) on an interval that narrow, checked here
-independently); the same root of the same bracket, so they differ by at most 1.01 rtol.
+independently); the same root, so they differ by at most 1.01 rtol.
 """
 
 from __future__ import annotations

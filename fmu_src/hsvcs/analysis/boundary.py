@@ -410,19 +410,17 @@ def flutter_boundary(
 ) -> FlutterBoundary:
     """Lowest instability Mach at each T_ref [K] (and altitude [m], broadcast).
 
-    The p-method grid ``linspace(mach_min, mach_max, n_grid)`` is evaluated
-    for all conditions at once, ``block`` Mach points at a time (stacked eig
-    calls over conditions x Mach, in chunks of ``chunk`` conditions shared by
-    ``workers`` threads, default 1: LAPACK releases the GIL, so more threads help
-    large batches on an otherwise idle machine; the refinements too, each thread on a
-    contiguous share of the conditions); a condition leaves the march at
-    its first unstable grid point, so the result equals the generic search on
-    the same grid. Each first crossing is then refined by
-    :func:`hsvcs.analysis.flutter.find_instability` on its bracket (brentq to ``rtol``
-    relative). Conditions already unstable at ``mach_min`` go through the full generic
-    search (no-flow limit, geometric grid below ``mach_min``). Emits
-    :class:`PoorlyResolvedInstabilityWarning` for instabilities dominated by
-    the top modes of the basis.
+    ``method="grid"``: the p-method grid ``linspace(mach_min, mach_max, n_grid)`` is
+    evaluated for all conditions at once, ``block`` Mach points at a time (stacked eig
+    calls over conditions x Mach, in chunks of ``chunk`` conditions shared by ``workers``
+    threads, default 1: LAPACK releases the GIL, so more threads help large batches on an
+    otherwise idle machine); a condition leaves the march at its first unstable grid point,
+    so the result equals the generic search on the same grid. Each first crossing is then
+    refined by :func:`hsvcs.analysis.flutter.find_instability` on its bracket (brentq to
+    ``rtol`` relative). ``method="fast"`` (default): see below. Conditions already unstable
+    at ``mach_min`` go through the full generic search (no-flow limit, geometric grid below
+    ``mach_min``). Emits :class:`PoorlyResolvedInstabilityWarning` for instabilities
+    dominated by the top modes of the basis.
 
     ``skip_single_mode`` (default): the reported point is the first coalescence flutter
     or divergence; single-mode aerodynamic-damping instabilities below it (only possible
@@ -430,21 +428,23 @@ def flutter_boundary(
     ``convergence``: also solve the refined model (:func:`hsvcs.model.system.refined_model`)
     and attach each point's :class:`Convergence`.
 
-    ``method``: how a bracket is refined. Both march the same grid, so both prove the
-    same thing: h <= 0 at every grid point below the bracket. "grid" refines with brentq
-    (:func:`hsvcs.analysis.flutter.find_instability`, about 6 eigenvalue problems and a
-    classification); "fast" (default, :func:`_continued_root`) with a safeguarded Newton
-    iteration on the critical eigenvalue (analytic dlambda/dM from its left and right
-    eigenvectors), started from the root continued from the previous conditions at the
-    same altitude, to a sign change of max Re(lambda) in an interval of width
-    ``rtol / 100`` relative (2-3 eigendecompositions), and classifies from the last of
-    them. "fast" falls back to "grid" when the last stable grid point is marginal
-    (max Re >= 0) and when the root is a single-mode instability (whose continuation
-    search is the reference's) and with local piston theory.
+    ``method``: "grid" (the reference) proves h <= 0 at every grid point below the
+    bracket. "fast" (default) proves less (docs/analysis.md, "Methods"): the adaptive march
+    (:func:`_adaptive_march`, 4-5 points instead of about 30: every step bounded by where
+    any root's real part, extrapolated with its exact slope and S = 4 times its curvature,
+    could reach 0), then a safeguarded Newton iteration on the critical eigenvalue
+    (:func:`_continued_root`) to a sign change of max Re(lambda) in an interval of width
+    ``rtol / 100`` relative (2-3 eigendecompositions), classified from the last of them;
+    the march aims at the root continued from the previous conditions at the same altitude.
+    With ``workers`` > 1 each thread continues a contiguous share of the conditions.
+    "fast" falls back to "grid" for a condition whose march start is unstable or marginal
+    (max Re >= 0), whose eigenvector basis is singular or whose root is a single-mode
+    instability (whose continuation search is the reference's), and with local piston
+    theory.
 
     ``mach_guess`` (fast): the first condition's root continued by the caller (e.g. from
-    the previous row of a trajectory); it only sets where the first block of the march
-    ends and where Newton starts, not the answer.
+    the previous row of a trajectory); it only sets where the march aims and where Newton
+    starts, not the answer.
     """
     if mach_guess is not None:
         MACH_INPUT.check("mach_guess", mach_guess)
