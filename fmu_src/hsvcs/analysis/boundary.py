@@ -430,7 +430,7 @@ def flutter_boundary(
 
     ``method``: "grid" (the reference) proves h <= 0 at every grid point below the
     bracket. "fast" (default) proves less (docs/analysis.md, "Methods"): the adaptive march
-    (:func:`_adaptive_march`, 4-5 points instead of about 30: every step bounded by where
+    (:func:`_adaptive_march`, about 4 points instead of 30: every step bounded by where
     any root's real part, extrapolated with its exact slope and S = 4 times its curvature,
     could reach 0), then a safeguarded Newton iteration on the critical eigenvalue
     (:func:`_continued_root`) to a sign change of max Re(lambda) in an interval of width
@@ -475,7 +475,13 @@ def flutter_boundary(
         lam = np.linalg.eigvals(model.state_matrix(mb, q, a[idx, None], T[idx, None]))
         return shifted_growth(lam, tol)
 
-    h0 = shifted_growth(np.linalg.eigvals(model.state_matrix(1.0, 0.0, a, T)), tol)[0]  # no flow
+    # no flow (q = 0): the affine family's A0 + T_ref AT when there is one
+    A_still = (
+        model.state_matrix(1.0, 0.0, a, T)
+        if affine is None
+        else affine.A0 + T[:, None, None] * affine.AT
+    )
+    h0 = shifted_growth(np.linalg.eigvals(A_still), tol)[0]
     # NaN in h: beyond a condition's first crossing (or buckled), not evaluated
     # all conditions at once (threads help these large stacks; the small ones of a single
     # condition hold the GIL)
@@ -863,7 +869,7 @@ def _continued_root(
 MARCH_SAFETY = 4.0
 """The adaptive march (``method="fast"``, :func:`_adaptive_march`) bounds each root's real part
 by its tangent plus this many times the curvature observed on the step before."""
-MARCH_GROWTH = 4.0
+MARCH_GROWTH = 8.0
 """... and takes no step longer than this many times the step before."""
 MARCH_OVERSHOOT = 1.02
 """A step aimed at the critical root's predicted crossing goes this factor past it ..."""
@@ -896,13 +902,13 @@ def _slopes(
     N = base.shape[0]
     pieces = (np.array(family.scalars(x, p, a, second=True)) @ flat).reshape(3, N, N)
     lam, V = np.linalg.eig(base + pieces[0])
-    W = np.linalg.inv(V)
-    X = pieces[1:].reshape(2 * N, N) @ V  # [A' V; A'' V]
-    B = W @ X[:N]  # W A' V
+    # [W A' V, W A'' V] = V^-1 [A' V, A'' V] in one solve
+    Y = np.linalg.solve(V, np.concatenate((pieces[1] @ V, pieces[2] @ V), axis=1))
+    B = Y[:, :N]  # W A' V
     gap = lam[:, None] - lam[None, :]
     np.fill_diagonal(gap, np.inf)
     # second-order perturbation theory: lambda_i'' = (W A'' V)_ii + 2 sum_j B_ij B_ji / gap_ij
-    d2 = np.einsum("ij,ji->i", W, X[N:]) + 2.0 * (B * B.T / gap).sum(axis=1)
+    d2 = np.diagonal(Y[:, N:]) + 2.0 * (B * B.T / gap).sum(axis=1)
     return lam, np.diagonal(B).copy(), d2
 
 
@@ -1196,8 +1202,12 @@ def trajectory_margin(
     if t.size == 0:
         raise RangeError("the trajectory is empty")
     mach_max = max(MACH_MAX_SEARCH.check("mach_max", mach_max), 1.5 * float(M.max()))
-    pairs, inverse = np.unique(np.column_stack([T, h]), axis=0, return_inverse=True)
-    inverse = inverse.ravel()
+    pairs, first, inverse = np.unique(
+        np.column_stack([T, h]), axis=0, return_index=True, return_inverse=True
+    )
+    # in trajectory order, so that each condition continues from the row before (speed only)
+    order = np.argsort(first, kind="stable")
+    pairs, inverse = pairs[order], np.argsort(order)[inverse.ravel()]
     fb = flutter_boundary(model, pairs[:, 0], pairs[:, 1], mach_max=mach_max, **kwargs)
     conv = None
     estimates = [p.convergence for p in fb.points if p.convergence is not None]
