@@ -486,9 +486,10 @@ def test_crosscheck_native_in_the_c_driver(native_fmu, tmp_path, capsys):
     assert "pass    hsvcs-cdriver" in printed
 
 
-def test_crosscheck_skips_what_the_fmu_does_not_implement(native_fmu, tmp_path, capsys):
-    """The aerodynamic-heating scenario on the native FMU (prescribed heating only): a skip
-    with check-fmu's reason, not a failure, and no test FMU of it in the tree."""
+def test_crosscheck_runs_the_aerodynamic_scenario_on_the_native_fmu(native_fmu, tmp_path, capsys):
+    """The aerodynamic-heating scenario on the native FMU (both heating modes since issue
+    21; it was skipped with check-fmu's reason before): run and passed, its test FMU in the
+    tree."""
     out = tmp_path / "xc"
     rc = cli_main(
         ["crosscheck", "--out", str(out), "--fmu", str(native_fmu), "--host", "FMPy"]
@@ -496,9 +497,9 @@ def test_crosscheck_skips_what_the_fmu_does_not_implement(native_fmu, tmp_path, 
     )
     printed = capsys.readouterr().out
     assert rc == 0, printed
-    assert "needs heating = 'aerodynamic', which this FMU does not implement" in printed
-    assert "1 passed, 0 failed, 1 skipped" in printed
-    assert not list(out.glob("fmus/**/*_aero_heating"))
+    assert "does not implement" not in printed
+    assert "2 passed, 0 failed, 0 skipped" in printed
+    assert list(out.glob("fmus/**/*_aero_heating"))
 
 
 def test_check_fmu_takes_a_relative_path(fmu_with_scenarios, monkeypatch, capsys):

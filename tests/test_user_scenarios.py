@@ -185,11 +185,8 @@ def test_native_fmu_of_the_design_passes_the_refs(native_of, design, refs, capsy
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "PASS my_design_pitch_step" in out
-    # the native FMU has no aerodynamic mode (issue 21): skipped, saying so
-    assert (
-        "SKIP my_design_aero_heating scenario 'my_design_aero_heating' needs heating = "
-        "'aerodynamic', which this FMU does not implement (it implements: prescribed)"
-    ) in out
+    # the native FMU's aerodynamic mode (issue 21)
+    assert "PASS my_design_aero_heating" in out
 
 
 def test_native_fmu_carries_its_scenarios(native_of, design, tmp_path, capsys):
@@ -197,9 +194,10 @@ def test_native_fmu_carries_its_scenarios(native_of, design, tmp_path, capsys):
     assert set(sc.fmu_scenarios(fmu, tmp_path)) == {
         "my_design_pitch_step",
         "my_design_near_flutter",
+        "my_design_aero_heating",
     }
     info = sc.fmu_info(fmu)
-    assert info["kind"] == "native" and info["heating"] == ["prescribed"]
+    assert info["kind"] == "native" and info["heating"] == ["prescribed", "aerodynamic"]
     assert list(info["configs"]) == ["my_design"] and info["config_files"] is False
     junit = tmp_path / "j.xml"
     assert xc.check_fmu(fmu, ["my_design_pitch_step"], junit=junit) == 0

@@ -2,9 +2,9 @@
  * numbers of hsvcs.model.coupling in C (see aeroheat.h). The formulas and the
  * order of their operations are those of the Python model (the flux terms of
  * _FluxTerms summed per cell in (face, regime) order, LAPACK dpttrf/dptts2
- * for the tridiagonal stages), so the results equal the Python ones to the
- * rounding of the math library. Loops are bounded by n_cells (<=
- * HEAT_NCELLS_MAX) and the step count by HEAT_MAX_STEPS. */
+ * for the tridiagonal stages; the powers of T* by span_powers), so the results
+ * equal the Python ones to the rounding of the math library. Loops are bounded
+ * by n_cells (<= HEAT_NCELLS_MAX) and the step count by HEAT_MAX_STEPS. */
 #include <math.h>
 #include <string.h>
 #include "aeroheat.h"
@@ -65,6 +65,17 @@ int hsv_heat_condition(const HsvThermal *th, double mach, double q_inf, double a
     return HEAT_OK;
 }
 
+/* T*^p1 (T* + 110.4)^p2 [K^(p1 + p2)]: by square roots for the laminar exponents (1/4,
+ * -1/2) and one pow for the turbulent ones (-1/2, p2), the general form
+ * exp(p1 log T* + p2 log(T* + 110.4)) of _FluxTerms._powers otherwise (equal to it to
+ * rounding; the flux is the step's cost) */
+static double span_powers(double ts, double p1, double p2) {
+    const double e = ts + 110.4;
+    if (p1 == 0.25 && p2 == -0.5) return sqrt(sqrt(ts)) / sqrt(e);
+    if (p1 == -0.5) return pow(e, p2) / sqrt(ts);
+    return exp(log(ts) * p1 + log(e) * p2);
+}
+
 void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq) {
     const int n = th->n_cells;
     int s, i;
@@ -78,7 +89,7 @@ void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *
             if (w == 0.0) continue;
             tw = field[i];
             ts = tw * 0.58 + cond->offset[s];
-            b = exp(log(ts) * cond->p1[s] + log(ts + 110.4) * cond->p2[s]) * w;
+            b = span_powers(ts, cond->p1[s], cond->p2[s]) * w;
             a = (cond->recovery[s] - tw) * b;
             q[i] += a;
             if (dq) dq[i] += (cond->s1[s] / ts + cond->s2[s] / (ts + 110.4)) * a - b;

@@ -53,6 +53,7 @@
 #define TAYLOR_MAX_SUBSTEPS 4
 #endif
 #define TAYLOR_MAX_TERMS 80
+#define HEAT_EXACT_STEPS 32.0  /* held steps per field update that pay for an exact step matrix */
 #define TAYLOR_TOL 5.551115123125783e-17   /* 2^-54: tail bound / |sum| */
 #define DBL_BIG 1.7976931348623157e308
 
@@ -116,6 +117,8 @@ typedef struct {
 typedef struct { int ok, cfg, order, heat; double key[4], kc[HEAT_NKT_MAX], margin; } MarginCache;
 /* the thermal condition of a field update, a function of (mach, q_inf, a_inf, alpha) */
 typedef struct { int ok, cfg; double key[4]; HsvHeatCond c; } HeatCondCache;
+/* the wall temperatures and buckling of a field (functions of it and the configuration) */
+typedef struct { int ok, cfg, buckled; double field[HEAT_NCELLS_MAX], out[4]; } HeatOutCache;
 typedef struct {
     SysCache sys;
     GridCache grid[NGRID]; int grid_next;
@@ -123,6 +126,7 @@ typedef struct {
     MatCache mat;
     MarginCache margin;
     HeatCondCache heat;
+    HeatOutCache heat_out;
 } Cache;
 
 /* scratch */
@@ -284,23 +288,35 @@ static int heat_advance(Instance *I, double h, int *due, double *elapsed, char *
     return 0;
 }
 
-/* ThermalCoupling.buckled: K + KT(field) not positive definite */
-static int heat_buckled(Instance *I) {
+/* the outputs (ThermalCoupling.outputs) and buckling (ThermalCoupling.buckled: K + KT
+ * not positive definite) of the field, cached under it */
+static const HeatOutCache *heat_of_field(Instance *I) {
+    const Model *m = M_(I);
     const HsvConfig *c = config_of(I);
+    HeatOutCache *o = &C_(I)->heat_out;
+    const size_t sz = sizeof(double) * (size_t)c->thermal->n_cells;
+    if (o->ok && o->cfg == m->cfg && memcmp(o->field, m->field, sz) == 0) return o;
     refresh_kt(I);
-    return hsv_heat_buckled(c->n, c->K, C_(I)->sys.KTf, W_(I)->chol);
+    o->buckled = hsv_heat_buckled(c->n, c->K, C_(I)->sys.KTf, W_(I)->chol);
+    hsv_heat_outputs(c->thermal, m->field, o->out);
+    memcpy(o->field, m->field, sz);
+    o->cfg = m->cfg;
+    o->ok = 1;
+    return o;
 }
+
+static int heat_buckled(Instance *I) { return heat_of_field(I)->buckled; }
 
 /* AerodynamicHeating.update_warnings: 1 if one was logged */
 static int heat_warnings(Instance *I) {
     Model *m = M_(I);
     int now[2], k, logged = 0;
-    double o[4];
+    const double *o;
     char r[40];
     if (!m->heat_on) return 0;
     now[0] = m->inp[IN_T] != 0.0;
     now[1] = heat_buckled(I);
-    hsv_heat_outputs(config_of(I)->thermal, m->field, o);
+    o = heat_of_field(I)->out;
     for (k = 0; k < 2; k++) {
         if (now[k] && !m->heat_warned[k]) {
             logged = 1;
@@ -906,7 +922,7 @@ static void evaluate_outputs(Instance *I) {
     m->y[1 + N_EXPOSED] = y[n + 1];
     m->y[2 + N_EXPOSED] = y[n + 2];
     for (i = 0; i < k; i++) m->y[3 + N_EXPOSED + i] = m->x[i];
-    if (m->heat_on) hsv_heat_outputs(config_of(I)->thermal, m->field, m->yt);   /* ThermalCoupling.outputs */
+    if (m->heat_on) memcpy(m->yt, heat_of_field(I)->out, sizeof m->yt);   /* ThermalCoupling.outputs */
     else {   /* ProfileTemperatures.outputs */
         const HsvConfig *c = config_of(I);
         const double T = m->inp[IN_T];
@@ -1411,9 +1427,12 @@ static int advance(Instance *I, double h, double *xn) {
     const Model *m = M_(I);
     const double *E;
     int rc = 0;
+    /* the aerodynamic mode: the field's KT changes every thermal_step, so a held condition
+     * takes the exact step (no T grid, as in Python) only when one matrix serves at least
+     * HEAT_EXACT_STEPS steps; else the Taylor action of the moving condition */
     if (m->has_held && m->held[0] == m->inp[IN_MACH] && m->held[1] == m->inp[IN_Q]
-        && m->held[2] == m->inp[IN_A]) {
-        double dT = 0.0;       /* the aerodynamic mode: exact steps (no T grid), as in Python */
+        && m->held[2] == m->inp[IN_A] && (!m->heat_on || m->rpar[RPAR_TSTEP] >= HEAT_EXACT_STEPS * h)) {
+        double dT = 0.0;
         if (!m->heat_on) rc = grid_spacing(I, h, &dT);
         if (rc == 0) rc = step_matrix(I, h, dT > 0.0 ? 1 : 2, dT, &E);
     } else {
