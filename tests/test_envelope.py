@@ -82,8 +82,10 @@ def test_envelope_points_and_monotonic(square):
     for i, t in enumerate(env.t_ref_k):
         for j, hj in enumerate(h):
             pt = flutter_point(square, float(t), float(hj))
-            # the same search (flutter_boundary) on the same matrices, batched differently
-            assert env.mach[i, j] == pytest.approx(pt.mach, rel=rounding(64))
+            # the same search (flutter_boundary) on the same matrices, batched differently: the
+            # fast method's march and Newton start continue from the conditions before, so the
+            # same root to its tolerance, rtol / 100 each (docs/analysis.md, "Methods")
+            assert env.mach[i, j] == pytest.approx(pt.mach, rel=2 * 0.01 * 1e-4)
     assert np.all(np.diff(env.mach, axis=1) > 0)
     assert np.all(env.mach[1] < env.mach[0])
     gamma = square.config.discretization.gamma
