@@ -32,6 +32,13 @@ PRESCRIBED = [s for s in SCENARIOS.values() if s.heating == "prescribed"]
 PEAK_TOL = 1e-9
 
 
+@pytest.fixture(autouse=True)
+def _not_forced(monkeypatch):
+    """These tests choose the path themselves (the suite may run with the Python path
+    forced, HSVCS_FMU_RUNTIME=python)."""
+    monkeypatch.delenv(compiled.FORCE_ENV, raising=False)
+
+
 @pytest.fixture(scope="module")
 def runtime(tmp_path_factory) -> Path:
     """libhsvcs_runtime.so, built as hsvcs build-fmu builds it into the FMU."""
@@ -153,14 +160,20 @@ def test_the_environment_variable_forces_the_python_path(runtime, monkeypatch):
     assert c.runtime is None
     c.initialize()
     assert c.loaded is not None and c.loaded.compiled is None
+    assert not c._log.take()  # type: ignore[attr-defined]  # asked for: not said
 
 
 def test_what_the_c_runtime_lacks_runs_in_python(runtime):
-    for params in ({"heating": "aerodynamic"}, {"aero_theory": "local"}):
+    """By design, so without a message (docs/fmu.md, "Compiled runtime")."""
+    for params, what in (
+        ({"heating": "aerodynamic"}, "heating"),
+        ({"aero_theory": "local"}, "local"),
+    ):
         c = core(runtime, params)
         c.initialize()
         assert c.loaded is not None and c.loaded.compiled is None
-        assert any("compiled runtime not used" in m for _, m in c._log.take())  # type: ignore[attr-defined]
+        assert what in c.loaded.compiled_why
+        assert not any("compiled runtime" in m for _, m in c._log.take())  # type: ignore[attr-defined]
 
 
 def _drive(c: SlaveCore, steps: int, t0: float, h: float = 1e-3) -> tuple[float, list[list[float]]]:

@@ -42,6 +42,7 @@ __all__ = [
     "RuntimeLibrary",
     "config_arrays",
     "describe",
+    "forced",
     "load_runtime",
 ]
 
@@ -132,11 +133,16 @@ class RuntimeLibrary:
 _LOADED: dict[str, RuntimeLibrary] = {}
 
 
+def forced() -> bool:
+    """True if :data:`FORCE_ENV` asks for the Python stepper."""
+    return os.environ.get(FORCE_ENV, "").strip().lower() == "python"
+
+
 def load_runtime(path: str | Path | None) -> tuple[RuntimeLibrary | None, str]:
     """The library at ``path`` (loaded once per process and path) and "", or None and why
     not (no path, :data:`FORCE_ENV`, a missing file, a library that does not load or
     speaks another API version)."""
-    if os.environ.get(FORCE_ENV, "").strip().lower() == "python":
+    if forced():
         return None, f"{FORCE_ENV}=python is set"
     if path is None:
         return None, "no compiled runtime was given"

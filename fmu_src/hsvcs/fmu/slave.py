@@ -333,8 +333,10 @@ class SlaveCore:
         if runtime is None and resources is not None:
             runtime = Path(resources) / compiled.LIBRARY
         self.runtime, why = compiled.load_runtime(runtime)
-        # said once per instance (in the log) when the Python stepper stands in for it
-        self._runtime_note: str | None = why if runtime is not None or self.runtime else None
+        # said once per instance (in the log) when the library of an FMU is missing or does
+        # not load (not when HSVCS_FMU_RUNTIME asks for the Python path)
+        missing = runtime is not None and self.runtime is None and not compiled.forced()
+        self._runtime_note: str | None = why if missing else None
         self.n_exposed = int(n_exposed)
         self.specs = variable_specs(self.n_exposed)
         self.spec_by_name = {s.name: s for s in self.specs}
@@ -365,7 +367,7 @@ class SlaveCore:
         self._warn_due = True  # the current inputs' warnings are not yet checked
         self.held: tuple[float, float, float] | None = None  # condition of the last step
         self.held_t: float | None = None  # and its delta_T
-        self._y: list[float] = [0.0] * len(self.out_names)
+        self._y: Sequence[float] = [0.0] * len(self.out_names)
         self._y_valid = False
 
     def log(self, msg: str, status: Status) -> None:
@@ -428,7 +430,7 @@ class SlaveCore:
         self._checked = self._warn_due = True
         return True
 
-    def outputs(self) -> list[float]:
+    def outputs(self) -> Sequence[float]:
         """The exposed Real outputs (``out_names``) at the current state and inputs; the
         last valid ones while the inputs are invalid."""
         if not self._y_valid:
@@ -436,7 +438,7 @@ class SlaveCore:
             if L is not None and self._accept(L):
                 c = L.compiled
                 if c is not None and c.outputs(self.inp):
-                    self._y = c.y[:]
+                    self._y = c.y
                 else:
                     self._y = np.dot(L.output_matrix(self._scalars(L)), self._z).tolist()
             self._y_valid = True
@@ -492,9 +494,7 @@ class SlaveCore:
             if self.loaded.compiled is not None:
                 self.loaded.compiled.bind(self._z)
             elif self._runtime_note is not None:
-                self.log(
-                    compiled.describe(self._runtime_note or self.loaded.compiled_why), Status.OK
-                )
+                self.log(compiled.describe(self._runtime_note), Status.OK)
                 self._runtime_note = None
             if self.loaded.n > self.n_exposed:
                 self.log(
@@ -608,7 +608,8 @@ class SlaveCore:
                 L.monitor.restore(warned_before)
             return self._reject(t, h, f"internal error {type(e).__name__}: {e}")
         if x is None:
-            self._y, self._y_valid = L.compiled.y[:], True  # type: ignore[union-attr]
+            # the C buffer itself (indexable; rewritten only by a successful call)
+            self._y, self._y_valid = L.compiled.y, True  # type: ignore[union-attr]
         else:
             self._z[: L.ns] = x
             self._y_valid = False
