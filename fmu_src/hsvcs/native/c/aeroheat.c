@@ -49,14 +49,13 @@ int hsv_heat_condition(const HsvThermal *th, double mach, double q_inf, double a
             cond->s2[s] = -0.58 * nn;
             cond->lo[s] = n;
             cond->hi[s] = 0;
-            for (j = 0; j < n; j++) cond->scale[s][j] = 0.0;
-            for (j = 0; j < half; j++) {
+            for (j = 0; j < half; j++) {    /* the face's cells (the flux reads no others) */
                 /* the cell's edges' powers clipped to [a, b] */
                 const double u0 = pw[j] > a ? pw[j] : a, u1 = pw[j + 1] > a ? pw[j + 1] : a;
                 const double c0 = u0 < b ? u0 : b, c1 = u1 < b ? u1 : b;
                 const double w = (c1 - c0) * th->weight_factor[r];
+                cond->scale[s][start + j] = w == 0.0 ? 0.0 : k * w;
                 if (w == 0.0) continue;
-                cond->scale[s][start + j] = k * w;
                 if (start + j < cond->lo[s]) cond->lo[s] = start + j;
                 cond->hi[s] = start + j + 1;
             }
