@@ -322,7 +322,8 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             f"Generalized force on mass-normalized cold mode {k} (modes in ascending cold "
             f"frequency): the right-hand side of q_{k}'' + ... = Q_{k}, i.e. phi_{k}^T (QI + QA) "
             f"with phi_{k}^T M phi_{k} = 1; Q[{k}] / phi_{k}(P) [N] is the force on the mode "
-            f"scaled to 1 m at a point P (docs/fmu.md, 'Modes and generalized forces'); 0 if n_modes < {k}",
+            f"scaled to 1 m at a point P (docs/fmu.md, 'Modes and generalized forces'); "
+            f"0 if n_modes < {k}",
             type="GeneralizedForce",
             depends_on=_Q_DEPS,
             initial_depends_on=_Q_DEPS + P,
