@@ -161,7 +161,10 @@ def test_connections_close_the_loop(python_loop):
 
 def test_linearized_loop_is_stable_at_the_start_of_the_ascent(data, python_loop):
     """Eigenvalues of the independent linear loop (rigid and flexible cold/heated surface,
-    quasi-steady) in the left half plane over the tested window (0..1.8 s, T_ref < 14 K)."""
+    quasi-steady) in the left half plane at both ends of the tested window (0 and 1.8 s,
+    T_ref < 14 K). Not a claim about the heated ascent later on: the quasi-steady surface
+    has no elastic modes, and the heated loop goes unstable after about 11 s (the slow test
+    at the end)."""
     from hsvcs.analysis.manoeuvre import ascent
     from hsvcs.model.system import load_model
 
@@ -288,6 +291,7 @@ def test_heated_surface_and_servo_flutter_late_in_the_ascent(data, python_loop):
         win = [(t >= a) & (t < a + 1.0) for a in (18.0, 19.0)]
         amp = [np.ptp(tip[m] - np.polyval(np.polyfit(t[m], tip[m], 1), t[m])) for m in win]
         grows = amp[1] > amp[0]
+        assert (lam.real > 0) == (case == "heated"), (case, lam)  # the claim itself
         assert grows == (lam.real > 0), (case, lam, amp)
         if case == "heated":
             m = t >= 18.0
