@@ -35,7 +35,13 @@ from ..model.atmosphere import FT_TO_M, THESIS_ALTITUDE_M
 from ..model.config import SurfaceConfig
 from ..model.system import ReducedModel, load_model
 from ..model.units import K_TO_DEGF
-from .boundary import FlutterBoundary, FlutterPoint, flutter_boundary, flutter_point
+from .boundary import (
+    FlutterBoundary,
+    FlutterPoint,
+    flutter_boundary,
+    flutter_point,
+    negative_weight_mach,
+)
 from .manoeuvre import Manoeuvre
 from .plots import plot_flutter_mach, plot_frequencies
 
@@ -384,14 +390,19 @@ def _local_difference(ctx: StudyContext, names: Sequence[str]) -> tuple[str, ...
     mt = np.concatenate([ctx.boundary(n).mach for n in names]) * tau
     mt = mt[np.isfinite(mt)]
     span = f"{mt.min():.2f}-{mt.max():.2f}" if mt.size else "-"
+    m_neg = negative_weight_mach(ctx.model(names[0]))  # 24.8 for the thesis' 3.36 % wedge
+    neg = (
+        ""
+        if m_neg is None
+        else "its second-order rear-face coefficient 1 - (gamma + 1)/2 M tau_w is negative "
+        f"above Mach {m_neg:.1f} (the rear faces' perturbation pressure reverses sign), "
+    )
     out += [
         "",
         "The two theories coincide only in the limit M tau_w -> 0 (tests/test_lpt.py); on "
         f"these curves M tau_w = {span}, so they differ throughout. Classical piston theory "
-        "expands about the free stream: its second-order rear-face coefficient "
-        "1 - (gamma + 1)/2 M tau_w is negative above Mach 24.8 (the rear faces' perturbation "
-        "pressure reverses sign), while local piston theory takes each face's own density, "
-        "sound speed and velocity behind the shock or in the expansion.",
+        f"expands about the free stream: {neg}while local piston theory takes each face's own "
+        "density, sound speed and velocity behind the shock or in the expansion.",
     ]
     return tuple(out)
 
