@@ -42,6 +42,7 @@ from harness import interleaved, open_fmu
 
 from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.fmu.compiled import FORCE_ENV
+from hsvcs.fmu.shim import wrap_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,6 +105,31 @@ CASES = {
 }
 
 
+def build_reference(tmp: Path, name: str, source: str) -> Path:
+    """Build the reference pythonfmu FMU ``name`` from ``source`` in ``tmp``, with the C shim
+    that HSVControlSurface.fmu carries (:func:`hsvcs.fmu.shim.wrap_fmu`). Unwrapped,
+    pythonfmu 0.7's library writes into freed memory at process exit (valgrind: "Invalid
+    read of size 4" in finalizePythonInterpreter from _dl_fini; docs/fmu.md,
+    "Unloading"), which aborted one run of this benchmark at exit with "corrupted
+    double-linked list". The shim is also what HSVControlSurface pays per call, so the
+    ratios compare like with like."""
+    (tmp / f"{name}.py").write_text(source)
+    subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from pythonfmu.builder import FmuBuilder;"
+            f"FmuBuilder.build_FMU({str(tmp / (name + '.py'))!r}, dest={str(tmp)!r})",
+        ],
+        check=True,
+        capture_output=True,
+        cwd=tmp,
+    )
+    fmu = tmp / f"{name}.fmu"
+    wrap_fmu(fmu)
+    return fmu
+
+
 def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
     """The nine inputs (SIGNALS order) at t = k h: the ascent of hsvcs.analysis.manoeuvre.ascent
     (Mach 8 -> 12, q_inf and a_inf falling, delta_T 0 -> 150 K, pitch and plunge: every
@@ -134,30 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             check=True,
             capture_output=True,
         )
-        (tmp / "Trivial.py").write_text(TRIVIAL)
-        subprocess.run(
-            [
-                sys.executable,
-                "-c",
-                "from pythonfmu.builder import FmuBuilder;"
-                f"FmuBuilder.build_FMU({str(tmp / 'Trivial.py')!r}, dest={str(tmp)!r})",
-            ],
-            check=True,
-            capture_output=True,
-            cwd=tmp,
-        )
-        (tmp / "Floor.py").write_text(FLOOR)
-        subprocess.run(
-            [
-                sys.executable,
-                "-c",
-                "from pythonfmu.builder import FmuBuilder;"
-                f"FmuBuilder.build_FMU({str(tmp / 'Floor.py')!r}, dest={str(tmp)!r})",
-            ],
-            check=True,
-            capture_output=True,
-            cwd=tmp,
-        )
+        build_reference(tmp, "Trivial", TRIVIAL)
+        build_reference(tmp, "Floor", FLOOR)
         print(f"built the FMUs in {time.perf_counter() - t0:.1f} s")
 
         names = SIGNALS

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 from pathlib import Path
 from typing import Any
@@ -252,3 +253,153 @@ def test_the_tables_have_the_layout_the_c_code_reads(runtime):
     assert total == lib.lib.hsvrt_tables_len(int(m.n))
     assert lib.nin == len(SIGNALS) and lib.nout == 3 + 2 * N_EXPOSED
     assert INPUT_NAMES == tuple(SIGNALS[: len(INPUT_NAMES)])
+
+
+# -- ownership: what C reads must be its own (issue 21, second round) -----------------
+
+
+def _moving_inputs(k: int) -> list[float]:
+    t = 1e-3 * k
+    return [0.01 * math.sin(30 * t), 0.3 * math.cos(30 * t), -9 * math.sin(30 * t), 0.0, 0.0]
+
+
+def test_the_c_instance_keeps_no_pointer_into_the_models_arrays(runtime):
+    """hsvrt_new copies the tables: a stepper whose model (and every array config_arrays
+    packed from it) Python has freed, the freed memory then reused and filled with NaN,
+    steps bit for bit as one whose model is alive."""
+    import gc
+    import weakref
+
+    from hsvcs.fmu.slave import X_MAX
+    from hsvcs.model.system import load_model
+
+    lib, _ = compiled.load_runtime(runtime)
+    assert lib is not None
+    kept = load_model(None)
+    ref = compiled.CompiledStepper(lib, kept, N_EXPOSED, X_MAX)
+    gone = load_model(None)
+    sizes = [a.size for _, a in compiled.config_arrays(gone)]
+    watch = weakref.ref(gone)
+    probe = compiled.CompiledStepper(lib, gone, N_EXPOSED, X_MAX)
+    del gone
+    gc.collect()
+    assert watch() is None  # no Python reference to the model is left
+    junk = [np.full(s, np.nan) for s in sizes * 8]  # the freed blocks, reused
+    zs = []
+    for st in (ref, probe):
+        z = np.zeros(2 * int(kept.n) + len(INPUT_NAMES))
+        st.bind(z)
+        zs.append(z)
+    for k in range(60):
+        inp = [*_moving_inputs(k), 12.0 + 1e-3 * k, 30000.0 - k, 295.0, 80.0]
+        assert ref.step(inp, 1e-3, False) == 0 and probe.step(inp, 1e-3, False) == 0
+        assert list(ref.y) == list(probe.y)
+    assert np.array_equal(zs[0], zs[1]) and np.isfinite(zs[0]).all() and len(junk) > 0
+
+
+def test_the_bound_state_buffer_lives_as_long_as_its_stepper(runtime):
+    """C writes into the buffer bind() was given: the stepper holds it, and the C instance
+    is freed exactly once (by the finalizer; calling it again does nothing)."""
+    import gc
+    import weakref
+
+    from hsvcs.fmu.slave import X_MAX
+    from hsvcs.model.system import load_model
+
+    lib, _ = compiled.load_runtime(runtime)
+    assert lib is not None
+    m = load_model(None)
+    st = compiled.CompiledStepper(lib, m, N_EXPOSED, X_MAX)
+    st.bind(np.zeros(2 * int(m.n) + len(INPUT_NAMES)))
+    gc.collect()
+    inp = [*_moving_inputs(3), 12.0, 30000.0, 295.0, 80.0]
+    assert st.step(inp, 1e-3, False) == 0
+    fin, buf = st._finalizer, weakref.ref(st._z)
+    del st
+    gc.collect()
+    assert not fin.alive and buf() is None
+    assert fin() is None  # no second hsvrt_free
+
+
+#: steps the compiled path through fmpy: two instances, a state saved from one and
+#: restored into both (serialized too), one freed while another steps, reset,
+#: terminate/freeInstance, then the process exits (pythonfmu's teardown included)
+_VALGRIND_DRIVER = """
+import gc, math, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+def inst(name):
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    f.instantiate(); f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode(); f.exitInitializationMode()
+    return f
+names = ("alpha", "alpha_dot", "alpha_ddot", "h_dot", "h_ddot", "mach", "q_inf", "a_inf",
+         "delta_T")
+vrs, out = [vr[n] for n in names], [vr["tip_displacement"], vr["Q[1]"], vr["lift"]]
+def row(k, moving):
+    t = k * 1e-3
+    return [0.01 * math.sin(30 * t), 0.3 * math.cos(30 * t), -9 * math.sin(30 * t), 0.0, 0.0,
+            10.0 + (t if moving else 0.0), 30000.0 + (1000 * t if moving else 0.0), 295.0,
+            50.0 + 100 * t]
+def step(f, k, moving):
+    f.setReal(vrs, row(k, moving)); f.doStep(k * 1e-3, 1e-3); f.getReal(out)
+a, b = inst("a"), inst("b")
+for k in range(100):
+    step(a, k, True); step(b, k, False)
+    if k == 25:
+        s = a.getFMUstate(); ser = a.serializeFMUstate(s)
+    if k == 50:
+        a.setFMUstate(s); a.freeFMUstate(s)
+        s2 = b.deSerializeFMUstate(ser); b.setFMUstate(s2); b.freeFMUstate(s2)
+c = inst("c")
+for k in range(50):
+    step(c, k, True)
+    if k == 10:
+        a.terminate(); a.freeInstance(); gc.collect()
+    step(b, k, True)
+b.reset(); b.setupExperiment(startTime=0.0); b.enterInitializationMode()
+b.exitInitializationMode()
+for k in range(20):
+    step(b, k, True)
+used = [m for n, m in sys.modules.items() if n.startswith("_hsvcs_fmu") and n.endswith("compiled")]
+assert used and all(m._LOADED for m in used), "the FMU stepped on the Python path"
+for f in (b, c):
+    f.terminate(); f.freeInstance()
+gc.collect()
+print("ok")
+"""
+
+
+@pytest.mark.slow
+def test_the_compiled_path_under_valgrind(fmu_path, tmp_path):
+    """No invalid read, write or free on the compiled path through fmpy (two instances,
+    state save / restore / serialize, one freed while another steps, reset, teardown at
+    exit; about 40 s). The benchmark's one abort at exit ("corrupted double-linked list")
+    was pythonfmu's own library in its reference FMUs (now wrapped with the shim)."""
+    import subprocess
+    import sys
+
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed")
+    from test_pythonfmu_robustness import VALGRIND_SUPPRESSIONS
+
+    supp = tmp_path / "ldso.supp"
+    supp.write_text(VALGRIND_SUPPRESSIONS)
+    driver = tmp_path / "driver.py"
+    driver.write_text(_VALGRIND_DRIVER)
+    cmd = [
+        "valgrind", "--error-exitcode=99", "--undef-value-errors=no",
+        f"--suppressions={supp}", sys.executable, str(driver), str(fmu_path),
+    ]  # fmt: skip
+    env = {
+        **{k: v for k, v in os.environ.items() if k != compiled.FORCE_ENV},
+        "PYTHONMALLOC": "malloc",
+        "OPENBLAS_NUM_THREADS": "1",
+    }
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-5000:]
+    assert r.stdout.strip().endswith("ok") and "ERROR SUMMARY: 0 errors" in r.stderr
