@@ -83,9 +83,10 @@ def test_envelope_points_and_monotonic(square):
         for j, hj in enumerate(h):
             pt = flutter_point(square, float(t), float(hj))
             # the same search (flutter_boundary) on the same matrices, batched differently: the
-            # fast method's march and Newton start continue from the conditions before, so the
-            # same root to its tolerance, rtol / 100 each (docs/analysis.md, "Methods")
-            assert env.mach[i, j] == pytest.approx(pt.mach, rel=2 * 0.01 * 1e-4)
+            # fast method's march and Newton start continue from the conditions before, so each
+            # reports the unstable end of a bracket of width rtol / 100 around the same root:
+            # both lie in [root, root (1 + rtol / 100)] (docs/analysis.md, "Methods")
+            assert env.mach[i, j] == pytest.approx(pt.mach, rel=0.01 * 1e-4)
     assert np.all(np.diff(env.mach, axis=1) > 0)
     assert np.all(env.mach[1] < env.mach[0])
     gamma = square.config.discretization.gamma

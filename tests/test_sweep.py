@@ -82,8 +82,9 @@ def test_rows_against_direct_analysis(serial):
     assert row["flutter_kind"] == fp.kind == "flutter"
     # the sweep runs flutter_boundary / critical_t_ref on the same model: the same code
     # path, but continued from the row's lower temperatures (method="fast": the march and
-    # the Newton start depend on them), so the same root to the fast method's rtol / 100
-    assert row["flutter_mach"] == pytest.approx(fp.mach, rel=2e-6, abs=0)
+    # the Newton start depend on them): both are the unstable end of a bracket of width
+    # rtol / 100 (1e-6) around the same root, so within 1e-6 of each other
+    assert row["flutter_mach"] == pytest.approx(fp.mach, rel=1e-6, abs=0)
     assert row["margin"] == row["flutter_mach"] / 12.0 - 1
     assert row["critical_t_ref_k"] == critical_t_ref(model, 12.0).t_ref_k
     assert row["piston_theory_valid"] == (fp.mach * 0.0336 <= 1.0)
