@@ -564,14 +564,11 @@ def test_parameter_errors_same_text_as_the_pythonfmu_fmu(native, pyfmu, params):
     assert nat.step() == ERROR
 
 
-def test_native_rejects_local_piston_theory(native, pyfmu):
-    """aero_theory = 'local' needs the edge flow in C (issue 19): an initialization error of
-    the native FMU naming the pythonfmu FMU; 'classical' is accepted and changes nothing."""
+def test_native_accepts_local_piston_theory(native, pyfmu):
+    """aero_theory = 'local' runs in the native FMU too (issue 19: tests/test_native_lpt.py
+    compares it with the pythonfmu FMU); 'classical' is accepted and changes nothing."""
     nat = Inst(native, params={"aero_theory": "local"}, logging_on=False)
-    assert nat.init_status == ERROR
-    errs = [m for s, m in nat.messages if s == ERROR]
-    assert len(errs) == 1 and "parameter 'aero_theory' = 'local'" in errs[0]
-    assert "the native FMU has classical piston theory only (issue 19)" in errs[0]
+    assert nat.init_status == OK, nat.messages
     assert Inst(pyfmu, params={"aero_theory": "local"}).init_status == OK
     a = Inst(native, params={"aero_theory": "classical"}, logging_on=False)
     b = Inst(native, "i2", logging_on=False)

@@ -99,6 +99,14 @@ LOCAL_PERTURBATION_MAX = 1.0
 piston theory's M tau_w criterion, with the perturbation slope about the local flow)."""
 
 
+#: the ``"local_mach_low"`` issue of :func:`local_validity_issues` (the native FMU's C
+#: format is generated from it, hsvcs.native.spec)
+LOCAL_MACH_LOW_MESSAGE = (
+    "local Mach {mach_e:.4g} < {mach_min:g} on the {face} face (mach = {mach:g}, alpha = "
+    "{alpha:g} rad): local piston theory is not valid in near-sonic flow"
+)
+
+
 def local_validity_issues(
     mach: float, thickness_ratio: float, alpha: float = 0.0, slope: float = 0.0
 ) -> dict[str, str]:
@@ -119,10 +127,12 @@ def local_validity_issues(
     issues = {}
     low = min(range(4), key=lambda i: faces[i].mach)
     if faces[low].mach < LOCAL_MACH_MIN:
-        issues["local_mach_low"] = (
-            f"local Mach {faces[low].mach:.4g} < {LOCAL_MACH_MIN:g} on the "
-            f"{edgeflow.FACES[low].replace('_', ' ')} face (mach = {mach:g}, alpha = "
-            f"{alpha:g} rad): local piston theory is not valid in near-sonic flow"
+        issues["local_mach_low"] = LOCAL_MACH_LOW_MESSAGE.format(
+            mach_e=faces[low].mach,
+            mach_min=LOCAL_MACH_MIN,
+            face=edgeflow.FACES[low].replace("_", " "),
+            mach=mach,
+            alpha=alpha,
         )
     high = max(range(4), key=lambda i: faces[i].mach)
     if faces[high].mach * abs(slope) > LOCAL_PERTURBATION_MAX:

@@ -63,7 +63,6 @@ __all__ = [
     "HEATING_MODES",
     "HEATING_NATIVE",
     "AERO_NATIVE",
-    "AERO_NATIVE_MESSAGE",
     "THEORIES",
     "THERMAL_OUTPUT_NAMES",
     "ProfileTemperatures",
@@ -110,12 +109,10 @@ assert not set(FIXED_PARAMETERS) & set(RUNTIME_PARAMETERS)
 #: profile scaled by the input delta_T; 'aerodynamic': the computed field, aeroheat.c)
 HEATING_NATIVE: tuple[str, ...] = tuple(HEATING_MODES)
 assert HEATING_NATIVE == ("prescribed", "aerodynamic"), HEATING_NATIVE  # hsvcs_model.c's order
-#: the one aerodynamic theory of the native FMU (aero_theory = 'local' is an initialization
-#: error there: it needs the edge flow in C, issue 19)
-AERO_NATIVE = "classical"
-AERO_NATIVE_MESSAGE = (
-    "the native FMU has classical piston theory only (issue 19); use the pythonfmu FMU for local"
-)
+#: the aerodynamic theories of the native FMU: all of the pythonfmu FMU's ('classical';
+#: 'local': piston theory about the edge flow of edgeflow.c, issue 19)
+AERO_NATIVE: tuple[str, ...] = tuple(THEORIES)
+assert AERO_NATIVE == ("classical", "local"), AERO_NATIVE  # hsvcs_model.c's order
 
 from ..fmu.monitor import WARNING_KINDS  # noqa: E402
 from ..fmu.slave import PROFILES  # noqa: E402  (allowed temperature_profile values)
@@ -541,6 +538,52 @@ def heating_messages() -> dict[str, Message]:
     }
 
 
+def local_messages() -> dict[str, Message]:
+    """aero_theory = 'local' (hsvcs.fmu.monitor.ValidityMonitor with theory 'local'): the
+    refused detached shock (the message of hsvcs.model.edgeflow.detachment: the face, the
+    deflection, mach and the maximum deflection in degrees), the expansion to vacuum
+    (nu and its maximum in degrees) and the near-sonic warning (mach, alpha, then the
+    issue's edge Mach, face, mach and alpha)."""
+    from ..fmu.heating import ONCE
+    from ..fmu.monitor import LOCAL_WARNING_TEXT
+    from ..model.aero import LOCAL_MACH_LOW_MESSAGE, LOCAL_MACH_MIN
+    from ..model.edgeflow import DETACHED_MESSAGE, VACUUM_MESSAGE
+
+    mach, alpha = _Sym(12.0, "mach"), _Sym(0.0, "alpha")
+    issue = LOCAL_MACH_LOW_MESSAGE.format(
+        mach_e=_Sym(1.0, "mach_e"),
+        mach_min=LOCAL_MACH_MIN,
+        face=_mark("face", "s"),
+        mach=mach,
+        alpha=alpha,
+    )
+    warn = LOCAL_WARNING_TEXT.format(mach=mach, alpha=alpha, issue=issue) + ONCE
+    return {
+        "local_detached": _expect(
+            _to_c(
+                DETACHED_MESSAGE.format(
+                    face=_mark("face", "s"),
+                    deflection_deg=_Sym(1.0, "turn_deg"),
+                    mach=mach,
+                    max_deg=_Sym(1.0, "dmax_deg"),
+                )
+            ),
+            ("face", "turn_deg", "mach", "dmax_deg"),
+            "local detached shock",
+        ),
+        "local_vacuum": _expect(
+            _to_c(VACUUM_MESSAGE.format(nu_deg=_Sym(1.0, "nu_deg"), max_deg=_Sym(1.0, "max_deg"))),
+            ("nu_deg", "max_deg"),
+            "local expansion to vacuum",
+        ),
+        "local_warn_mach_low": _expect(
+            _to_c(warn),
+            ("mach", "alpha", "mach_e", "face", "mach", "alpha"),
+            "local near-sonic warning",
+        ),
+    }
+
+
 def messages() -> dict[str, Message]:
     """All printf formats of the native FMU's messages by name (see the module
     docstring); the arguments' order is checked against what hsvcs_model.c passes."""
@@ -558,10 +601,7 @@ def messages() -> dict[str, Message]:
         (("name", "s"), ("v", "s"), ("baked", "s"), ("config", "q")),
     )
     out.update(heating_messages())
-    out["aero_native"] = Message(
-        "parameter 'aero_theory' = %s: " + AERO_NATIVE_MESSAGE.replace("%", "%%"),
-        (("aero", "q"),),
-    )
+    out.update(local_messages())
     out["bad_config"] = Message(
         "parameter 'config' = %s is not one of the configurations embedded in this "
         "native FMU (%s); a configuration file needs the Ritz assembly: rebuild with "

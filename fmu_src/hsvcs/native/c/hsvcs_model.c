@@ -56,6 +56,7 @@
 #define HEAT_EXACT_STEPS 32.0  /* held steps per field update that pay for an exact step matrix */
 #define TAYLOR_TOL 5.551115123125783e-17   /* 2^-54: tail bound / |sum| */
 #define DBL_BIG 1.7976931348623157e308
+#define ORDER_LOCAL 0          /* Model.order of aero_theory = 'local' (piston_order has no effect) */
 
 enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE, P_HEATING,
        P_TSTEP, P_ZETA, P_AERO };
@@ -95,7 +96,7 @@ typedef struct {
 
 /* the cache area: each entry is a value of a pure function of its key */
 typedef struct {
-    int ok, cfg, order; double key[3];             /* mach, q_inf, a_inf */
+    int ok, cfg, order; double key[4];             /* mach, q_inf, a_inf, alpha (local; else 0) */
     double T;                                      /* delta_T of A */
     double A[NX * NX], B[NX * NU], C[NY * NX], D[NY * NU];
     double Gs[NMAX * NMAX];                        /* the aerodynamic stiffness of the modes */
@@ -106,15 +107,23 @@ typedef struct {
 } SysCache;
 typedef struct { int ok, cfg, order; double h, dT; } GridCache;        /* dT = 0: no grid */
 typedef struct {
-    int ok, cfg, order; double h, dT, cond[3], k; unsigned long used;
+    int ok, cfg, order; double h, dT, cond[4], k; unsigned long used;
     double E[NX * NCMAX];                          /* exact [Phi | Gamma] at T = k dT */
 } NodeCache;
 typedef struct {
-    int ok, cfg, order, kind; double h, cond[3], T; /* kind 1: interpolated, 2: exact */
+    int ok, cfg, order, kind; double h, cond[4], T; /* kind 1: interpolated, 2: exact */
     double E[NX * NCMAX];
     int heat; double kc[HEAT_NKT_MAX];             /* the field's coefficients (aerodynamic) */
 } MatCache;
-typedef struct { int ok, cfg, order, heat; double key[4], kc[HEAT_NKT_MAX], margin; } MarginCache;
+typedef struct { int ok, cfg, order, heat; double key[5], kc[HEAT_NKT_MAX], margin; } MarginCache;
+/* local piston theory at q_inf = 1 Pa (hsvcs.model.aero._unit_local_flow), a function of
+ * (thickness ratio, mach, a_inf, alpha): the edge flow's code (EDGE_*) and, if EDGE_OK, the
+ * faces and per half (0 front, 1 rear) D = sum rho_e a_e, S = sum rho_e a_e u_e and the
+ * steady secant (p_lower - p_upper) / alpha */
+typedef struct {
+    int ok, rc; double key[4], nu_bad;
+    HsvGas faces[HSV_NFACES]; double unit[3][2];
+} LocalCache;
 /* the thermal condition of a field update, a function of (mach, q_inf, a_inf, alpha) */
 typedef struct { int ok, cfg; double key[4]; HsvHeatCond c; } HeatCondCache;
 /* the wall temperatures and buckling of a field (functions of it and the configuration) */
@@ -127,6 +136,7 @@ typedef struct {
     MarginCache margin;
     HeatCondCache heat;
     HeatOutCache heat_out;
+    LocalCache local;
 } Cache;
 
 /* scratch */
@@ -161,6 +171,7 @@ static const HsvConfig *runtime_config(const Instance *I);
 
 static int outside(double v, int has_lo, int has_hi, int lo_open, int hi_open, double lo, double hi);
 static int real_equal(double a, double b);
+static int aero_local(const Model *m, int cfg);
 
 /* ------------------------------------------------ aerodynamic heating */
 
@@ -392,7 +403,12 @@ int model_check_state(const void *state, char *why, size_t len) {
         snprintf(why, len, "field 'n' = %d modes is not the %d of configuration %d", m->n, n_cfg, m->cfg);
         return 1;
     }
-    if (m->cfg >= 0 && (m->order < IPAR_LO[1] || m->order > IPAR_HI[1])) {
+    if (m->cfg >= 0 && aero_local(m, m->cfg) != (m->order == ORDER_LOCAL)) {
+        snprintf(why, len, "field 'order' = %d is %s%d, the theory of aero_theory and configuration %d",
+                 m->order, aero_local(m, m->cfg) ? "not " : "", ORDER_LOCAL, m->cfg);
+        return 1;
+    }
+    if (m->cfg >= 0 && m->order != ORDER_LOCAL && (m->order < IPAR_LO[1] || m->order > IPAR_HI[1])) {
         snprintf(why, len, "field 'order' = %d is outside %d..%d", m->order, IPAR_LO[1], IPAR_HI[1]);
         return 1;
     }
@@ -411,12 +427,13 @@ int model_check_state(const void *state, char *why, size_t len) {
                  "configuration %d", fmu_repr(m->rpar[RPAR_ZETA], r), HSV_CONFIGS[m->cfg].damping_text, m->cfg);
         return 1;
     }
-    /* an initialized model accepted aero_theory only as the classical theory (issue 19) */
+    /* an initialized model accepted aero_theory only as one of its allowed values */
     if (m->cfg >= 0 && (m->set_mask & (1u << P_AERO))) {
         char av[64];
         strip(m->aero, av, sizeof av);
-        if (strcmp(av, AERO_ALLOWED[0]) != 0) {
-            snprintf(why, len, "parameter 'aero_theory' of an initialized model is not '%s'", AERO_ALLOWED[0]);
+        if (strcmp(av, AERO_ALLOWED[0]) != 0 && strcmp(av, AERO_ALLOWED[1]) != 0) {
+            snprintf(why, len, "parameter 'aero_theory' of an initialized model is not '%s' or '%s'",
+                     AERO_ALLOWED[0], AERO_ALLOWED[1]);
             return 1;
         }
     }
@@ -511,18 +528,93 @@ static void order_coefficients(int order, double gamma, double k[3]) {
     k[2] = order == 3 ? 0.25 * (gamma + 1.0) : 0.0;
 }
 
+/* ---------------------------------------------- local piston theory */
+
+/* aero_theory = 'local': the configuration's theory unless the parameter is set */
+static int aero_local(const Model *m, int cfg) {
+    char av[64];
+    if (!(m->set_mask & (1u << P_AERO))) return HSV_CONFIGS[cfg].local_theory == 1;
+    strip(m->aero, av, sizeof av);
+    return strcmp(av, AERO_ALLOWED[1]) == 0;
+}
+
+/* the alpha of the condition keys: the input alpha for local piston theory (its edge
+ * flow follows the mean incidence), 0 for the classical theory (no dependence) */
+static double key_alpha(const Model *m) { return m->order == ORDER_LOCAL ? m->inp[IN_ALPHA] : 0.0; }
+
+/* hsvcs.model.aero._halves: (D, S, p_lower - p_upper) of the front and rear halves */
+static void local_halves(const HsvGas f[HSV_NFACES], double d[2], double s[2], double p[2]) {
+    int h;
+    for (h = 0; h < 2; h++) {
+        const HsvGas *up = &f[HSV_UPPER_FRONT + h], *lo = &f[HSV_LOWER_FRONT + h];
+        const double ra_u = hsv_gas_density(up) * hsv_gas_sound(up);
+        const double ra_l = hsv_gas_density(lo) * hsv_gas_sound(lo);
+        d[h] = ra_u + ra_l;
+        s[h] = ra_u * hsv_gas_velocity(up) + ra_l * hsv_gas_velocity(lo);
+        p[h] = lo->pressure - up->pressure;
+    }
+}
+
+/* hsvcs.model.aero._unit_local_flow at (mach, a_inf, alpha) on thickness ratio tau, cached */
+static const LocalCache *local_at(Instance *I, double tau, double mach, double a, double alpha) {
+    LocalCache *lc = &C_(I)->local;
+    const double key[4] = {tau, mach, a, alpha};
+    double d[2], s[2], p[2];
+    int h;
+    if (lc->ok && memcmp(lc->key, key, sizeof key) == 0) return lc;
+    lc->ok = 0;
+    lc->nu_bad = 0.0;
+    lc->rc = hsv_face_states(mach, 1.0, a, alpha, tau, lc->faces, &lc->nu_bad);
+    if (lc->rc == EDGE_OK) {
+        local_halves(lc->faces, d, s, p);
+        for (h = 0; h < 2; h++) { lc->unit[0][h] = d[h]; lc->unit[1][h] = s[h]; }
+        if (fabs(alpha) >= LOCAL_ALPHA_SECANT_MIN) {
+            for (h = 0; h < 2; h++) lc->unit[2][h] = p[h] / alpha;
+        } else {   /* dp is odd in alpha: the secant at the smallest incidence */
+            HsvGas small[HSV_NFACES];
+            lc->rc = hsv_face_states(mach, 1.0, a, LOCAL_ALPHA_SECANT_MIN, tau, small, &lc->nu_bad);
+            if (lc->rc == EDGE_OK) {
+                local_halves(small, d, s, p);
+                for (h = 0; h < 2; h++) lc->unit[2][h] = p[h] / LOCAL_ALPHA_SECANT_MIN;
+            }
+        }
+    }
+    memcpy(lc->key, key, sizeof key);
+    lc->ok = 1;
+    return lc;
+}
+
+/* hsvcs.model.aero.local_weights: rows D, S, secant over the powers p = 0, 1, 2 of the
+ * thickness slope at dynamic pressure q (halves_to_powers); NaN if the edge flow fails */
+static void local_weights(const LocalCache *lc, double q, double tau, double lw[9]) {
+    int r;
+    for (r = 0; r < 3; r++) {
+        const double f = q * lc->unit[r][0], b = q * lc->unit[r][1];
+        lw[3 * r] = 0.5 * (f + b);
+        lw[3 * r + 1] = tau > 0.0 ? 0.5 * (f - b) / tau : 0.0;
+        lw[3 * r + 2] = 0.0;
+        if (lc->rc != EDGE_OK) lw[3 * r] = lw[3 * r + 1] = NAN;
+    }
+    if (q == 0.0 && lc->rc == EDGE_OK) for (r = 0; r < 9; r++) lw[r] = 0.0;
+}
+
+/* ---------------------------------------------------------- the system */
+
 /* which: 0 value; 1, 2, 3: partial derivative with respect to mach, q_inf,
  * a_inf; 4: with respect to delta_T. A (2n x 2n), B (2n x 5), C (n+3 x 2n),
- * D (n+3 x 5), row-major with the sizes of configuration c. */
+ * D (n+3 x 5), row-major with the sizes of configuration c. lw: NULL (classical
+ * piston theory of order), or local piston theory's weights (local_weights; which 0) */
 static void assemble(const HsvConfig *c, int order, double mach, double q, double a, double T,
-                     int which, double *A, double *B, double *C, double *D, double *gs_out) {
+                     int which, double *A, double *B, double *C, double *D, double *gs_out,
+                     const double *lw) {
     const int n = c->n, n2 = 2 * n, nt = n + 2;
     double k[3], e[3], g[3], gmul, U = mach * a;
     double Gd[(NMAX + 2) * NMAX], Gs[(NMAX + 2) * NMAX], Gf[(NMAX + 2) * 2], Gf0u[NMAX + 2];
     int i, j, p;
     if (n <= 0 || n > NMAX) return;
     order_coefficients(order, c->gamma, k);
-    for (p = 0; p < 3; p++) {
+    for (p = 0; p < 3 && lw; p++) { e[p] = lw[p]; g[p] = lw[3 + p]; }
+    for (p = 0; p < 3 && !lw; p++) {
         double Mp = p == 0 ? 1.0 : (p == 1 ? mach : mach * mach);
         double coef = 4.0 * q / (mach * mach * a);
         double ekp = coef * (k[p] * Mp);
@@ -534,7 +626,7 @@ static void assemble(const HsvConfig *c, int order, double mach, double q, doubl
         default: e[p] = 0.0; g[p] = 0.0; break;
         }
     }
-    gmul = which == 0 ? U : 1.0;
+    gmul = which == 0 && !lw ? U : 1.0;
     for (i = 0; i < nt * n; i++) {
         double sd = 0.0, ss = 0.0;
         for (p = 0; p < 3; p++) {
@@ -554,6 +646,11 @@ static void assemble(const HsvConfig *c, int order, double mach, double q, doubl
         }
         Gf[2 * i] = f0; Gf[2 * i + 1] = f1;
         Gf0u[i] = which == 0 ? U * f0 : f0g;       /* column alpha: U G_force[:, 0] */
+        if (lw) {   /* local: the exact steady loads per unit alpha, secant G_force[:, 0] */
+            double fs = 0.0;
+            for (p = 0; p < 3; p++) fs += lw[6 + p] * c->forcing[(size_t)p * nt * 2 + 2 * i];
+            Gf0u[i] = fs;
+        }
     }
     memset(A, 0, sizeof(double) * (size_t)n2 * n2);
     memset(B, 0, sizeof(double) * (size_t)n2 * NU);
@@ -609,18 +706,30 @@ static double dot(const double *a, const double *b, int n) {
     return (s0 + s1) + (s2 + s3);
 }
 
+/* local piston theory's weights at cond = (mach, q_inf, a_inf, alpha) in lw, or NULL
+ * (classical piston theory) */
+static const double *cond_weights(Instance *I, const double cond[4], double lw[9]) {
+    const HsvConfig *c;
+    if (M_(I)->order != ORDER_LOCAL) return NULL;
+    c = config_of(I);
+    local_weights(local_at(I, c->thickness_ratio, cond[0], cond[2], cond[3]), cond[1], c->thickness_ratio, lw);
+    return lw;
+}
+
 /* B, C, D at the current flight condition (they do not depend on delta_T), and
  * A at the delta_T of the cache entry (cached) */
 static SysCache *ensure_condition(Instance *I) {
     const Model *m = M_(I);
     SysCache *s = &C_(I)->sys;
     const double *in = m->inp;
+    const double cond[4] = {in[IN_MACH], in[IN_Q], in[IN_A], key_alpha(m)};
+    double lw[9];
     HsvConfig tmp;
     refresh_kt(I);
-    if (s->ok && s->cfg == m->cfg && s->order == m->order && s->key[0] == in[IN_MACH]
-        && s->key[1] == in[IN_Q] && s->key[2] == in[IN_A]) return s;
+    if (s->ok && s->cfg == m->cfg && s->order == m->order && s->key[0] == cond[0]
+        && s->key[1] == cond[1] && s->key[2] == cond[2] && s->key[3] == cond[3]) return s;
     assemble(sys_config(I, &tmp), m->order, in[IN_MACH], in[IN_Q], in[IN_A], sys_T(m), 0,
-             s->A, s->B, s->C, s->D, s->Gs);
+             s->A, s->B, s->C, s->D, s->Gs, cond_weights(I, cond, lw));
     {   /* which parts are finite (a huge q_inf or delta_T overflows them): the
          * top rows of A are [0 I], the bottom rows [-stiffness, -damping]. The
          * tests "<= DBL_BIG" are false for NaN too. */
@@ -646,7 +755,7 @@ static SysCache *ensure_condition(Instance *I) {
         s->kt1_max = kt1;
         s->k_gs_max = gs_ok ? k + gs : HUGE_VAL;   /* a non-finite G_stiff: the entries decide */
     }
-    s->key[0] = in[IN_MACH]; s->key[1] = in[IN_Q]; s->key[2] = in[IN_A]; s->T = sys_T(m);
+    memcpy(s->key, cond, sizeof cond); s->T = sys_T(m);
     s->cfg = m->cfg;
     s->order = m->order;
     s->ok = 1;
@@ -694,6 +803,35 @@ static int inputs_ok(const Model *m) {
     return 1;
 }
 
+/* aero_theory = 'local' (ValidityMonitor._local_flow's error): 1 and why (if not NULL)
+ * where the edge flow at the inputs cannot be formed -- a detached shock (the message of
+ * hsvcs.model.edgeflow.detachment) or an expansion to vacuum; 0 for the classical theory */
+static int local_error(Instance *I, char *why, size_t len) {
+    const Model *m = M_(I);
+    const double mach = m->inp[IN_MACH], alpha = m->inp[IN_ALPHA], tau = config_of(I)->thickness_ratio;
+    const LocalCache *lc;
+    double turn, dmax;
+    if (m->order != ORDER_LOCAL) return 0;
+    if (mach > 1.0 && hsv_detachment(mach, alpha, tau, &turn, &dmax)) {
+        if (why) snprintf(why, len, MSG_LOCAL_DETACHED, alpha >= 0 ? "lower" : "upper", degrees(turn), mach,
+                          degrees(dmax));
+        return 1;
+    }
+    lc = local_at(I, tau, mach, m->inp[IN_A], alpha);
+    if (lc->rc == EDGE_OK) return 0;
+    if (!why) return 1;
+    if (lc->rc == EDGE_VACUUM) snprintf(why, len, MSG_LOCAL_VACUUM, degrees(lc->nu_bad), degrees(hsv_nu_max()));
+    else {
+        char r1[40], r2[40];
+        snprintf(why, len, "the edge flow of local piston theory at mach = %s, alpha = %s rad cannot be computed "
+                 "(error %d)", fmu_repr(mach, r1), fmu_repr(alpha, r2), lc->rc);
+    }
+    return 1;
+}
+
+/* ValidityMonitor.valid: the inputs finite, in their ranges and (local) the edge flow formed */
+static int inputs_valid(Instance *I) { return inputs_ok(M_(I)) && !local_error(I, NULL, 0); }
+
 /* the messages of ValidityMonitor.errors, joined as SlaveCore joins them */
 static void input_errors(const Model *m, char *out, size_t len) {
     int i;
@@ -714,6 +852,12 @@ static void input_errors(const Model *m, char *out, size_t len) {
     }
 }
 
+/* ... and (local) the edge flow's error when every input is in its range */
+static void all_errors(Instance *I, char *out, size_t len) {
+    input_errors(M_(I), out, len);
+    if (!out[0]) local_error(I, out, len);
+}
+
 static int is_buckled(const Instance *I) {
     const Model *m = M_(I);
     const HsvConfig *c = config_of(I);
@@ -729,16 +873,27 @@ static int warnings(Instance *I) {
     const double mach = m->inp[IN_MACH], alpha = m->inp[IN_ALPHA], delta_T = m->inp[IN_T];
     const double tau_w = c->thickness_ratio, t_buckling = c->buckling_t_ref;
     char R[4][40];
-    int now[NWARN], k, logged = 0;
-    now[W_MACH_LOW] = mach < MACH_MIN_VALUE;
-    now[W_MACH_THICKNESS] = mach * tau_w > MACH_THICKNESS_MAX_VALUE;
-    now[W_MACH_ALPHA] = fabs(mach * alpha) > MACH_ALPHA_MAX_VALUE;
+    int now[NWARN], k, logged = 0, low = 0;           /* local: the face of the lowest edge Mach */
+    if (m->order == ORDER_LOCAL) {   /* local piston theory's own limits (a near-sonic face) */
+        const HsvGas *f = local_at(I, tau_w, mach, m->inp[IN_A], alpha)->faces;
+        for (k = 1; k < HSV_NFACES; k++) if (f[k].mach < f[low].mach) low = k;
+        now[W_MACH_LOW] = f[low].mach < LOCAL_MACH_MIN;
+        now[W_MACH_THICKNESS] = now[W_MACH_ALPHA] = 0;
+    } else {
+        now[W_MACH_LOW] = mach < MACH_MIN_VALUE;
+        now[W_MACH_THICKNESS] = mach * tau_w > MACH_THICKNESS_MAX_VALUE;
+        now[W_MACH_ALPHA] = fabs(mach * alpha) > MACH_ALPHA_MAX_VALUE;
+    }
     now[W_BUCKLED] = !m->heat_on && is_buckled(I);     /* aerodynamic: heat_warnings */
     (void)delta_T; (void)t_buckling; (void)alpha; (void)tau_w;
     for (k = 0; k < NWARN; k++) {
         if (now[k] && !m->warned[k]) {
             logged = 1;
-            if (k == W_MACH_LOW)
+            if (k == W_MACH_LOW && m->order == ORDER_LOCAL)
+                fmu_log(I, fmi2Warning, "logStatusWarning", MSG_LOCAL_WARN_MACH_LOW, fmu_repr(mach, R[0]),
+                        fmu_repr(alpha, R[1]), local_at(I, tau_w, mach, m->inp[IN_A], alpha)->faces[low].mach,
+                        EDGE_FACE_NAME(low), mach, alpha);
+            else if (k == W_MACH_LOW)
                 fmu_log(I, fmi2Warning, "logStatusWarning", MSG_WARN_MACH_LOW, MSG_WARN_MACH_LOW_ARGS(R));
             else if (k == W_MACH_THICKNESS)
                 fmu_log(I, fmi2Warning, "logStatusWarning", MSG_WARN_MACH_THICKNESS,
@@ -818,11 +973,6 @@ static void check_parameters(const Model *m, int *cfg_out, char *err, size_t len
         for (i = 0; i < NAERO; i++) ok |= strcmp(av, AERO_ALLOWED[i]) == 0;
         if (!ok) { snprintf(err, len, MSG_AERO, fmu_str_repr(m->aero, q1, sizeof q1)); return; }
     }
-    /* allowed, but not implemented here (native only) */
-    if ((m->set_mask & (1u << P_AERO)) && strcmp(av, AERO_ALLOWED[0]) != 0) {
-        snprintf(err, len, MSG_AERO_NATIVE, fmu_str_repr(m->aero, q1, sizeof q1));
-        return;
-    }
     strip(m->config, name, sizeof name);
     if (name[0] == '\0') cfg = CFG_DEFAULT;
     for (i = 0; i < NCFG && cfg < 0; i++) if (strcmp(name, HSV_CONFIGS[i].name) == 0) cfg = i;
@@ -880,14 +1030,15 @@ fmi2Status model_exit_init(Instance *I) {
     m->cfg = cfg;
     m->n = c->n;
     m->order = (m->set_mask & (1u << P_ORDER)) ? m->ipar[1] : c->piston_order;
+    if (aero_local(m, cfg)) m->order = ORDER_LOCAL;    /* piston_order has no effect */
     m->init_error[0] = '\0';
     heat_start(I);
     if (c->n > N_EXPOSED) {
         fmu_log(I, fmi2Warning, "logStatusWarning", MSG_MODES, c->n, N_EXPOSED, N_EXPOSED);
         status = fmi2Warning;
     }
-    if (!inputs_ok(m)) {
-        input_errors(m, why, sizeof why);
+    if (!inputs_valid(I)) {
+        all_errors(I, why, sizeof why);
         fmu_log(I, fmi2Error, "logStatusError", MSG_START_VALUES, why);
         return fmi2Error;
     }
@@ -909,7 +1060,7 @@ static void evaluate_outputs(Instance *I) {
     double y[NY] = {0.0};
     int i, j;
     if (m->y_ok) return;
-    if (m->cfg < 0 || !inputs_ok(m)) return;        /* keep the last valid outputs */
+    if (m->cfg < 0 || !inputs_valid(I)) return;     /* keep the last valid outputs */
     s = ensure_condition(I);
     for (i = 0; i < n + 3; i++) {
         double acc = dot(s->C + (size_t)i * n2, m->x, n2);
@@ -940,10 +1091,10 @@ static double stability_margin(Instance *I) {
     const double *in = m->inp;
     double r;
     int rc;
-    if (m->cfg < 0 || !inputs_ok(m)) return NAN;
+    if (m->cfg < 0 || !inputs_valid(I)) return NAN;
     if (mc->ok && mc->cfg == m->cfg && mc->order == m->order && mc->key[0] == in[IN_MACH]
         && mc->key[1] == in[IN_Q] && mc->key[2] == in[IN_A] && mc->key[3] == in[IN_T]
-        && kc_equal(m, mc->heat, mc->kc))
+        && mc->key[4] == key_alpha(m) && kc_equal(m, mc->heat, mc->kc))
         return mc->margin;
     rc = max_real_eig(2 * m->n, ensure_system(I)->A, &r, LIN_(I));
     if (rc == 0) mc->margin = -r;
@@ -963,6 +1114,7 @@ static double stability_margin(Instance *I) {
         }
     }
     mc->key[0] = in[IN_MACH]; mc->key[1] = in[IN_Q]; mc->key[2] = in[IN_A]; mc->key[3] = in[IN_T];
+    mc->key[4] = key_alpha(m);
     mc->heat = m->heat_on; memcpy(mc->kc, m->kc, sizeof mc->kc);
     mc->cfg = m->cfg;
     mc->order = m->order;
@@ -1148,11 +1300,13 @@ static int exact_from(Instance *I, double h, const double *A, const double *B, d
     return 0;
 }
 
-/* ... at the flight condition cond = (mach, q_inf, a_inf) and delta_T = T */
-static int exact_at(Instance *I, double h, const double cond[3], double T, double *E) {
+/* ... at the flight condition cond = (mach, q_inf, a_inf, alpha key) and delta_T = T */
+static int exact_at(Instance *I, double h, const double cond[4], double T, double *E) {
     const Model *m = M_(I);
     Work *w = W_(I);
-    assemble(config_of(I), m->order, cond[0], cond[1], cond[2], T, 0, w->A, w->B, w->C, w->D, NULL);
+    double lw[9];
+    assemble(config_of(I), m->order, cond[0], cond[1], cond[2], T, 0, w->A, w->B, w->C, w->D, NULL,
+             cond_weights(I, cond, lw));
     return exact_from(I, h, w->A, w->B, E);
 }
 
@@ -1182,7 +1336,7 @@ static int grid_spacing(Instance *I, double h, double *dT) {
     Work *w = W_(I);
     const int n2 = 2 * m->n, nc = n2 + NU;
     const size_t sz = (size_t)n2 * nc;
-    const double ref[3] = {IN_START[IN_MACH], IN_START[IN_Q], IN_START[IN_A]};
+    const double ref[4] = {IN_START[IN_MACH], IN_START[IN_Q], IN_START[IN_A], 0.0};
     const double checks[2] = {0.0, GRID_T_CHECK_FRACTION * c->buckling_t_ref};
     const int nchecks = c->has_buckling ? 2 : 1;
     double cand = GRID_DT0, wt[6];
@@ -1219,7 +1373,7 @@ static int grid_spacing(Instance *I, double h, double *dT) {
 }
 
 /* the exact step matrix at grid node k (T = k dT) of the condition cond */
-static int grid_node(Instance *I, double h, double dT, const double cond[3], double k, const double **E) {
+static int grid_node(Instance *I, double h, double dT, const double cond[4], double k, const double **E) {
     const Model *m = M_(I);
     Cache *ca = C_(I);
     NodeCache *nd, *victim = NULL;
@@ -1227,7 +1381,8 @@ static int grid_node(Instance *I, double h, double dT, const double cond[3], dou
     for (i = 0; i < NNODE; i++) {
         nd = &ca->node[i];
         if (nd->ok && nd->cfg == m->cfg && nd->order == m->order && nd->h == h && nd->dT == dT && nd->k == k
-            && nd->cond[0] == cond[0] && nd->cond[1] == cond[1] && nd->cond[2] == cond[2]) {
+            && nd->cond[0] == cond[0] && nd->cond[1] == cond[1] && nd->cond[2] == cond[2]
+            && nd->cond[3] == cond[3]) {
             nd->used = ca->clock;
             *E = nd->E;
             return 0;
@@ -1242,7 +1397,7 @@ static int grid_node(Instance *I, double h, double dT, const double cond[3], dou
     victim->ok = 0;
     if ((rc = exact_at(I, h, cond, k * dT, victim->E)) != 0) return rc;
     victim->cfg = m->cfg; victim->order = m->order; victim->h = h; victim->dT = dT; victim->k = k;
-    victim->cond[0] = cond[0]; victim->cond[1] = cond[1]; victim->cond[2] = cond[2];
+    memcpy(victim->cond, cond, sizeof victim->cond);
     victim->used = ca->clock;
     victim->ok = 1;
     *E = victim->E;
@@ -1254,13 +1409,13 @@ static int grid_node(Instance *I, double h, double dT, const double cond[3], dou
 static int step_matrix(Instance *I, double h, int kind, double dT, const double **E) {
     const Model *m = M_(I);
     MatCache *mc = &C_(I)->mat;
-    const double cond[3] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A]}, T = m->inp[IN_T];
+    const double cond[4] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A], key_alpha(m)}, T = m->inp[IN_T];
     const int n2 = 2 * m->n;
     const size_t sz = (size_t)n2 * (n2 + NU);
     int rc;
     if (mc->ok && mc->cfg == m->cfg && mc->order == m->order && mc->kind == kind && mc->h == h
         && mc->T == T && mc->cond[0] == cond[0] && mc->cond[1] == cond[1] && mc->cond[2] == cond[2]
-        && kc_equal(m, mc->heat, mc->kc)) {
+        && mc->cond[3] == cond[3] && kc_equal(m, mc->heat, mc->kc)) {
         *E = mc->E;
         return 0;
     }
@@ -1284,7 +1439,7 @@ static int step_matrix(Instance *I, double h, int kind, double dT, const double 
     }
     mc->cfg = m->cfg; mc->order = m->order; mc->kind = kind; mc->h = h; mc->T = T;
     mc->heat = m->heat_on; memcpy(mc->kc, m->kc, sizeof mc->kc);
-    mc->cond[0] = cond[0]; mc->cond[1] = cond[1]; mc->cond[2] = cond[2];
+    memcpy(mc->cond, cond, sizeof mc->cond);
     mc->ok = 1;
     *E = mc->E;
     return 0;
@@ -1465,8 +1620,8 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
                  m->init_error[0] ? m->init_error : "fmi2ExitInitializationMode was not called");
         return step_error(I, t, h, why);
     }
-    if (!inputs_ok(m)) {
-        input_errors(m, why, sizeof why);
+    if (!inputs_valid(I)) {
+        all_errors(I, why, sizeof why);
         return step_error(I, t, h, why);
     }
     /* the field of the last update and, if due, the next one at these inputs */
@@ -1544,8 +1699,8 @@ static fmi2Status me_ready(Instance *I, const char *fn) {
                 m->init_error[0] ? m->init_error : "fmi2ExitInitializationMode was not called");
         return fmi2Error;
     }
-    if (!inputs_ok(m)) {
-        input_errors(m, why, sizeof why);
+    if (!inputs_valid(I)) {
+        all_errors(I, why, sizeof why);
         fmu_log(I, fmi2Error, "logStatusError", "%s: %s", fn, why);
         return fmi2Error;
     }
@@ -1621,6 +1776,11 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
         }
     }
     if (m->heat_on) vp[3] = 0.0;        /* the computed field: delta_T has no effect */
+    if (m->order == ORDER_LOCAL && (vp[0] != 0.0 || vp[1] != 0.0 || vp[2] != 0.0 || vu[0] != 0.0)) {
+        fmu_log(I, fmi2Error, "logStatusError", "fmi2GetDirectionalDerivative: with aero_theory = 'local' the "
+                "derivatives with respect to mach, q_inf, a_inf and alpha (the edge flow) are not provided");
+        return fmi2Error;
+    }
     for (i = 0; i < n2; i++) {
         double acc = 0.0;
         for (j = 0; j < n2; j++) acc += sys->A[(size_t)i * n2 + j] * vx[j];
@@ -1635,7 +1795,8 @@ fmi2Status model_directional(Instance *I, const fmi2ValueReference unknown[], si
     }
     for (p = 0; p < 4; p++) {
         if (vp[p] == 0.0) continue;
-        assemble(c, m->order, m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A], m->inp[IN_T], p + 1, dA, dB, dC, dD, NULL);
+        assemble(c, m->order, m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A], m->inp[IN_T], p + 1, dA, dB, dC, dD, NULL,
+                 NULL);
         for (i = 0; i < n2; i++) {
             double acc = 0.0;
             for (j = 0; j < n2; j++) acc += dA[(size_t)i * n2 + j] * m->x[j];

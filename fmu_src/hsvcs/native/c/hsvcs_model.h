@@ -37,6 +37,7 @@ typedef struct {
     const double *tip;          /* n */
     const double *cs;           /* n: 2 zeta_k |omega_k| [1/s], the diagonal of the modal damping */
     const HsvThermal *thermal;  /* heating = 'aerodynamic': the chordwise thermal model (aeroheat.h) */
+    int local_theory;           /* [aerodynamics] theory: 0 classical, 1 local (unless aero_theory is set) */
 } HsvConfig;
 
 extern const HsvConfig HSV_CONFIGS[NCFG];
@@ -70,7 +71,7 @@ extern const char *const PROFILE_ALLOWED[NPROFILES];
 /* heating: HEATING_ALLOWED[0] ('prescribed') is the one the native FMU implements */
 extern const char *const HEATING_START;
 extern const char *const HEATING_ALLOWED[NHEATING];
-/* aero_theory: AERO_ALLOWED[0] ('classical') is the one the native FMU implements */
+/* aero_theory: AERO_ALLOWED[0] 'classical', [1] 'local' (both implemented) */
 extern const char *const AERO_START;
 extern const char *const AERO_ALLOWED[NAERO];
 
