@@ -403,3 +403,26 @@ def test_the_compiled_path_under_valgrind(fmu_path, tmp_path):
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900, cwd=tmp_path)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-5000:]
     assert r.stdout.strip().endswith("ok") and "ERROR SUMMARY: 0 errors" in r.stderr
+
+
+def test_the_warnings_checked_in_c_are_the_python_paths(runtime):
+    """The compiled step reports which warnings hold (the native FMU's checks); the slave
+    logs the episodes that start with the Python path's messages, at the same steps."""
+    logs = []
+    for rt in (runtime, None):
+        c = core(rt)
+        c.initialize()
+        assert (c.loaded.compiled is not None) == (rt is not None)  # type: ignore[union-attr]
+        idx = [c.input_index[n] for n in ("alpha", "mach", "delta_T")]
+        t = 0.0
+        for k in range(120):
+            # M tau_w past 1, |M alpha| past 1, delta_T past buckling: each starts and clears
+            mach = 1.5 + 0.55 * k if k < 60 else 34.0 - 0.55 * (k - 60)  # tau_w 0.0336
+            alpha = 0.12 if 30 <= k < 50 else 0.01
+            dT = 200.0 if 70 <= k < 80 else 20.0
+            c.set_inputs(idx, [alpha, mach, dT])
+            assert c.step(t, 1e-3) != Status.ERROR
+            t += 1e-3
+        logs.append(c._log.take())  # type: ignore[attr-defined]
+    assert logs[0] == logs[1]
+    assert len([m for s, m in logs[0] if s == Status.WARNING]) >= 4

@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 #: the C API version this module speaks (runtime_api.c, HSVRT_ABI)
-ABI = 1
+ABI = 2
 #: the library's file name in the FMU's resources/
 LIBRARY = "libhsvcs_runtime.so"
 #: environment variable: ``python`` makes every FMU instance use the Python stepper
@@ -116,6 +116,7 @@ class RuntimeLibrary:
             ctypes.c_double,
             ctypes.c_int,
             ctypes.c_double,
+            ctypes.c_double,
             _P,
             ctypes.c_size_t,
             ctypes.c_double,
@@ -123,7 +124,7 @@ class RuntimeLibrary:
         lib.hsvrt_free.restype = None
         lib.hsvrt_free.argtypes = [_P]
         lib.hsvrt_step.restype = ctypes.c_int
-        lib.hsvrt_step.argtypes = [_P, _P, _P, ctypes.c_int, ctypes.c_double, _P]
+        lib.hsvrt_step.argtypes = [_P, _P, _P, ctypes.c_int, ctypes.c_double, _P, _P]
         lib.hsvrt_outputs.restype = ctypes.c_int
         lib.hsvrt_outputs.argtypes = [_P, _P, _P, _P]
         self.lib, self.path = lib, path
@@ -189,6 +190,7 @@ class CompiledStepper:
             float(d.gamma),
             int(tb is not None),
             float(tb or 0.0),
+            float(model.config.airfoil.thickness_ratio),
             tables.ctypes.data,
             tables.size,
             float(x_max),
@@ -200,7 +202,11 @@ class CompiledStepper:
         self._step_fn, self._out_fn = rt.lib.hsvrt_step, rt.lib.hsvrt_outputs
         self.inp = (ctypes.c_double * rt.nin)()  # the inputs of the call (copied in)
         self.y = (ctypes.c_double * rt.nout)()  # the outputs after the last call
+        #: after a step: the validity warnings that hold at its inputs, bit k for
+        #: hsvcs.fmu.monitor.WARNING_KINDS[k] (the native FMU's checks, in C)
+        self.warn = ctypes.c_int(0)
         self._ip, self._yp = ctypes.addressof(self.inp), ctypes.addressof(self.y)
+        self._wp = ctypes.addressof(self.warn)
         self._zp = 0
 
     def bind(self, z: np.ndarray) -> None:
@@ -213,10 +219,11 @@ class CompiledStepper:
     def step(self, inp: Sequence[float], h: float, held: bool) -> int:
         """One step h [s] at the inputs ``inp`` (value-reference order, checked by the
         caller); ``held``: the flight condition was also held over the previous step.
-        0: x advanced and :attr:`y` the outputs there; else nothing changed:
-        :data:`OVERFLOW`, :data:`BAD_CALL` or the step matrix could not be formed."""
+        0: x advanced, :attr:`y` the outputs there and :attr:`warn` the warnings that hold;
+        else nothing changed: :data:`OVERFLOW`, :data:`BAD_CALL` or the step matrix could
+        not be formed."""
         self.inp[:] = inp
-        return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp))
+        return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp, self._wp))
 
     def outputs(self, inp: Sequence[float]) -> bool:
         """:attr:`y` at the bound state and the inputs ``inp``; False if they are invalid."""

@@ -365,6 +365,7 @@ class SlaveCore:
         self._cond: tuple[float, float, float] = (math.nan, math.nan, math.nan)
         self._s: tuple[float, ...] = ()
         self._warn_due = True  # the current inputs' warnings are not yet checked
+        self._wbits: tuple[Mapping[str, bool] | None, int] = (None, 0)  # _warn_bits' cache
         self.held: tuple[float, float, float] | None = None  # condition of the last step
         self.held_t: float | None = None  # and its delta_T
         self._y: Sequence[float] = [0.0] * len(self.out_names)
@@ -569,16 +570,23 @@ class SlaveCore:
                 except limits.InputError as e:
                     return self._reject(t, h, f"the temperature field cannot be advanced: {e}")
             warned_before = L.monitor.warned  # update() replaces it, never mutates it
-            warned = self._warn_due and L.monitor.update(self.inp, self._warn)
+            cs = L.compiled
+            # the compiled path checks the warnings in C, after its step (below)
+            warned = cs is None and self._warn_due and L.monitor.update(self.inp, self._warn)
             cond = self._cond
             held = cond == self.held
-            rc = -1 if L.compiled is None else L.compiled.step(self.inp, h, held)
+            rc = -1 if cs is None else cs.step(self.inp, h, held)
             if rc == 0:  # the compiled step wrote x into self._z, its outputs into y
                 x = None
+                # the monitor (its messages, its episodes) only when what holds changed
+                if cs.warn.value != self._warn_bits(L.monitor.warned):  # type: ignore[union-attr]
+                    warned = L.monitor.update(self.inp, self._warn)
             elif rc == compiled.OVERFLOW:
                 x = self._xbuf
                 x[0] = math.nan
             else:  # the Python stepper: the reference, and where the C step matrix failed
+                if cs is not None:
+                    warned = self._warn_due and L.monitor.update(self.inp, self._warn)
                 x = L.stepper.step(
                     self._z,
                     h,
@@ -623,6 +631,14 @@ class SlaveCore:
                 heat.commit(field, elapsed)
             warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
         return Status.WARNING if warned else Status.OK
+
+    def _warn_bits(self, warned: Mapping[str, bool]) -> int:
+        """The episodes ``warned`` (the monitor's, replaced on every change) as the compiled
+        step's bits (k: WARNING_KINDS[k]), cached for the last map."""
+        if warned is not self._wbits[0]:
+            bits = sum(1 << k for k, kind in enumerate(WARNING_KINDS) if warned[kind])
+            self._wbits = (warned, bits)
+        return self._wbits[1]
 
     def _overflow_cause(self, L: LoadedModel, h: float) -> str:
         """Which of h and the inputs made the step matrix overflow (an error path only):

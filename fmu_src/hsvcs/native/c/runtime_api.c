@@ -23,7 +23,7 @@
 #endif
 
 /* bump when a signature or the array layout below changes (hsvcs.fmu.compiled.ABI) */
-#define HSVRT_ABI 1
+#define HSVRT_ABI 2
 /* hsvrt_step's results besides 0 (the linalg codes of the step matrix are negative
  * or ZOH_TOO_LARGE / LINALG_NOT_FINITE: hsvcs.fmu.compiled reads them as "not formed") */
 #define HSVRT_OVERFLOW 1000       /* max |x+| >= x_max or NaN: the state is kept */
@@ -63,17 +63,19 @@ RT_EXPORT void hsvrt_free(void *p) {
 }
 
 /* A runtime instance of an n-mode configuration (piston order, gamma of piston
- * theory, buckling temperature t_buckling [K] if has_buckling), its tables (len
- * doubles, copied) and the state bound x_max of a step; NULL if a value is out of
- * range or not finite, or memory is short. */
+ * theory, buckling temperature t_buckling [K] if has_buckling, thickness ratio tau_w
+ * of the validity warnings), its tables (len doubles, copied: nothing the caller
+ * owns is read after this call) and the state bound x_max of a step; NULL if a value
+ * is out of range or not finite, or memory is short. */
 RT_EXPORT void *hsvrt_new(int n, int order, double gamma, int has_buckling, double t_buckling,
-                          const double *tables, size_t len, double x_max) {
+                          double tau_w, const double *tables, size_t len, double x_max) {
     Runtime *rt;
     Model *m;
     size_t i;
     if (n < 1 || n > NMAX || order < IPAR_LO[1] || order > IPAR_HI[1] || !tables) return NULL;
     if (len != tables_len(n) || !is_finite(gamma) || !is_flag(has_buckling) || !is_finite(t_buckling))
         return NULL;
+    if (!(tau_w > 0.0 && tau_w <= DBL_BIG)) return NULL;
     if (!(x_max > 0.0 && x_max <= DBL_BIG)) return NULL;
     for (i = 0; i < len; i++) if (!is_finite(tables[i])) return NULL;
     rt = (Runtime *)calloc(1, sizeof *rt);
@@ -91,6 +93,7 @@ RT_EXPORT void *hsvrt_new(int n, int order, double gamma, int has_buckling, doub
         c->name = "runtime";
         c->n = n;
         c->gamma = gamma;
+        c->thickness_ratio = tau_w;
         c->piston_order = order;
         c->has_buckling = has_buckling;
         c->buckling_t_ref = t_buckling;
@@ -136,15 +139,18 @@ static void outputs(Runtime *rt, double *y) {
 }
 
 /* One step h [s] from z with the inputs inp held; held: the flight condition of inp
- * was also held over the previous step (the FMU state's). 0: z[0 .. 2n) is the new x
- * and y the outputs there; else z and y are not written: HSVRT_OVERFLOW, HSVRT_BAD_CALL
- * or the linalg code of the step matrix that cannot be formed. */
-RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double h, double *y) {
+ * was also held over the previous step (the FMU state's). 0: z[0 .. 2n) is the new x,
+ * y the outputs there and *warn the validity warnings that hold for inp (bit k: the
+ * native FMU's W_* = hsvcs.fmu.monitor.WARNING_KINDS[k], by the native FMU's own
+ * checks; the caller logs the episodes that start, with its messages); else z, y and
+ * *warn are not written: HSVRT_OVERFLOW, HSVRT_BAD_CALL or the linalg code of the step
+ * matrix that cannot be formed. */
+RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double h, double *y, int *warn) {
     Runtime *rt = (Runtime *)p;
     Model *m;
     double *xn;
-    int i, rc, n2;
-    if (!rt || !z || !inp || !y || !is_flag(held) || !(h > 0.0 && h <= DBL_BIG)) return HSVRT_BAD_CALL;
+    int i, k, rc, n2, bits = 0;
+    if (!rt || !z || !inp || !y || !warn || !is_flag(held) || !(h > 0.0 && h <= DBL_BIG)) return HSVRT_BAD_CALL;
     if (load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
     m = M_(&rt->I);
     n2 = 2 * m->n;
@@ -160,6 +166,12 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
     memcpy(z, xn, sizeof(double) * (size_t)n2);
     m->y_ok = 0;
     outputs(rt, y);
+    /* warnings() with every episode taken as open: it logs nothing (and formats nothing),
+     * and leaves in m->warned the conditions that hold */
+    for (k = 0; k < NWARN; k++) m->warned[k] = 1;
+    (void)warnings(&rt->I);
+    for (k = 0; k < NWARN; k++) bits |= (m->warned[k] ? 1 : 0) << k;
+    *warn = bits;
     return 0;
 }
 
