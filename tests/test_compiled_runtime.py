@@ -166,10 +166,7 @@ def test_the_environment_variable_forces_the_python_path(runtime, monkeypatch):
 
 def test_what_the_c_runtime_lacks_runs_in_python(runtime):
     """By design, so without a message (docs/fmu.md, "Compiled runtime")."""
-    for params, what in (
-        ({"heating": "aerodynamic"}, "heating"),
-        ({"aero_theory": "local"}, "local"),
-    ):
+    for params, what in (({"aero_theory": "local"}, "local"),):
         c = core(runtime, params)
         c.initialize()
         assert c.loaded is not None and c.loaded.compiled is None
@@ -426,3 +423,89 @@ def test_the_warnings_checked_in_c_are_the_python_paths(runtime):
         logs.append(c._log.take())  # type: ignore[attr-defined]
     assert logs[0] == logs[1]
     assert len([m for s, m in logs[0] if s == Status.WARNING]) >= 4
+
+
+# -- the aerodynamic heating mode on the compiled path ----------------------------------
+
+AERO = [
+    (SCENARIOS["aero_heating"], {}),
+    (SCENARIOS["ascent"], {"heating": "aerodynamic"}),
+    (SCENARIOS["fig15"], {"heating": "aerodynamic"}),
+]
+
+
+def run_heated(c: SlaveCore, scn: Scenario) -> np.ndarray:
+    """:func:`run` with the wall temperatures' rise over T_0 and buckled appended."""
+    t, U = scn.input_table()
+    idx = [c.input_index[n] for n in SIGNALS]
+    c.set_inputs(idx, U[0].tolist())
+    assert c.initialize() != Status.ERROR, c._log.take()  # type: ignore[attr-defined]
+    assert c.loaded is not None and c.loaded.heat is not None
+    t0 = c.loaded.heat.coupling.thermal.initial_temperature
+
+    def row() -> list[float]:
+        tw = [v - t0 for v in c.thermal_outputs()[:3]]
+        return [*c.outputs(), *tw, c.thermal_outputs()[3], float(c.buckled())]
+
+    rows = [row()]
+    for k in range(len(t) - 1):
+        c.set_inputs(idx, U[k].tolist())
+        assert c.step(float(t[k]), scn.step) != Status.ERROR, c._log.take()  # type: ignore[attr-defined]
+        rows.append(row())
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("scn,extra", AERO, ids=[s.name for s, _ in AERO])
+def test_the_aerodynamic_mode_steps_in_c_and_equals_the_python_path(runtime, scn, extra):
+    """Issue 21: the temperature rise and each structural output's peak to 1e-9, the
+    field carried by the C instance (its Python copy stays at the start until asked)."""
+    p = {**scenario_params(scn), **extra}
+    fast, ref = core(runtime, p), core(None, p)
+    y_fast, y_ref = run_heated(fast, scn), run_heated(ref, scn)
+    assert fast.loaded is not None and fast.loaded.heat_in_c
+    assert ref.loaded is not None and ref.loaded.compiled is None
+    peak = np.abs(y_ref).max(axis=0)
+    live = peak > 0.0
+    assert np.all(y_fast[:, ~live] == 0.0)
+    err = (np.abs(y_fast - y_ref).max(axis=0) / np.where(live, peak, 1.0))[live]
+    assert err.max() <= PEAK_TOL, f"{scn.name}: {err.max():.3g} of a peak"
+    assert y_ref[-1, -5] > 1.0  # the field did heat up (K)
+    assert fast._log.take() == ref._log.take()  # type: ignore[attr-defined]
+
+
+def test_the_aerodynamic_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):
+    p = {"heating": "aerodynamic", "thermal_step": 0.002}
+    c = core(runtime, p)
+    c.initialize()
+    assert c.loaded is not None and c.loaded.heat_in_c
+    t, _ = _drive(c, 40, 0.0)
+    saved = state_to_bytes(c.get_state())
+    _, first = _drive(c, 40, t)
+    x_first, th_first = c.x.copy(), c.thermal_outputs()
+    c.set_state(state_from_bytes(saved))
+    _, again = _drive(c, 40, t)
+    assert again == first and np.array_equal(c.x, x_first) and c.thermal_outputs() == th_first
+    other = core(None, p)  # the Python path continues a compiled path's state the same way
+    other.initialize()
+    other.set_state(json.loads(saved))
+    _, theirs = _drive(other, 40, t)
+    worst = np.abs(np.array(theirs) - np.array(first)).max() / np.abs(np.array(first)).max()
+    assert worst <= PEAK_TOL
+
+
+def test_a_detached_shock_is_refused_with_the_python_paths_message(runtime):
+    msgs = []
+    for rt in (runtime, None):
+        c = core(rt, {"heating": "aerodynamic"})
+        c.initialize()
+        _drive(c, 5, 0.0)
+        x0, t0, state = c.x.copy(), c.time, c.get_state()
+        c.set_inputs([c.input_index["mach"], c.input_index["alpha"]], [1.2, 0.3])
+        assert c.step(c.time, 1e-3) == Status.ERROR
+        assert (
+            np.array_equal(c.x, x0)
+            and c.time == t0
+            and c.get_state()["heating"] == state["heating"]
+        )
+        msgs.append([m for s, m in c._log.take() if s == Status.ERROR])  # type: ignore[attr-defined]
+    assert msgs[0] == msgs[1] and len(msgs[0]) == 1

@@ -28,7 +28,9 @@ import ctypes
 import os
 import weakref
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,13 +43,14 @@ __all__ = [
     "CompiledStepper",
     "RuntimeLibrary",
     "config_arrays",
+    "thermal_tables",
     "describe",
     "forced",
     "load_runtime",
 ]
 
 #: the C API version this module speaks (runtime_api.c, HSVRT_ABI)
-ABI = 2
+ABI = 3
 #: the library's file name in the FMU's resources/
 LIBRARY = "libhsvcs_runtime.so"
 #: environment variable: ``python`` makes every FMU instance use the Python stepper
@@ -55,6 +58,7 @@ FORCE_ENV = "HSVCS_FMU_RUNTIME"
 #: hsvrt_step's results besides 0 (runtime_api.c)
 OVERFLOW = 1000  # the new state is not below the bound (or NaN): nothing written
 BAD_CALL = 1001  # h, an input or the state not finite / outside the ranges
+HEAT = 1002  # aerodynamic mode: the field cannot be advanced (CompiledStepper.why)
 
 _P = ctypes.c_void_p
 
@@ -96,6 +100,60 @@ def config_arrays(model: ReducedModel) -> tuple[tuple[str, np.ndarray], ...]:
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class ThermalTables:
+    """The aerodynamic mode's thermal model as the C code reads it (aeroheat.h,
+    ``HsvThermal``): the sizes, the scalars and the tables by name, in that struct's
+    order (:func:`thermal_tables`)."""
+
+    n_cells: int
+    nkt: int
+    scalars: tuple[tuple[str, float], ...]
+    arrays: tuple[tuple[str, np.ndarray], ...]
+
+
+def thermal_tables(coupling: Any) -> ThermalTables:
+    """The thermal model of a :class:`hsvcs.model.coupling.ThermalCoupling` (the one
+    :class:`hsvcs.fmu.heating.AerodynamicHeating` builds) packed for the C code: the
+    scalars chord [m], tau_w, Re_tr, T_0 [K], k h / dx^2 [W/(m^2 K)], rho c h
+    [J/(m^2 K)], 2 eps sigma [W/(m^2 K^4)], the exponents m of the laminar and turbulent
+    regimes, their weight factors 1/(m dx) [1/m] and the profile norm; the tables: the
+    cell edges' powers x^m (2 x (n_cells + 1)) [m^m], the Legendre projection (nkt x
+    n_cells), the modal KT_j (nkt x n x n) [1/s^2 per K] and the profile weights
+    (n_cells). The one packing: the native FMU's generator bakes the same
+    (hsvcs.native.generator.thermal_data_c), the compiled runtime takes it at run time."""
+    th = coupling.thermal
+    g = th._grid
+    xe = th.edges_eta * th.chord
+    powers = np.stack([xe**mi for mi in g.m])  # as hsvcs.model.heating._Grid.of
+    m0, m1 = (float(v) for v in g.m)
+    w0, w1 = (float(v) for v in np.asarray(g.weight_factor).ravel())
+    scalars = (
+        ("chord", float(th.chord)),
+        ("thickness_ratio", float(th.thickness_ratio)),
+        ("transition_reynolds", float(th.transition_reynolds)),
+        ("t0", float(th.initial_temperature)),
+        ("kh_dx2", float(g.kh_dx2)),
+        ("heat_capacity", float(g.heat_capacity)),
+        ("radiation", float(g.radiation)),
+        ("m_laminar", m0),
+        ("m_turbulent", m1),
+        ("weight_laminar", w0),
+        ("weight_turbulent", w1),
+        ("profile_norm", float(coupling.profile_norm)),
+    )
+    arrays = tuple(
+        (name, np.ascontiguousarray(a, dtype=float))
+        for name, a in (
+            ("powers", powers),
+            ("projection", coupling.projection),
+            ("modal_kt", coupling.modal_kt),
+            ("profile_weights", coupling.profile_weights),
+        )
+    )
+    return ThermalTables(int(th.n_cells), int(coupling.degree) + 1, scalars, arrays)
+
+
 class RuntimeLibrary:
     """The loaded library (its functions typed once) and its compile-time sizes."""
 
@@ -127,6 +185,22 @@ class RuntimeLibrary:
         lib.hsvrt_step.argtypes = [_P, _P, _P, ctypes.c_int, ctypes.c_double, _P, _P]
         lib.hsvrt_outputs.restype = ctypes.c_int
         lib.hsvrt_outputs.argtypes = [_P, _P, _P, _P]
+        lib.hsvrt_set_thermal.restype = ctypes.c_int
+        lib.hsvrt_set_thermal.argtypes = [
+            _P,
+            ctypes.c_int,
+            ctypes.c_int,
+            _P,
+            _P,
+            ctypes.c_size_t,
+            ctypes.c_double,
+        ]
+        lib.hsvrt_why.restype = ctypes.c_char_p
+        lib.hsvrt_why.argtypes = [_P]
+        lib.hsvrt_get_field.restype = ctypes.c_int
+        lib.hsvrt_get_field.argtypes = [_P, _P, ctypes.c_int, _P, _P]
+        lib.hsvrt_set_field.restype = ctypes.c_int
+        lib.hsvrt_set_field.argtypes = [_P, _P, ctypes.c_int, ctypes.c_double]
         self.lib, self.path = lib, path
         self.nmax, self.nin, self.nout = lib.hsvrt_nmax(), lib.hsvrt_nin(), lib.hsvrt_nout()
 
@@ -224,6 +298,51 @@ class CompiledStepper:
         not be formed."""
         self.inp[:] = inp
         return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp, self._wp))
+
+    def set_thermal(self, coupling: Any, interval: float) -> None:
+        """Step the aerodynamic mode: the field of ``coupling`` (:func:`thermal_tables`)
+        kept in the C instance, updated every ``interval`` [s] (thermal_step), uniform at
+        T_0 to start. Raises ValueError if the C code does not take these tables."""
+        tt = thermal_tables(coupling)
+        sc = np.array([v for _, v in tt.scalars])
+        tables = np.concatenate([a.ravel() for _, a in tt.arrays])
+        rc = self.rt.lib.hsvrt_set_thermal(
+            self.handle, tt.n_cells, tt.nkt, sc.ctypes.data, tables.ctypes.data, tables.size,
+            float(interval),
+        )  # fmt: skip
+        if rc != 0:
+            raise ValueError(
+                f"the compiled runtime refused the thermal model ({tt.n_cells} cells, "
+                f"{tt.nkt} coefficients)"
+            )
+        self.n_cells = tt.n_cells
+        self._field = np.zeros(tt.n_cells)
+        self._elapsed = ctypes.c_double(0.0)
+        self._heat_out = (ctypes.c_double * 4)()
+
+    def why(self) -> str:
+        """The message of the last step that returned :data:`HEAT`."""
+        return bytes(self.rt.lib.hsvrt_why(self.handle) or b"").decode("utf-8", "replace")
+
+    def field(self) -> tuple[np.ndarray, float, tuple[float, float, float, float]]:
+        """The C instance's field [K] (a copy), the time elapsed since its update [s] and
+        its (T_wall_max, T_wall_mean, T_leading_edge, delta_T_equivalent) [K]."""
+        rc = self.rt.lib.hsvrt_get_field(
+            self.handle, self._field.ctypes.data, self.n_cells,
+            ctypes.addressof(self._elapsed), ctypes.addressof(self._heat_out),
+        )  # fmt: skip
+        if rc != 0:
+            raise ValueError("the compiled runtime has no temperature field")
+        return self._field.copy(), self._elapsed.value, tuple(self._heat_out)
+
+    def set_field(self, field: np.ndarray, elapsed: float) -> None:
+        """Make ``field`` [K] and ``elapsed`` [s] the C instance's (ValueError if they do
+        not fit: the instance is then unchanged)."""
+        f = np.ascontiguousarray(field, dtype=float)
+        if f.size != self.n_cells or self.rt.lib.hsvrt_set_field(
+            self.handle, f.ctypes.data, self.n_cells, float(elapsed)
+        ):
+            raise ValueError(f"the temperature field of {f.size} cells does not fit")
 
     def outputs(self, inp: Sequence[float]) -> bool:
         """:attr:`y` at the bound state and the inputs ``inp``; False if they are invalid."""

@@ -265,21 +265,34 @@ class LoadedModel:
         self._om: tuple[tuple[float, ...], np.ndarray] | None = None
         self._margin: tuple[tuple[Any, tuple[float, ...]], float] | None = None
         # the compiled stepper (hsvcs.fmu.compiled) where the C runtime does what this run
-        # needs; else None and why. The aerodynamic heating mode joins here once the C
-        # runtime has it (issue 21 part 1): its field's coefficients then go with the step.
+        # needs; else None and why. The aerodynamic mode's field then lives in the C
+        # instance (heat_in_c): self.heat is its Python copy, brought up to date by
+        # pull_heat() where the Python code needs it (state, margin, the Python path).
         self.compiled: compiled.CompiledStepper | None = None
         self.compiled_why = "no compiled runtime"
-        if runtime is not None and self.heat is not None:
-            self.compiled_why = "heating = 'aerodynamic' is not in the compiled runtime"
-        elif runtime is not None and self.local:
+        self.heat_in_c = False
+        if runtime is not None and self.local:
             self.compiled_why = "aero_theory = 'local' is not in the compiled runtime"
         elif runtime is not None:
             try:
-                self.compiled = compiled.CompiledStepper(
-                    runtime, model, len(out_names) // 2 - 1, X_MAX
-                )
+                cs = compiled.CompiledStepper(runtime, model, len(out_names) // 2 - 1, X_MAX)
+                if self.heat is not None:
+                    cs.set_thermal(self.heat.coupling, self.heat.interval)
+                self.compiled, self.heat_in_c = cs, self.heat is not None
             except ValueError as e:
                 self.compiled_why = str(e)
+
+    def pull_heat(self) -> None:
+        """Make the Python copy of the field the C instance's (aerodynamic mode, compiled)."""
+        if self.heat_in_c:
+            field, elapsed, _ = self.compiled.field()  # type: ignore[union-attr]
+            if not (np.array_equal(field, self.heat.field) and elapsed == self.heat.elapsed):  # type: ignore[union-attr]
+                self.heat.commit(field, elapsed)  # type: ignore[union-attr]
+
+    def push_heat(self) -> None:
+        """Make the C instance's field the Python copy's (after a restore or a Python step)."""
+        if self.heat_in_c:
+            self.compiled.set_field(self.heat.field, self.heat.elapsed)  # type: ignore[union-attr]
 
     def scalars(self, cond: tuple[float, float, float], alpha: float = 0.0) -> tuple[float, ...]:
         """Piston scalars of (mach, q_inf, a_inf) (cached for a held condition); local
@@ -449,6 +462,7 @@ class SlaveCore:
         L = self._ready()
         if L is None or not self._accept(L):
             return math.nan
+        L.pull_heat()
         T = self.inp[self._i_T] if L.heat is None else L.heat.coefficients
         return L.stability_margin(T, self._scalars(L))
 
@@ -461,6 +475,7 @@ class SlaveCore:
     def buckled(self) -> bool:
         L = self.loaded
         if L is not None and L.heat is not None:
+            L.pull_heat()
             return L.heat.buckled()
         tb = None if L is None else L.model.buckling_t_ref
         return tb is not None and self.inp[self._i_T] >= tb
@@ -471,6 +486,8 @@ class SlaveCore:
         L = self._ready() if self._dirty else self.loaded
         if L is None:
             return (math.nan,) * 4
+        if L.heat_in_c:
+            return L.compiled.field()[2]  # type: ignore[union-attr]
         if L.heat is not None:
             return L.heat.outputs()
         return L.profile.outputs(self.inp[self._i_T])
@@ -556,19 +573,15 @@ class SlaveCore:
                 return self._reject(t, h, f"the model is not initialized ({self.init_error})")
             if not self._accept(L):
                 return self._reject(t, h, "; ".join(L.monitor.errors(self.inp)))
-            heat, field = L.heat, None
+            heat, field, elapsed = L.heat, None, 0.0
             if heat is None:
                 T: float | tuple[float, ...] = self.inp[self._i_T]
+            elif L.heat_in_c:
+                T = ()  # the C step advances the field (below)
             else:  # the field of the last update; the next one, if due, at these inputs
-                alpha = self.inp[self._i_alpha]
-                why = heat.check(self._cond[0], alpha)
+                why, T, field, elapsed = self._heat_advance(heat, h)
                 if why is not None:
                     return self._reject(t, h, why)
-                T = heat.coefficients
-                try:
-                    field, elapsed = heat.advance(h, *self._cond, alpha)
-                except limits.InputError as e:
-                    return self._reject(t, h, f"the temperature field cannot be advanced: {e}")
             warned_before = L.monitor.warned  # update() replaces it, never mutates it
             cs = L.compiled
             # the compiled path checks the warnings in C, after its step (below)
@@ -579,14 +592,23 @@ class SlaveCore:
             if rc == 0:  # the compiled step wrote x into self._z, its outputs into y
                 x = None
                 # the monitor (its messages, its episodes) only when what holds changed
-                if cs.warn.value != self._warn_bits(L.monitor.warned):  # type: ignore[union-attr]
+                bits = cs.warn.value & ((1 << len(WARNING_KINDS)) - 1)  # type: ignore[union-attr]
+                if bits != self._warn_bits(L.monitor.warned):
                     warned = L.monitor.update(self.inp, self._warn)
+            elif rc == compiled.HEAT:  # the field cannot be advanced: nothing changed
+                return self._reject(t, h, cs.why())  # type: ignore[union-attr]
             elif rc == compiled.OVERFLOW:
                 x = self._xbuf
                 x[0] = math.nan
             else:  # the Python stepper: the reference, and where the C step matrix failed
                 if cs is not None:
                     warned = self._warn_due and L.monitor.update(self.inp, self._warn)
+                if heat is not None and L.heat_in_c:  # from the C instance's field
+                    L.pull_heat()
+                    why, T, field, elapsed = self._heat_advance(heat, h)
+                    if why is not None:
+                        L.monitor.restore(warned_before)
+                        return self._reject(t, h, why)
                 x = L.stepper.step(
                     self._z,
                     h,
@@ -624,13 +646,35 @@ class SlaveCore:
         self._warn_due = False
         self.held, self.time = cond, t + h
         self.held_t = T if heat is None else None  # type: ignore[assignment]
-        if heat is not None:
+        if heat is not None and L.heat_in_c and x is None:  # the C step kept its field
+            hb = L.compiled.warn.value >> len(WARNING_KINDS)  # type: ignore[union-attr]
+            if hb != sum(1 << k for k, on in enumerate(heat.warned.values()) if on):
+                L.pull_heat()  # the warnings' messages and episodes: the Python code's
+                warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        elif heat is not None:
             if field is None:
                 heat.elapsed = elapsed
             else:
                 heat.commit(field, elapsed)
+            L.push_heat()
             warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
         return Status.WARNING if warned else Status.OK
+
+    def _heat_advance(
+        self, heat: AerodynamicHeating, h: float
+    ) -> tuple[str | None, tuple[float, ...], np.ndarray | None, float]:
+        """The Python path's field over a step h [s] at the accepted inputs: (why the step
+        is refused or None, the coefficients of the field that steps x, the new field if
+        an update is due, the time elapsed since the update after the step)."""
+        alpha = self.inp[self._i_alpha]
+        why = heat.check(self._cond[0], alpha)
+        if why is not None:
+            return why, (), None, 0.0
+        try:
+            field, elapsed = heat.advance(h, *self._cond, alpha)
+        except limits.InputError as e:
+            return f"the temperature field cannot be advanced: {e}", (), None, 0.0
+        return None, heat.coefficients, field, elapsed
 
     def _warn_bits(self, warned: Mapping[str, bool]) -> int:
         """The episodes ``warned`` (the monitor's, replaced on every change) as the compiled
@@ -650,6 +694,7 @@ class SlaveCore:
         names = (
             ("delta_T", "mach", "q_inf", "a_inf") if L.heat is None else ("mach", "q_inf", "a_inf")
         )
+        L.pull_heat()
         field = None if L.heat is None else L.heat.coefficients
 
         def overflows(step: float, values: Mapping[str, float]) -> bool:
@@ -686,6 +731,8 @@ class SlaveCore:
     def get_state(self) -> dict[str, Any]:
         """The full FMU state (a JSON-able copy)."""
         self._ready()  # in initialization mode the model may not be loaded yet
+        if self.loaded is not None:
+            self.loaded.pull_heat()
         return {
             "format": STATE_FORMAT,
             "version": STATE_VERSION,
@@ -731,6 +778,7 @@ class SlaveCore:
             if not isinstance(s.get("heating"), Mapping):
                 raise ValueError("the FMU state has no temperature field (heating = 'aerodynamic')")
             L.heat.restore(s["heating"])
+            L.push_heat()
         L.monitor.restore(s["warned"])
         self.inputs_changed()
 

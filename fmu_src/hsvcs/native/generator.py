@@ -36,6 +36,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 import numpy as np
 
+from ..fmu.compiled import thermal_tables
 from ..model.system import ReducedModel
 from . import spec as S
 
@@ -398,36 +399,24 @@ def edgeflow_data_h(configs: Sequence[BakedConfig]) -> str:
 
 def thermal_data_c(pre: str, model: ReducedModel) -> str:
     """The HsvThermal ``<pre>thermal`` of ``model`` (aeroheat.h) and its arrays."""
-    cp = thermal_coupling(model)
-    th = cp.thermal
-    g = th._grid
-    xe = th.edges_eta * th.chord
-    powers = np.stack([xe**mi for mi in g.m])  # as hsvcs.model.heating._Grid.of
-    wf = np.asarray(g.weight_factor).ravel()
+    # the one packing of the thermal model, also handed to the compiled runtime
+    tt = thermal_tables(thermal_coupling(model))
+    sc = [_f(v) for _, v in tt.scalars]
     fields = [
-        str(th.n_cells),
-        _f(th.chord),
-        _f(th.thickness_ratio),
-        _f(th.transition_reynolds),
-        _f(th.initial_temperature),
-        _f(g.kh_dx2),
-        _f(g.heat_capacity),
-        _f(g.radiation),
-        "{" + ", ".join(_f(v) for v in g.m) + "}",
-        "{" + ", ".join(_f(v) for v in wf) + "}",
+        str(tt.n_cells),
+        *sc[:7],
+        "{" + ", ".join(sc[7:9]) + "}",  # m of the two regimes
+        "{" + ", ".join(sc[9:11]) + "}",  # their weight factors
         pre + "th_powers",
-        str(cp.degree + 1),
+        str(tt.nkt),
         pre + "th_projection",
         pre + "th_modal_kt",
         pre + "th_profile_weights",
-        _f(cp.profile_norm),
+        sc[11],
     ]
     return "".join(
         [
-            _array(pre + "th_powers", powers),
-            _array(pre + "th_projection", cp.projection),
-            _array(pre + "th_modal_kt", cp.modal_kt),
-            _array(pre + "th_profile_weights", cp.profile_weights),
+            *(_array(pre + "th_" + name, a) for name, a in tt.arrays),
             f"static const HsvThermal {pre}thermal = {{{', '.join(fields)}}};\n",
         ]
     )

@@ -23,17 +23,22 @@
 #endif
 
 /* bump when a signature or the array layout below changes (hsvcs.fmu.compiled.ABI) */
-#define HSVRT_ABI 2
+#define HSVRT_ABI 3
 /* hsvrt_step's results besides 0 (the linalg codes of the step matrix are negative
  * or ZOH_TOO_LARGE / LINALG_NOT_FINITE: hsvcs.fmu.compiled reads them as "not formed") */
 #define HSVRT_OVERFLOW 1000       /* max |x+| >= x_max or NaN: the state is kept */
 #define HSVRT_BAD_CALL 1001       /* h, an input or the state not finite / out of range */
+#define HSVRT_HEAT 1002           /* aerodynamic mode: the field cannot be advanced (hsvrt_why) */
+#define HSVRT_THERMAL_SCALARS 12  /* hsvrt_set_thermal's scalars (hsvcs.fmu.compiled.thermal_tables) */
 
 typedef struct {
     Instance I;                 /* first: runtime_config() casts back */
     HsvConfig cfg;
     double *arrays;             /* the configuration's tables, owned */
     double x_max;
+    HsvThermal th;              /* aerodynamic mode (hsvrt_set_thermal): cfg.thermal */
+    double *th_arrays;          /* its tables, owned */
+    char why[2048];             /* the message of the last HSVRT_HEAT */
 } Runtime;
 
 static const HsvConfig *runtime_config(const Instance *I) { return &((const Runtime *)I)->cfg; }
@@ -59,6 +64,7 @@ RT_EXPORT void hsvrt_free(void *p) {
     free(rt->I.work);
     free(rt->I.cache);
     free(rt->arrays);
+    free(rt->th_arrays);
     free(rt);
 }
 
@@ -149,13 +155,17 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
     Runtime *rt = (Runtime *)p;
     Model *m;
     double *xn;
-    int i, k, rc, n2, bits = 0;
+    int i, k, rc, n2, bits = 0, due = 0;
+    double elapsed = 0.0;
     if (!rt || !z || !inp || !y || !warn || !is_flag(held) || !(h > 0.0 && h <= DBL_BIG)) return HSVRT_BAD_CALL;
     if (load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
     m = M_(&rt->I);
     n2 = 2 * m->n;
     m->has_held = held;
     m->held[0] = inp[IN_MACH]; m->held[1] = inp[IN_Q]; m->held[2] = inp[IN_A];
+    /* the aerodynamic mode: the field of the last update steps x; the next one, if due,
+     * at these inputs (kept only if the step succeeds) */
+    if (m->heat_on && heat_advance(&rt->I, h, &due, &elapsed, rt->why, sizeof rt->why)) return HSVRT_HEAT;
     xn = W_(&rt->I)->v[7];
     if ((rc = advance(&rt->I, h, xn)) != 0) return rc;
     for (i = 0; i < n2; i++) {
@@ -166,6 +176,17 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
     memcpy(z, xn, sizeof(double) * (size_t)n2);
     m->y_ok = 0;
     outputs(rt, y);
+    if (m->heat_on) {
+        m->elapsed = elapsed;
+        if (due) {
+            memcpy(m->field, W_(&rt->I)->field, sizeof(double) * (size_t)rt->th.n_cells);
+            hsv_heat_coefficients(&rt->th, m->field, m->kc);
+        }
+        /* AerodynamicHeating.update_warnings' conditions: bits NWARN (delta_T set) and
+         * NWARN + 1 (the field buckles the model) */
+        bits |= (inp[IN_T] != 0.0 ? 1 : 0) << NWARN;
+        bits |= (heat_buckled(&rt->I) ? 1 : 0) << (NWARN + 1);
+    }
     /* warnings() with every episode taken as open: it logs nothing (and formats nothing),
      * and leaves in m->warned the conditions that hold */
     for (k = 0; k < NWARN; k++) m->warned[k] = 1;
@@ -181,5 +202,97 @@ RT_EXPORT int hsvrt_outputs(void *p, const double *z, const double *inp, double 
     Runtime *rt = (Runtime *)p;
     if (!rt || !z || !inp || !y || load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
     outputs(rt, y);
+    return 0;
+}
+
+/* The aerodynamic mode (hsvcs.fmu.heating.AerodynamicHeating) for this instance: the
+ * thermal model of hsvcs.fmu.compiled.thermal_tables -- n_cells, nkt, the
+ * HSVRT_THERMAL_SCALARS scalars (chord [m], tau_w, Re_tr, T_0 [K], k h / dx^2 [W/(m^2
+ * K)], rho c h [J/(m^2 K)], 2 eps sigma [W/(m^2 K^4)], m of the two regimes, their weight
+ * factors [1/m], the profile norm) and the tables powers (2 x (n_cells + 1)), projection
+ * (nkt x n_cells), modal_kt (nkt x n x n), profile_weights (n_cells), len doubles,
+ * copied -- updated every thermal_step [s]; the field starts uniform at T_0. 0, or
+ * HSVRT_BAD_CALL (nothing changed) if a size or value is out of range or not finite. */
+RT_EXPORT int hsvrt_set_thermal(void *p, int n_cells, int nkt, const double *scalars, const double *tables,
+                                size_t len, double thermal_step) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    HsvThermal *th;
+    double *a;
+    size_t i, N, NC;
+    if (!rt || !scalars || !tables || n_cells < 2 || n_cells > HEAT_NCELLS_MAX || nkt < 1 || nkt > HEAT_NKT_MAX)
+        return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    N = (size_t)m->n;
+    NC = (size_t)n_cells;
+    if (len != 2 * (NC + 1) + (size_t)nkt * NC + (size_t)nkt * N * N + NC) return HSVRT_BAD_CALL;
+    if (!(thermal_step > 0.0 && thermal_step <= DBL_BIG)) return HSVRT_BAD_CALL;
+    for (i = 0; i < HSVRT_THERMAL_SCALARS; i++) if (!is_finite(scalars[i])) return HSVRT_BAD_CALL;
+    for (i = 0; i < len; i++) if (!is_finite(tables[i])) return HSVRT_BAD_CALL;
+    if (!(scalars[0] > 0.0) || !(scalars[11] > 0.0)) return HSVRT_BAD_CALL;  /* chord, profile norm */
+    a = (double *)malloc(sizeof(double) * len);
+    if (!a) return HSVRT_BAD_CALL;
+    memcpy(a, tables, sizeof(double) * len);
+    free(rt->th_arrays);
+    rt->th_arrays = a;
+    th = &rt->th;
+    th->n_cells = n_cells;
+    th->chord = scalars[0];
+    th->thickness_ratio = scalars[1];
+    th->transition_reynolds = scalars[2];
+    th->t0 = scalars[3];
+    th->kh_dx2 = scalars[4];
+    th->heat_capacity = scalars[5];
+    th->radiation = scalars[6];
+    th->m[0] = scalars[7]; th->m[1] = scalars[8];
+    th->weight_factor[0] = scalars[9]; th->weight_factor[1] = scalars[10];
+    th->profile_norm = scalars[11];
+    th->nkt = nkt;
+    th->powers = a; a += 2 * (NC + 1);
+    th->projection = a; a += (size_t)nkt * NC;
+    th->modal_kt = a; a += (size_t)nkt * N * N;
+    th->profile_weights = a;
+    rt->cfg.thermal = th;
+    memset(C_(&rt->I), 0, model_cache_size());     /* nothing cached under another field */
+    heat_clear(m);
+    m->heat_on = 1;
+    m->rpar[RPAR_TSTEP] = thermal_step;
+    for (i = 0; i < NC; i++) m->field[i] = th->t0;
+    hsv_heat_coefficients(th, m->field, m->kc);
+    return 0;
+}
+
+/* the message of the last hsvrt_step that returned HSVRT_HEAT */
+RT_EXPORT const char *hsvrt_why(void *p) { return p ? ((Runtime *)p)->why : ""; }
+
+/* The field [K] (n = n_cells values), the time elapsed since its update [s] and the
+ * wall temperatures of hsvcs.fmu.heating.AerodynamicHeating.outputs (out4: T_wall_max,
+ * T_wall_mean, T_leading_edge, delta_T_equivalent [K]; may be NULL); 0, or
+ * HSVRT_BAD_CALL if the instance has no field of n cells. */
+RT_EXPORT int hsvrt_get_field(void *p, double *field, int n, double *elapsed, double *out4) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    if (!rt || !field || !elapsed) return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    if (!m->heat_on || n != rt->th.n_cells) return HSVRT_BAD_CALL;
+    memcpy(field, m->field, sizeof(double) * (size_t)n);
+    *elapsed = m->elapsed;
+    if (out4) memcpy(out4, heat_of_field(&rt->I)->out, sizeof(double) * 4);
+    return 0;
+}
+
+/* Make field (n = n_cells values [K], finite) and elapsed [s] (finite, >= 0) the
+ * instance's (a restored FMU state); 0, or HSVRT_BAD_CALL (nothing changed). */
+RT_EXPORT int hsvrt_set_field(void *p, const double *field, int n, double elapsed) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    int i;
+    if (!rt || !field) return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    if (!m->heat_on || n != rt->th.n_cells || !(elapsed >= 0.0 && elapsed <= DBL_BIG)) return HSVRT_BAD_CALL;
+    for (i = 0; i < n; i++) if (!is_finite(field[i])) return HSVRT_BAD_CALL;
+    memcpy(m->field, field, sizeof(double) * (size_t)n);
+    m->elapsed = elapsed;
+    hsv_heat_coefficients(&rt->th, m->field, m->kc);
     return 0;
 }
