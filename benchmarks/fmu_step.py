@@ -13,11 +13,12 @@ examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
 0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
 the ascent and the manoeuvre with heating = 'aerodynamic' (the field computed from the
 flight, updated every thermal_step = 0.01 s; issue target for the ascent: at most 2x the
-prescribed ascent). The prescribed cases run through the FMU's compiled runtime
-(hsvcs.fmu.compiled, issue 21) and, marked "Python path", once more with it switched off
-(HSVCS_FMU_RUNTIME=python at instantiation).
+prescribed ascent). All cases run through the FMU's compiled runtime (hsvcs.fmu.compiled,
+issue 21; the aerodynamic mode's field too) and, marked "Python path", once more with it
+switched off (HSVCS_FMU_RUNTIME=python at instantiation).
 Prints the step times, their ratio to the trivial FMU's and to the floor FMU's (issue 21's
-targets: <= 2x floor for the ascent, <= 1.3x floor for the heating ramp).
+targets: <= 2x floor for the ascent, <= 1.3x floor for the heating ramp, <= 3x floor for
+the ascent with aerodynamic heating).
 """
 
 from __future__ import annotations
@@ -98,6 +99,7 @@ CASES = {
     "ascent: every input changes": "ascent",
     "ascent, Python path": "ascent_python",
     "ascent, aerodynamic heating": "ascent_heating",
+    "ascent, aerodynamic, Python path": "ascent_heating_python",
     "manoeuvre + heating ramp": "ramp",
     "heating ramp, Python path": "ramp_python",
     "manoeuvre, constant delta_T": "constant",
@@ -174,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         labels = ["floor: 9 inputs, no model (pythonfmu + adapter alone)", *CASES]
         insts = [floor]
         for case in CASES.values():
-            params = {"heating": "aerodynamic"} if case.endswith("heating") else None
+            params = {"heating": "aerodynamic"} if "heating" in case else None
             if case.endswith("_python"):
                 os.environ[FORCE_ENV] = "python"
             try:
