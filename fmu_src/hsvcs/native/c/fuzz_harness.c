@@ -202,6 +202,8 @@ static fmi2Component ready(Slot *s, Rng *r, fmi2Type type, char *name) {
         if (set_str(s, c, VR_HEATING, "aerodynamic") != fmi2OK) fail(s, "heating");
         if (CALL(s, fmi2SetReal(c, &tv, 1, &ts)) != fmi2OK) fail(s, "thermal_step");
     }
+    /* local piston theory (issue 19): Model.order 0, the edge flow at the input alpha */
+    if (rint_(r, 2) && set_str(s, c, VR_AERO, "local") != fmi2OK) fail(s, "aero_theory");
     if (CALL(s, fmi2SetReal(c, vr, NIN, u)) != fmi2OK) fail(s, "inputs");
     if (CALL(s, fmi2ExitInitializationMode(c)) > fmi2Warning) fail(s, "exit initialization");
     return c;
@@ -224,6 +226,7 @@ static void steps(Slot *s, Rng *r, fmi2Component c, int k, double *t) {
     for (i = 0; i < NIN; i++) { vr[i] = (fmi2ValueReference)i; u[i] = normal_input(r, i); }
     for (j = 0; j < k; j++) {
         if (moving) u[IN_MACH] *= 1.0 + 1e-3 * (runif(r) - 0.5);
+        if (moving) u[IN_ALPHA] += 1e-3 * (runif(r) - 0.5);    /* local: a new edge flow */
         u[IN_T] += 1.0;
         (void)CALL(s, fmi2SetReal(c, vr, NIN, u));
         if (CALL(s, fmi2DoStep(c, *t, 1e-3, fmi2True)) <= fmi2Warning) *t += 1e-3;

@@ -10,6 +10,10 @@
  *   e_p = 4 q_inf k_p M^p / (M^2 a_inf),  U = M a_inf,
  *   G_damp = sum e_p damping[p], G_stiff = U sum e_p stiffness[p],
  *   G_force = sum e_p forcing[p].
+ * Local piston theory (aero_theory = 'local', Model.order ORDER_LOCAL): the weights of
+ * the powers p = 0, 1 come from the edge flow (edgeflow.c) at the input alpha instead
+ * (local_weights: D = sum rho_e a_e for G_damp and G_force, S = sum rho_e a_e u_e for
+ * G_stiff, the steady secant for the alpha column), and alpha joins the condition keys.
  *
  * Co-Simulation: the held-input stepper of the pythonfmu FMU
  * (hsvcs.fmu.stepper.HeldInputStepper), x+ = [Phi | Gamma] [x; u] with
