@@ -297,3 +297,35 @@ def test_an_overflowing_response_is_rejected_and_the_state_kept():
     assert "the modal state is overflowing" in log.take()[-1][1]
     assert np.array_equal(core.x, before) and np.isfinite(before).all()
     assert np.abs(before).max() > 1e100
+
+
+def test_a_host_time_grid_reuses_the_held_step_matrices():
+    """Hosts step by h = t_next - t from a time grid (fmpy: start + (n + 1) dt - t), so a
+    nominally constant h varies in its last bits. A held condition steps by the matrices of
+    step_key(h) (h to STEP_KEY_BITS bits) and the rest of h to first order, so such a run
+    computes no more matrix exponentials than one with a constant h, and its response
+    stays within the 1e-12-per-step bound above of the constant-h run."""
+    from hsvcs.fmu.stepper import STEP_KEY_BITS, step_key
+
+    h = 1e-3
+    man = dataclasses.replace(thesis_fig15(), t_ref_start=100.0)
+    rows = signals(man, h * np.arange(1500))
+    hs = [(k + 1) * h - k * h for k in range(len(rows))]
+    assert len(set(hs)) > 2  # the host's h does vary
+    assert len({step_key(v) for v in hs}) <= 2
+    assert all(abs(step_key(v) / v - 1) <= 2.0**-STEP_KEY_BITS for v in hs)
+    names = ["tip_displacement", "lift"]
+    fixed, _ = core_for()
+    ref = stepped(fixed, rows, h, names)
+    grid, _ = core_for()
+    got, t = [], 0.0
+    for r, hk in zip(rows, hs, strict=True):
+        set_inputs(grid, r)
+        y = dict(zip(grid.out_names, grid.outputs(), strict=False))
+        got.append([y[k] for k in names])
+        assert grid.step(t, hk) in (Status.OK, Status.WARNING)
+        t = (len(got)) * h
+    err = np.abs(np.array(got) - ref).max(axis=0) / np.abs(ref).max(axis=0)
+    assert np.all(err <= 1e-12 * len(rows)), err
+    n_fixed, n_grid = fixed.loaded.stepper.n_expm, grid.loaded.stepper.n_expm
+    assert 0 < n_grid <= 2 * n_fixed, (n_grid, n_fixed)

@@ -43,10 +43,30 @@ import scipy.linalg
 
 from ..model.system import AffineStateSpace
 
-__all__ = ["HeldInputStepper", "quintic_weights"]
+__all__ = ["STEP_KEY_BITS", "HeldInputStepper", "quintic_weights", "step_key"]
 
 #: quintic stencil: nodes k-2 .. k+3 around T = (k + f) dT, 0 <= f < 1
 STENCIL = (-2, -1, 0, 1, 2, 3)
+
+#: significant bits of the step length h that a held condition's step matrices are formed
+#: and cached for (:func:`step_key`)
+STEP_KEY_BITS = 32
+
+
+def step_key(h: float) -> float:
+    """The step length [s] a held condition's step matrices are formed for: ``h`` rounded
+    to :data:`STEP_KEY_BITS` significant bits (half to even), so ``|h - step_key(h)| <=
+    2**-32 h``. :meth:`HeldInputStepper.step` takes the rest ``d = h - step_key(h)`` as a
+    first-order step, ``x += d (A x + B u)``, whose error ``(d |A|)^2 / 2`` (below 1e-13
+    for ``|A| h <= 1e3``) is far below the T grid's 1e-12 tolerance.
+
+    Hosts compute ``h = t_next - t`` from a time grid (fmpy: ``start + (n + 1) dt - t``),
+    so a nominally constant h varies in its last bits from step to step; without the key
+    every such step would miss the cached T grid and its nodes and recompute them (40x
+    the step's cost, measured in fmpy). The key depends on h alone, so a restored FMU
+    state continues bit for bit."""
+    m, e = math.frexp(h)
+    return math.ldexp(round(math.ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS)
 
 
 def quintic_weights(f: float) -> list[float]:
@@ -132,6 +152,7 @@ class HeldInputStepper:
         self._stencils: OrderedDict[tuple, np.ndarray] = OrderedDict()  # (h, s, k) -> (6, ns nc)
         self._last: tuple[tuple, np.ndarray] | None = None  # ((h, T, s), exact E)
         self._last_held: tuple[tuple, np.ndarray] | None = None  # interpolated E
+        self._ab: tuple[tuple, np.ndarray] | None = None  # [A | B] of step_key's rest
         self._w = np.empty(len(STENCIL))
         self._Y = np.empty(len(STENCIL) * self.ns)
         self._Yn = self._Y.reshape(len(STENCIL), self.ns)
@@ -230,28 +251,49 @@ class HeldInputStepper:
         """State after a step h [s] from ``z = [x; u]`` (u held) at temperature rise T [K]
         and piston scalars ``s`` (:meth:`AffineStateSpace.scalars`); ``held``: the condition
         s was also held over the previous step, ``held_t``: so was T (then the interpolated
-        matrix is formed once and reused). ``out``: (ns,) result buffer."""
-        dt = self._dt[h] if h in self._dt else self.grid_spacing(h)
-        if dt is None or not held or isinstance(T, tuple):  # a computed field: no T grid
+        matrix is formed once and reused). ``out``: (ns,) result buffer. A held condition
+        with a prescribed T steps by the matrices of :func:`step_key` (h) and the rest of h
+        to first order."""
+        if not held or isinstance(T, tuple):  # moving, or a computed field: exact steps
             return np.dot(self._exact_last(h, T, s), z, out=out)
-        if held_t:
-            key = (h, T, s, True)
+        hk = step_key(h)
+        dt = self._dt[hk] if hk in self._dt else self.grid_spacing(hk)
+        if dt is None:
+            x = np.dot(self._exact_last(hk, T, s), z, out=out)
+        elif held_t:
+            key = (hk, T, s, True)
             last = self._last_held
             if last is None or last[0] != key:
-                last = self._last_held = (key, self.matrix(h, T, s, True))
-            return np.dot(last[1], z, out=out)
-        t = T / dt
-        k = math.floor(t)
-        _fill_quintic_weights(self._w, t - k)
-        np.dot(self._stencil(h, s, k, dt), z, out=self._Y)
-        return np.dot(self._w, self._Yn, out=out)
+                last = self._last_held = (key, self.matrix(hk, T, s, True))
+            x = np.dot(last[1], z, out=out)
+        else:
+            t = T / dt
+            k = math.floor(t)
+            _fill_quintic_weights(self._w, t - k)
+            np.dot(self._stencil(hk, s, k, dt), z, out=self._Y)
+            x = np.dot(self._w, self._Yn, out=out)
+        if hk != h:
+            x += (h - hk) * self._rate(T, s, x, z)
+        return x
+
+    def _rate(self, T: float, s: tuple[float, ...], x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """dx/dt = A x + B u of the system at (T, s), for the state x and z's inputs."""
+        key = (T, s)
+        if self._ab is None or self._ab[0] != key:
+            ss = self.ss
+            self._ab = (key, ss.AB0 + T * ss.ABT + np.tensordot(np.asarray(s), ss.ABj, 1))
+        ab = self._ab[1]
+        return ab[:, : self.ns] @ x + ab[:, self.ns :] @ z[self.ns :]
 
     def matrix(self, h: float, T: float, s: tuple[float, ...], held: bool) -> np.ndarray:
         """The step matrix of (h, T, s, held): exact, or interpolated in T (formed
         explicitly; :meth:`step` applies it as products of the nodes unless T is held too,
-        equal up to rounding)."""
+        equal up to rounding; held: the matrix of :func:`step_key` (h))."""
+        if not held:
+            return self.exact(h, T, s)
+        h = step_key(h)
         dt = self.grid_spacing(h)
-        if dt is None or not held:
+        if dt is None:
             return self.exact(h, T, s)
         k = math.floor(T / dt)
         w = np.array(quintic_weights(T / dt - k))

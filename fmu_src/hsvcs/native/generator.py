@@ -302,6 +302,7 @@ def model_config_h(lay: Layout, configs: Sequence[BakedConfig], guid: str, defau
             "GRID_DT0": _f(g["dt0"]),
             "GRID_MAX_HALVINGS": int(g["max_halvings"]),
             "GRID_T_CHECK_FRACTION": _f(g["t_check_fraction"]),
+            "STEP_KEY_BITS": int(g["step_key_bits"]),
             "NWARN": len(S.WARNING_KINDS),
             "NPROFILES": len(S.PROFILES),
             "NHEATING": len(S.HEATING_MODES),

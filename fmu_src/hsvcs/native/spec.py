@@ -122,9 +122,11 @@ def grid_settings() -> dict[str, float]:
     """The T grid calibration of the pythonfmu FMU's stepper
     (:class:`hsvcs.fmu.stepper.HeldInputStepper` as :class:`hsvcs.fmu.slave.LoadedModel`
     builds it): interpolation tolerance, first spacing [K], number of halvings,
-    the checked temperatures as fractions of the buckling temperature, and the
+    the checked temperatures as fractions of the buckling temperature, the significant
+    bits of a held condition's step length (:func:`hsvcs.fmu.stepper.step_key`), and the
     reference condition (the start values of mach, q_inf, a_inf)."""
     from ..fmu.slave import A_85KFT, MACH_START, Q_START, SlaveCore, Status
+    from ..fmu.stepper import STEP_KEY_BITS
 
     core = SlaveCore(lambda m, s: None)
     assert core.initialize() == Status.OK and core.loaded is not None
@@ -138,6 +140,7 @@ def grid_settings() -> dict[str, float]:
         "dt0": st.dt0,
         "max_halvings": st.max_halvings,
         "t_check_fraction": st.t_checks[1] / tb,
+        "step_key_bits": STEP_KEY_BITS,
     }
 
 

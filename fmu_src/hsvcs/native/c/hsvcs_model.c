@@ -710,6 +710,18 @@ static double dot(const double *a, const double *b, int n) {
     return (s0 + s1) + (s2 + s3);
 }
 
+/* dx = A x + B u of the system s at the instance's inputs (2n rows) */
+static void state_rate(const SysCache *s, const Model *m, const double *x, double *dx) {
+    const int n2 = 2 * m->n;
+    int i, j;
+    for (i = 0; i < n2; i++) {
+        double acc = 0.0;
+        for (j = 0; j < n2; j++) acc += s->A[(size_t)i * n2 + j] * x[j];
+        for (j = 0; j < NU; j++) acc += s->B[(size_t)i * NU + j] * m->inp[j];
+        dx[i] = acc;
+    }
+}
+
 /* local piston theory's weights at cond = (mach, q_inf, a_inf, alpha) in lw, or NULL
  * (classical piston theory) */
 static const double *cond_weights(Instance *I, const double cond[4], double lw[9]) {
@@ -1162,14 +1174,12 @@ fmi2Status model_get_real(Instance *I, fmi2ValueReference vr, fmi2Real *v) {
     if (vr >= VR_X1 && vr < VR_X1 + NX) { *v = m->x[vr - VR_X1]; return fmi2OK; }
     if (vr >= VR_DX1 && vr < VR_DX1 + NX) {      /* quiet: 0 before initialization or on bad inputs */
         const int i = (int)(vr - VR_DX1), n2 = 2 * m->n;
-        int j;
-        double acc = 0.0;
+        double dx[NX];
+        *v = 0.0;
         if (m->cfg >= 0 && inputs_ok(m) && i < n2) {
-            const SysCache *s = ensure_system(I);
-            for (j = 0; j < n2; j++) acc += s->A[(size_t)i * n2 + j] * m->x[j];
-            for (j = 0; j < NU; j++) acc += s->B[(size_t)i * NU + j] * m->inp[j];
+            state_rate(ensure_system(I), m, m->x, dx);
+            *v = dx[i];
         }
-        *v = acc;
         return fmi2OK;
     }
     return bad_vr(I, "fmi2GetReal", vr);
@@ -1280,6 +1290,15 @@ fmi2Status model_set_string(Instance *I, fmi2ValueReference vr, fmi2String v) {
 /* -------------------------------------------------------- stepping */
 
 /* Lagrange weights of the nodes k-2 .. k+3 at T = (k + f) dT (hsvcs.fmu.stepper.quintic_weights) */
+/* hsvcs.fmu.stepper.step_key: h rounded to STEP_KEY_BITS significant bits (half to
+ * even, as Python's round), the step a held condition's matrix is formed and cached for:
+ * hosts' h = t_next - t varies in its last bits, which would miss every cache */
+static double step_key(double h) {
+    int e;
+    const double m = frexp(h, &e);
+    return ldexp(nearbyint(ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS);
+}
+
 static void quintic_weights(double f, double w[6]) {
     const double a = f + 2.0, b = f + 1.0, c = f, d = f - 1.0, e = f - 2.0, g = f - 3.0;
     const double ab = a * b, eg = e * g, abc = ab * c, deg = d * eg;
@@ -1591,9 +1610,25 @@ static int advance(Instance *I, double h, double *xn) {
      * HEAT_EXACT_STEPS steps; else the Taylor action of the moving condition */
     if (m->has_held && m->held[0] == m->inp[IN_MACH] && m->held[1] == m->inp[IN_Q]
         && m->held[2] == m->inp[IN_A] && (!m->heat_on || m->rpar[RPAR_TSTEP] >= HEAT_EXACT_STEPS * h)) {
+        /* prescribed heating: the matrices of step_key(h), then the first-order step over
+         * the remaining d = h - step_key(h) (|d| <= 2^-STEP_KEY_BITS h: its error
+         * (d |A|)^2 / 2 is far below the T grid's tolerance), as HeldInputStepper.step */
+        const double hk = m->heat_on ? h : step_key(h);
         double dT = 0.0;
-        if (!m->heat_on) rc = grid_spacing(I, h, &dT);
-        if (rc == 0) rc = step_matrix(I, h, dT > 0.0 ? 1 : 2, dT, &E);
+        if (!m->heat_on) rc = grid_spacing(I, hk, &dT);
+        if (rc == 0) rc = step_matrix(I, hk, dT > 0.0 ? 1 : 2, dT, &E);
+        if (rc == 0) {
+            apply_matrix(m, E, xn);
+            if (hk != h) {
+                const int n2 = 2 * m->n;
+                double dx[NX];
+                int i;
+                state_rate(ensure_system(I), m, xn, dx);
+                for (i = 0; i < n2; i++) xn[i] += (h - hk) * dx[i];
+            }
+            return 0;
+        }
+        return rc;
     } else {
         if (taylor_step(I, h, xn) == 0) return 0;
         rc = step_matrix(I, h, 2, 0.0, &E);
@@ -1713,19 +1748,10 @@ static fmi2Status me_ready(Instance *I, const char *fn) {
 
 fmi2Status model_derivatives(Instance *I, double *dx, size_t nx) {
     Model *m = M_(I);
-    const int n2 = 2 * m->n;
-    const SysCache *sys;
-    int i, j;
     fmi2Status s;
     memset(dx, 0, sizeof(double) * nx);
     if ((s = me_ready(I, "fmi2GetDerivatives")) > fmi2Warning) return s;
-    sys = ensure_system(I);
-    for (i = 0; i < n2; i++) {
-        double acc = 0.0;
-        for (j = 0; j < n2; j++) acc += sys->A[(size_t)i * n2 + j] * m->x[j];
-        for (j = 0; j < NU; j++) acc += sys->B[(size_t)i * NU + j] * m->inp[j];
-        dx[i] = acc;
-    }
+    state_rate(ensure_system(I), m, m->x, dx);
     return s;
 }
 
