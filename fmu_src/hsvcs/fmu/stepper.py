@@ -260,43 +260,50 @@ class HeldInputStepper:
         dt = self._dt[hk] if hk in self._dt else self.grid_spacing(hk)
         if dt is None:
             x = np.dot(self._exact_last(hk, T, s), z, out=out)
-        elif held_t:
-            key = (hk, T, s, True)
+        elif held_t:  # the whole step's matrix, the rest of h included
+            key = (h, T, s, True)
             last = self._last_held
             if last is None or last[0] != key:
-                last = self._last_held = (key, self.matrix(hk, T, s, True))
-            x = np.dot(last[1], z, out=out)
+                last = self._last_held = (key, self.matrix(h, T, s, True))
+            return np.dot(last[1], z, out=out)
         else:
             t = T / dt
             k = math.floor(t)
             _fill_quintic_weights(self._w, t - k)
             np.dot(self._stencil(hk, s, k, dt), z, out=self._Y)
             x = np.dot(self._w, self._Yn, out=out)
-        if hk != h:
-            x += (h - hk) * self._rate(T, s, x, z)
+        if hk != h:  # the rest d of h to first order: x += d (A x + B u)
+            ab = self._system(T, s)
+            x += (h - hk) * (ab[:, : self.ns] @ x + ab[:, self.ns :] @ z[self.ns :])
         return x
 
-    def _rate(self, T: float, s: tuple[float, ...], x: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """dx/dt = A x + B u of the system at (T, s), for the state x and z's inputs."""
+    def _system(self, T: float, s: tuple[float, ...]) -> np.ndarray:
+        """[A | B] at (T, s) (unbalanced), the last one kept."""
         key = (T, s)
         if self._ab is None or self._ab[0] != key:
             ss = self.ss
             self._ab = (key, ss.AB0 + T * ss.ABT + np.tensordot(np.asarray(s), ss.ABj, 1))
-        ab = self._ab[1]
-        return ab[:, : self.ns] @ x + ab[:, self.ns :] @ z[self.ns :]
+        return self._ab[1]
 
     def matrix(self, h: float, T: float, s: tuple[float, ...], held: bool) -> np.ndarray:
         """The step matrix of (h, T, s, held): exact, or interpolated in T (formed
         explicitly; :meth:`step` applies it as products of the nodes unless T is held too,
-        equal up to rounding; held: the matrix of :func:`step_key` (h))."""
+        equal up to rounding; held: the matrix E of :func:`step_key` (h) and the rest d of h
+        to first order, ``(I + d A) E + d [0 | B]``)."""
         if not held:
             return self.exact(h, T, s)
-        h = step_key(h)
-        dt = self.grid_spacing(h)
+        hk = step_key(h)
+        dt = self.grid_spacing(hk)
         if dt is None:
-            return self.exact(h, T, s)
-        k = math.floor(T / dt)
-        w = np.array(quintic_weights(T / dt - k))
-        return np.tensordot(
-            w, self._stencil(h, s, k, dt).reshape(len(STENCIL), self.ns, self.nc), 1
-        )
+            E = self.exact(hk, T, s)
+        else:
+            k = math.floor(T / dt)
+            w = np.array(quintic_weights(T / dt - k))
+            E = np.tensordot(
+                w, self._stencil(hk, s, k, dt).reshape(len(STENCIL), self.ns, self.nc), 1
+            )
+        if hk != h:
+            ab, d = self._system(T, s), h - hk
+            E = E + d * (ab[:, : self.ns] @ E)
+            E[:, self.ns :] += d * ab[:, self.ns :]
+        return E
