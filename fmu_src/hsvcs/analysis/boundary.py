@@ -1184,6 +1184,8 @@ def trajectory_margin(
     ``model.alpha``; the points of one alpha are solved together, as
     ``model.at_incidence(alpha)`` would solve the whole trajectory.
     """
+    if alpha_rad is not None:
+        check_array("alpha_rad", alpha_rad, ALPHA)  # checked with either theory
     if alpha_rad is not None and model.theory == "local":
         return _margin_per_alpha(
             model, time_s, mach, altitude_m, t_ref_k, mach_max, alpha_rad, kwargs
