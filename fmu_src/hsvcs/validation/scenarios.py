@@ -520,6 +520,22 @@ def _t_ascent(d: Design) -> Scenario:
     )
 
 
+def _t_lpt_ascent(d: Design) -> Scenario:
+    return _scenario(
+        d,
+        "lpt_ascent",
+        title="Moving-condition ascent, local piston theory",
+        description=f"{d.title} with aero_theory = 'local' (piston theory about each face's "
+        "shock-expansion flow at the input alpha, exact steady loads) on the ascent: 22 km at "
+        "Mach 8 to 85,000 ft at Mach 12 in 20 s, heating 0 -> 150 K, the Fig. 15 pitch and "
+        "plunge harmonics; mach, q_inf, a_inf, alpha and delta_T change every step.",
+        signals=_manoeuvre(ascent()),
+        stop=20.0,
+        step=1e-2,
+        options={"aero_theory": "local"},
+    )
+
+
 def _t_near_flutter(d: Design) -> Scenario | None:
     t_ref = _near_flutter_t_ref(d)
     if t_ref is None:
@@ -568,6 +584,7 @@ TEMPLATES: dict[str, Template] = {
         Template("ascent", _t_ascent, cheap=False),
         Template("near_flutter", _t_near_flutter),
         Template("aero_heating", _t_aero_heating, heating="aerodynamic"),
+        Template("lpt_ascent", _t_lpt_ascent, cheap=False),
     )
 }
 """The scenario templates; fig15 and ascent change the condition every step (their
@@ -743,7 +760,10 @@ def reference(
     rows = _output_rows(n, scn.outputs)
     ix = {k: i for i, k in enumerate(SIGNALS)}
     u = U[:, [ix[k] for k in SIGNALS[:5]]]
-    cond = U[:, [ix["mach"], ix["q_inf"], ix["a_inf"], ix["delta_T"]]]
+    # local piston theory: the edge flow follows the input alpha (the mean incidence)
+    local = model.theory == "local"
+    cols = ["mach", "q_inf", "a_inf", "delta_T", *(("alpha",) if local else ())]
+    cond = U[:, [ix[k] for k in cols]]
 
     dts = [np.longdouble, float] if extended else [float]
     xs = {dt: np.zeros(2 * n, dtype=dt) for dt in dts}
@@ -770,7 +790,8 @@ def reference(
     for k in range(N + 1):
         ck = tuple(float(v) for v in cond[k])
         if ck != key:
-            A, B, C, D = model.state_space(*ck)
+            at = model.at_incidence(ck[4]) if local else model
+            A, B, C, D = at.state_space(*ck[:4])
             CD = np.hstack([C, D])
             marg, me = _margin(A)
             margin_err = max(margin_err, me)
