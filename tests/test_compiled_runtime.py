@@ -28,7 +28,12 @@ from hsvcs.model.system import INPUT_NAMES
 from hsvcs.validation.scenarios import SCENARIOS, SIGNALS, Scenario
 
 N_EXPOSED = 15
-PRESCRIBED = [s for s in SCENARIOS.values() if s.heating == "prescribed"]
+#: the shipped scenarios the compiled path steps (local piston theory runs in Python)
+PRESCRIBED = [
+    s
+    for s in SCENARIOS.values()
+    if s.heating == "prescribed" and s.parameters.get("aero_theory", "classical") == "classical"
+]
 #: issue 21's agreement of the two paths, relative to each output's peak
 PEAK_TOL = 1e-9
 
