@@ -1644,7 +1644,7 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     double *xn = W_(I)->v[7], s2 = 0.0;
     const double cond[3] = {m->inp[IN_MACH], m->inp[IN_Q], m->inp[IN_A]};
     const int n2 = 2 * m->n;
-    int i, rc = 0, warned, due = 0;
+    int i, rc = 0, warned, due = 0, warned_before[NWARN];
     double elapsed = 0.0;
     if (!(h > 0.0 && h <= DBL_BIG)) {
         snprintf(why, sizeof why, MSG_BAD_H, fmu_repr(h, r1));
@@ -1670,9 +1670,13 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
                  step_request(m, h, req, sizeof req));
         return step_error(I, t, h, why);
     }
+    /* the episodes before warnings() updates them: a rejected step keeps the state
+     * (SlaveCore restores its monitor likewise) */
+    memcpy(warned_before, m->warned, sizeof warned_before);
     warned = warnings(I);
     rc = advance(I, h, xn);
     if (rc != 0) {
+        memcpy(m->warned, warned_before, sizeof m->warned);
         step_request(m, h, req, sizeof req);
         if (rc == ZOH_TOO_LARGE)
             snprintf(why, sizeof why, "%s: |A h| is too large for the step matrix exp([[A, B], [0, 0]] h) "
@@ -1689,7 +1693,10 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
         return step_error(I, t, h, why);
     }
     for (i = 0; i < n2; i++) s2 += xn[i] * xn[i];
-    if (!(s2 < HUGE_VAL)) return step_error(I, t, h, MSG_OVERFLOW);
+    if (!(s2 < HUGE_VAL)) {
+        memcpy(m->warned, warned_before, sizeof m->warned);
+        return step_error(I, t, h, MSG_OVERFLOW);
+    }
     memcpy(m->x, xn, sizeof(double) * (size_t)n2);
     m->held[0] = cond[0]; m->held[1] = cond[1]; m->held[2] = cond[2];
     m->has_held = 1;
