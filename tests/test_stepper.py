@@ -314,6 +314,8 @@ def test_a_host_time_grid_reuses_the_held_step_matrices():
     assert len(set(hs)) > 2  # the host's h does vary
     assert len({step_key(v) for v in hs}) <= 2
     assert all(abs(step_key(v) / v - 1) <= 2.0**-STEP_KEY_BITS for v in hs)
+    big = np.nextafter(np.inf, 0.0)  # rounds up past the largest double: h itself
+    assert step_key(float(big)) == big
     names = ["tip_displacement", "lift"]
     fixed, _ = core_for()
     ref = stepped(fixed, rows, h, names)

@@ -66,7 +66,10 @@ def step_key(h: float) -> float:
     the step's cost, measured in fmpy). The key depends on h alone, so a restored FMU
     state continues bit for bit."""
     m, e = math.frexp(h)
-    return math.ldexp(round(math.ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS)
+    try:
+        return math.ldexp(round(math.ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS)
+    except OverflowError:  # h within 2**-33 of the largest double rounds up: keep h
+        return h
 
 
 def quintic_weights(f: float) -> list[float]:

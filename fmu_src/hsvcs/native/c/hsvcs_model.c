@@ -1295,8 +1295,8 @@ fmi2Status model_set_string(Instance *I, fmi2ValueReference vr, fmi2String v) {
  * hosts' h = t_next - t varies in its last bits, which would miss every cache */
 static double step_key(double h) {
     int e;
-    const double m = frexp(h, &e);
-    return ldexp(nearbyint(ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS);
+    const double m = frexp(h, &e), k = ldexp(nearbyint(ldexp(m, STEP_KEY_BITS)), e - STEP_KEY_BITS);
+    return is_finite(k) ? k : h;      /* h within 2^-33 of DBL_MAX rounds up: keep h */
 }
 
 static void quintic_weights(double f, double w[6]) {
