@@ -422,6 +422,11 @@ int model_check_state(const void *state, char *why, size_t len) {
                 snprintf(why, len, "parameter '%s' = %s of an initialized model is not finite", RPAR_NAME[i],
                          fmu_repr(m->rpar[i], r));
                 return 1;
+            } else if (RPAR_MSG_OUTSIDE[i] && outside(m->rpar[i], RPAR_HAS_LO[i], RPAR_HAS_HI[i], RPAR_LO_OPEN[i],
+                                                      RPAR_HI_OPEN[i], RPAR_LO[i], RPAR_HI[i])) {
+                snprintf(why, len, "parameter '%s' = %s of an initialized model is outside its range",
+                         RPAR_NAME[i], fmu_repr(m->rpar[i], r));
+                return 1;
             }
     /* an initialized model accepted damping_ratio only at its configuration's baked value */
     if (m->cfg >= 0 && (m->set_mask & (1u << P_ZETA))
