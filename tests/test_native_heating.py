@@ -35,6 +35,7 @@ from hsvcs.model.limits import InputError
 from hsvcs.model.system import load_model
 from hsvcs.native import generator
 from hsvcs.native.platforms import HOST_PLATFORM
+from test_native_fmu import _reseal  # the serialized state layout, defined once
 
 #: the C entry points the tests read the baked thermal model through (test code only)
 _SHIM = """
@@ -247,12 +248,16 @@ def fmus(fmu_path, tmp_path_factory) -> dict[str, dict]:
     }
 
 
-def _run(b: dict, scn: man.Manoeuvre, h: float, n: int, params: dict) -> tuple[np.ndarray, list]:
+def _run(
+    b: dict, scn: man.Manoeuvre, h: float, n: int, params: dict, extra: tuple[str, ...] = ()
+) -> tuple[np.ndarray, list]:
+    """Outputs STRUCTURAL + THERMAL + ``extra`` at t = 0, h, .., n h along ``scn``, and the
+    messages."""
     t = np.arange(n + 1) * h
     sig = scn.inputs(t)
     inst = Inst(b, params=params, inputs={k: float(sig[k][0]) for k in man.SIGNALS})
     assert inst.init_status in (OK, WARNING), inst.messages
-    names = [*STRUCTURAL, *THERMAL]
+    names = [*STRUCTURAL, *THERMAL, *extra]
     rows = [inst.get(names)]
     for i in range(n):
         assert inst.step(h) in (OK, WARNING), inst.messages[-2:]
@@ -353,22 +358,6 @@ def test_a_state_saved_mid_run_continues_bit_for_bit(fmus) -> None:
     assert rows["a"][-1][len(STRUCTURAL)] > rows["a"][0][len(STRUCTURAL)]  # the field moved
     a.free()
     c.free()
-
-
-HEADER, CHECKSUM_AT = 104, 96  # fmu_model.h StateHeader (tests/test_native_fmu.py)
-
-
-def _fnv1a64(data: bytes) -> int:
-    h = 0xCBF29CE484222325
-    for byte in data:
-        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return h
-
-
-def _reseal(blob: bytearray) -> bytes:
-    h = _fnv1a64(bytes(blob[:CHECKSUM_AT]) + bytes(blob[CHECKSUM_AT + 8 :]))
-    blob[CHECKSUM_AT : CHECKSUM_AT + 8] = h.to_bytes(8, sys.byteorder)
-    return bytes(blob)
 
 
 def _sizes(b: dict) -> tuple[int, int]:

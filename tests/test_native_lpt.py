@@ -30,25 +30,14 @@ from test_native_heating import (  # the same builds and helpers as the heating 
     _reseal,
     fmus,  # noqa: F401 (fixture)
 )
+from test_native_heating import _run as _run_outputs
 
 LOCAL = {"aero_theory": "local"}
 HEATING = {"prescribed": {}, "aerodynamic": {"heating": "aerodynamic"}}
 
 
 def _run(b: dict, scn: man.Manoeuvre, h: float, n: int, params: dict) -> tuple[np.ndarray, list]:
-    t = np.arange(n + 1) * h
-    sig = scn.inputs(t)
-    inst = Inst(b, params=params, inputs={k: float(sig[k][0]) for k in man.SIGNALS})
-    assert inst.init_status in (OK, WARNING), inst.messages
-    names = [*STRUCTURAL, *THERMAL, "stability_margin"]
-    rows = [inst.get(names)]
-    for i in range(n):
-        assert inst.step(h) in (OK, WARNING), inst.messages[-2:]
-        inst.set(**{k: float(sig[k][i + 1]) for k in man.SIGNALS})
-        rows.append(inst.get(names))
-    msgs = inst.messages
-    inst.free()
-    return np.array(rows), msgs
+    return _run_outputs(b, scn, h, n, params, ("stability_margin",))
 
 
 @pytest.mark.parametrize("heating", list(HEATING))
