@@ -155,7 +155,10 @@ class HeldInputStepper:
         self._stencils: OrderedDict[tuple, np.ndarray] = OrderedDict()  # (h, s, k) -> (6, ns nc)
         self._last: tuple[tuple, np.ndarray] | None = None  # ((h, T, s), exact E)
         self._last_held: tuple[tuple, np.ndarray] | None = None  # interpolated E
-        self._ab: tuple[tuple, np.ndarray] | None = None  # [A | B] of step_key's rest
+        # step_key's rest: [A | B] at T = 0 of the held condition, and buffers
+        self._ab: tuple[tuple, np.ndarray] | None = None
+        self._zr = np.empty(self.nc)
+        self._r = (np.empty(self.ns), np.empty(self.ns))
         self._w = np.empty(len(STENCIL))
         self._Y = np.empty(len(STENCIL) * self.ns)
         self._Yn = self._Y.reshape(len(STENCIL), self.ns)
@@ -276,16 +279,24 @@ class HeldInputStepper:
             np.dot(self._stencil(hk, s, k, dt), z, out=self._Y)
             x = np.dot(self._w, self._Yn, out=out)
         if hk != h:  # the rest d of h to first order: x += d (A x + B u)
-            ab = self._system(T, s)
-            x += (h - hk) * (ab[:, : self.ns] @ x + ab[:, self.ns :] @ z[self.ns :])
+            zr = self._zr
+            zr[: self.ns] = x
+            zr[self.ns :] = z[self.ns :]
+            r, rt = self._r
+            np.dot(self._held_system(s), zr, out=r)
+            np.dot(self.ss.ABT, zr, out=rt)
+            rt *= T
+            r += rt
+            r *= h - hk
+            x += r
         return x
 
-    def _system(self, T: float, s: tuple[float, ...]) -> np.ndarray:
-        """[A | B] at (T, s) (unbalanced), the last one kept."""
-        key = (T, s)
-        if self._ab is None or self._ab[0] != key:
+    def _held_system(self, s: tuple[float, ...]) -> np.ndarray:
+        """[A | B] at T = 0 and the condition s (unbalanced; kept while s holds), so that
+        [A | B](T, s) = this + T ABT."""
+        if self._ab is None or self._ab[0] != s:
             ss = self.ss
-            self._ab = (key, ss.AB0 + T * ss.ABT + np.tensordot(np.asarray(s), ss.ABj, 1))
+            self._ab = (s, ss.AB0 + np.tensordot(np.asarray(s), ss.ABj, 1))
         return self._ab[1]
 
     def matrix(self, h: float, T: float, s: tuple[float, ...], held: bool) -> np.ndarray:
@@ -306,7 +317,7 @@ class HeldInputStepper:
                 w, self._stencil(hk, s, k, dt).reshape(len(STENCIL), self.ns, self.nc), 1
             )
         if hk != h:
-            ab, d = self._system(T, s), h - hk
+            ab, d = self._held_system(s) + T * self.ss.ABT, h - hk
             E = E + d * (ab[:, : self.ns] @ E)
             E[:, self.ns :] += d * ab[:, self.ns :]
         return E
