@@ -298,3 +298,15 @@ def test_a_callers_guess_changes_no_answer():
         assert abs(p.mach - ref.mach) <= 2 * 0.01 * RTOL * ref.mach
     with pytest.raises(RangeError, match="mach_guess"):
         flutter_point(m, 100.0, mach_guess=0.5)
+
+
+def test_a_callers_guess_reaches_the_first_worker():
+    """With ``workers`` > 1 the share that holds the first condition continues the caller's
+    ``mach_guess`` like one worker does: its first point is the same computation (exact)."""
+    m = _model("square")
+    t = np.array([100.0, 150.0, 200.0])
+    one = _quiet(flutter_boundary, m, t, mach_guess=10.0).points[0]
+    two = _quiet(flutter_boundary, m, t, workers=2, mach_guess=10.0).points[0]
+    free = _quiet(flutter_boundary, m, t, workers=2).points[0]
+    assert two.mach == one.mach and two.result.n_eig == one.result.n_eig
+    assert free.mach != one.mach  # the guess changes where Newton starts: the test can fail

@@ -621,17 +621,20 @@ def flutter_boundary(
         _check_resolution(model, pt)
         return pt
 
+    def first_roots() -> Roots:  # the caller's continuation of the first condition
+        return [] if mach_guess is None else [(float(T[0]), float(alt[0]), float(mach_guess))]
+
     if workers > 1 and T.size > 1:  # contiguous shares, each continued on its own
         with ThreadPoolExecutor(workers) as pool:
-            shares = pool.map(
-                lambda idx: [solve(int(i), []) for i in idx],
-                np.array_split(np.arange(T.size), workers),
-            )
-            points = [pt for share in shares for pt in share]
+
+            def share(idx: np.ndarray) -> list[FlutterPoint]:
+                roots = first_roots() if idx.size and idx[0] == 0 else []
+                return [solve(int(i), roots) for i in idx]
+
+            shares = pool.map(share, np.array_split(np.arange(T.size), workers))
+            points = [pt for part in shares for pt in part]
     else:
-        roots: Roots = []
-        if mach_guess is not None:
-            roots.append((float(T[0]), float(alt[0]), float(mach_guess)))
+        roots = first_roots()
         points = [solve(i, roots) for i in range(T.size)]
     outside = [p for p in points if p.piston_theory_issues]
     if outside:
