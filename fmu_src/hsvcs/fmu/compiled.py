@@ -12,9 +12,11 @@ buffer and the exposed outputs after the step.
 
 The Python stepper (:class:`hsvcs.fmu.stepper.HeldInputStepper`) stays the reference and
 the fallback: the slave (:class:`hsvcs.fmu.slave.SlaveCore`) takes the compiled path only
-for what the C code supports (prescribed heating, classical piston theory, n <=
-``hsvrt_nmax()`` modes), and the Python path when the library is missing or does not
-load (it says so once in its log), or when :data:`FORCE_ENV` = ``python``.
+for what the C code supports (n <= ``hsvrt_nmax()`` modes; both heating modes), and the
+Python path when the library is missing or does not load (it says so once in its log),
+or when :data:`FORCE_ENV` = ``python``. Both aerodynamic theories run in C: with ``aero_theory = 'local'`` the C edge flow
+(``native/c/edgeflow.c``) at the input alpha weights the same tables, as in the native
+FMU (:meth:`CompiledStepper.__init__`, ``hsvrt_set_local``).
 
 The FMU state stays the slave's (x, the inputs, the held condition, the time): a step
 is a pure function of them on either path, so a restored state continues bit for bit.
@@ -59,6 +61,7 @@ FORCE_ENV = "HSVCS_FMU_RUNTIME"
 OVERFLOW = 1000  # the new state is not below the bound (or NaN): nothing written
 BAD_CALL = 1001  # h, an input or the state not finite / outside the ranges
 HEAT = 1002  # aerodynamic mode: the field cannot be advanced (CompiledStepper.why)
+EDGE = 1003  # local piston theory: no edge flow at the inputs (detached, vacuum; .why)
 
 _P = ctypes.c_void_p
 
@@ -201,6 +204,8 @@ class RuntimeLibrary:
         lib.hsvrt_get_field.argtypes = [_P, _P, ctypes.c_int, _P, _P]
         lib.hsvrt_set_field.restype = ctypes.c_int
         lib.hsvrt_set_field.argtypes = [_P, _P, ctypes.c_int, ctypes.c_double]
+        lib.hsvrt_set_local.restype = ctypes.c_int
+        lib.hsvrt_set_local.argtypes = [_P, ctypes.c_int]
         self.lib, self.path = lib, path
         self.nmax, self.nin, self.nout = lib.hsvrt_nmax(), lib.hsvrt_nin(), lib.hsvrt_nout()
 
@@ -273,6 +278,13 @@ class CompiledStepper:
             raise ValueError("the compiled runtime refused the model's tables (not finite?)")
         self.rt, self.n, self.handle = rt, n, handle
         self._finalizer = weakref.finalize(self, rt.lib.hsvrt_free, handle)
+        #: aero_theory = 'local': the C edge flow at the input alpha weights the same tables
+        self.local = model.theory == "local"
+        if self.local and rt.lib.hsvrt_set_local(handle, 1) != 0:
+            raise ValueError(
+                "the compiled runtime refused local piston theory (thickness_ratio = "
+                f"{model.config.airfoil.thickness_ratio!r} is not in [0, 1))"
+            )
         self._step_fn, self._out_fn = rt.lib.hsvrt_step, rt.lib.hsvrt_outputs
         self.inp = (ctypes.c_double * rt.nin)()  # the inputs of the call (copied in)
         self.y = (ctypes.c_double * rt.nout)()  # the outputs after the last call
@@ -294,8 +306,8 @@ class CompiledStepper:
         """One step h [s] at the inputs ``inp`` (value-reference order, checked by the
         caller); ``held``: the flight condition was also held over the previous step.
         0: x advanced, :attr:`y` the outputs there and :attr:`warn` the warnings that hold;
-        else nothing changed: :data:`OVERFLOW`, :data:`BAD_CALL` or the step matrix could
-        not be formed."""
+        else nothing changed: :data:`OVERFLOW`, :data:`BAD_CALL`, :data:`HEAT` or
+        :data:`EDGE` (:meth:`why` says why) or the step matrix could not be formed."""
         self.inp[:] = inp
         return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp, self._wp))
 
@@ -321,7 +333,7 @@ class CompiledStepper:
         self._heat_out = (ctypes.c_double * 4)()
 
     def why(self) -> str:
-        """The message of the last step that returned :data:`HEAT`."""
+        """The message of the last call that returned :data:`HEAT` or :data:`EDGE`."""
         return bytes(self.rt.lib.hsvrt_why(self.handle) or b"").decode("utf-8", "replace")
 
     def field(self) -> tuple[np.ndarray, float, tuple[float, float, float, float]]:

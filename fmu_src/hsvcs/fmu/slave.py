@@ -271,9 +271,7 @@ class LoadedModel:
         self.compiled: compiled.CompiledStepper | None = None
         self.compiled_why = "no compiled runtime"
         self.heat_in_c = False
-        if runtime is not None and self.local:
-            self.compiled_why = "aero_theory = 'local' is not in the compiled runtime"
-        elif runtime is not None:
+        if runtime is not None:  # both theories (local: the C edge flow at the input alpha)
             try:
                 cs = compiled.CompiledStepper(runtime, model, len(out_names) // 2 - 1, X_MAX)
                 if self.heat is not None:
@@ -595,7 +593,7 @@ class SlaveCore:
                 bits = cs.warn.value & ((1 << len(WARNING_KINDS)) - 1)  # type: ignore[union-attr]
                 if bits != self._warn_bits(L.monitor.warned):
                     warned = L.monitor.update(self.inp, self._warn)
-            elif rc == compiled.HEAT:  # the field cannot be advanced: nothing changed
+            elif rc in (compiled.HEAT, compiled.EDGE):  # no field update / edge flow: kept
                 return self._reject(t, h, cs.why())  # type: ignore[union-attr]
             elif rc == compiled.OVERFLOW:
                 x = self._xbuf

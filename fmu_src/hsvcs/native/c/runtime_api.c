@@ -29,6 +29,7 @@
 #define HSVRT_OVERFLOW 1000       /* max |x+| >= x_max or NaN: the state is kept */
 #define HSVRT_BAD_CALL 1001       /* h, an input or the state not finite / out of range */
 #define HSVRT_HEAT 1002           /* aerodynamic mode: the field cannot be advanced (hsvrt_why) */
+#define HSVRT_EDGE 1003           /* local piston theory: no edge flow at the inputs (hsvrt_why) */
 #define HSVRT_THERMAL_SCALARS 12  /* hsvrt_set_thermal's scalars (hsvcs.fmu.compiled.thermal_tables) */
 
 typedef struct {
@@ -38,7 +39,7 @@ typedef struct {
     double x_max;
     HsvThermal th;              /* aerodynamic mode (hsvrt_set_thermal): cfg.thermal */
     double *th_arrays;          /* its tables, owned */
-    char why[2048];             /* the message of the last HSVRT_HEAT */
+    char why[2048];             /* the message of the last HSVRT_HEAT or HSVRT_EDGE */
 } Runtime;
 
 static const HsvConfig *runtime_config(const Instance *I) { return &((const Runtime *)I)->cfg; }
@@ -149,8 +150,10 @@ static void outputs(Runtime *rt, double *y) {
  * y the outputs there and *warn the validity warnings that hold for inp (bit k: the
  * native FMU's W_* = hsvcs.fmu.monitor.WARNING_KINDS[k], by the native FMU's own
  * checks; the caller logs the episodes that start, with its messages); else z, y and
- * *warn are not written: HSVRT_OVERFLOW, HSVRT_BAD_CALL or the linalg code of the step
- * matrix that cannot be formed. */
+ * *warn are not written: HSVRT_OVERFLOW, HSVRT_BAD_CALL, HSVRT_HEAT, HSVRT_EDGE (local
+ * piston theory, hsvrt_set_local: a detached shock or an expansion to vacuum at the
+ * inputs, hsvrt_why the native FMU's message = hsvcs.fmu.monitor's) or the linalg code
+ * of the step matrix that cannot be formed. */
 RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double h, double *y, int *warn) {
     Runtime *rt = (Runtime *)p;
     Model *m;
@@ -163,6 +166,8 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
     n2 = 2 * m->n;
     m->has_held = held;
     m->held[0] = inp[IN_MACH]; m->held[1] = inp[IN_Q]; m->held[2] = inp[IN_A];
+    /* local piston theory: the edge flow at the input alpha (the native FMU's check) */
+    if (local_error(&rt->I, rt->why, sizeof rt->why)) return HSVRT_EDGE;
     /* the aerodynamic mode: the field of the last update steps x; the next one, if due,
      * at these inputs (kept only if the step succeeds) */
     if (m->heat_on && heat_advance(&rt->I, h, &due, &elapsed, rt->why, sizeof rt->why)) return HSVRT_HEAT;
@@ -197,10 +202,11 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
 }
 
 /* The outputs at z and inp (after the inputs changed behind a step): 0, or
- * HSVRT_BAD_CALL (y not written). */
+ * HSVRT_BAD_CALL / HSVRT_EDGE (y not written). */
 RT_EXPORT int hsvrt_outputs(void *p, const double *z, const double *inp, double *y) {
     Runtime *rt = (Runtime *)p;
     if (!rt || !z || !inp || !y || load(rt, z, inp) != 0) return HSVRT_BAD_CALL;
+    if (local_error(&rt->I, rt->why, sizeof rt->why)) return HSVRT_EDGE;
     outputs(rt, y);
     return 0;
 }
@@ -294,5 +300,27 @@ RT_EXPORT int hsvrt_set_field(void *p, const double *field, int n, double elapse
     memcpy(m->field, field, sizeof(double) * (size_t)n);
     m->elapsed = elapsed;
     hsv_heat_coefficients(&rt->th, m->field, m->kc);
+    return 0;
+}
+
+/* Local piston theory (aero_theory = 'local', hsvcs.model.aero.local_weights) for this
+ * instance, on = 1, or the classical piston theory of hsvrt_new's order, on = 0: the edge
+ * flow of native/c/edgeflow.c on the double wedge of hsvrt_new's tau_w at the input
+ * alpha weights the same tables (hsvcs_model.c, local_weights), alpha joins the condition
+ * keys and the validity warnings are local piston theory's own (a near-sonic face). The
+ * gas is the edge flow's (edgeflow_data.h: EDGE_GAMMA, EDGE_R), as in hsvcs.model.edgeflow.
+ * 0, or HSVRT_BAD_CALL (nothing changed) if on is not 0 or 1 or the thickness ratio is not
+ * a double wedge's (0 <= tau_w < 1). */
+RT_EXPORT int hsvrt_set_local(void *p, int on) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    int k;
+    if (!rt || !is_flag(on)) return HSVRT_BAD_CALL;
+    if (on && !(rt->cfg.thickness_ratio >= 0.0 && rt->cfg.thickness_ratio < 1.0)) return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    rt->cfg.local_theory = on;
+    m->order = on ? ORDER_LOCAL : rt->cfg.piston_order;
+    for (k = 0; k < NWARN; k++) m->warned[k] = 0;
+    memset(C_(&rt->I), 0, model_cache_size());     /* nothing cached under the other theory */
     return 0;
 }
