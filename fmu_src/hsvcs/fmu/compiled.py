@@ -14,9 +14,9 @@ The Python stepper (:class:`hsvcs.fmu.stepper.HeldInputStepper`) stays the refer
 the fallback: the slave (:class:`hsvcs.fmu.slave.SlaveCore`) takes the compiled path only
 for what the C code supports (n <= ``hsvrt_nmax()`` modes; both heating modes), and the
 Python path when the library is missing or does not load (it says so once in its log),
-or when :data:`FORCE_ENV` = ``python``. Both aerodynamic theories run in C: with ``aero_theory = 'local'`` the C edge flow
-(``native/c/edgeflow.c``) at the input alpha weights the same tables, as in the native
-FMU (:meth:`CompiledStepper.__init__`, ``hsvrt_set_local``).
+or when :data:`FORCE_ENV` = ``python``. Both aerodynamic theories run in C: with
+``aero_theory = 'local'`` the C edge flow (``native/c/edgeflow.c``) at the input alpha
+weights the same tables, as in the native FMU (``hsvrt_set_local``).
 
 The FMU state stays the slave's (x, the inputs, the held condition, the time): a step
 is a pure function of them on either path, so a restored state continues bit for bit.
