@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,19 @@ from ..model.heating import MAX_SUBSTEP
 from ..model.limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
 from .boundary import MACH_MAX, MACH_MIN, check_times, flutter_margin, flutter_point
 
-__all__ = ["HeatingHistory", "heating_history"]
+__all__ = [
+    "FieldAdvance",
+    "HeatingHistory",
+    "heating_history",
+    "python_advance",
+    "trajectory_steps",
+]
+
+FieldAdvance = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""``advance(field, steps)``: the field [K] (n_cells,) after one ROS2 step per row of
+``steps`` (k, 5) = h [s], Mach, q_inf [Pa], a_inf [m/s], alpha [rad] nose up, the condition
+held over its step (:func:`trajectory_steps`); raises
+:class:`hsvcs.model.edgeflow.DetachedShockError` where the edge flow has none."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +62,58 @@ class HeatingHistory:
 TIME = Range(unit="s")
 
 
+def python_advance(coupling: ThermalCoupling) -> FieldAdvance:
+    """The reference :data:`FieldAdvance` of ``coupling``: per row
+    :meth:`hsvcs.model.heating.PlateThermal.condition`, then one
+    :meth:`~hsvcs.model.heating.PlateThermal.step`."""
+    th = coupling.thermal
+
+    def advance(field: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        for h, mach, q, a, alpha in np.asarray(steps, dtype=float).tolist():
+            field = th.step(field, h, th.condition(mach, q, a, alpha))
+        return field
+
+    return advance
+
+
+def trajectory_steps(
+    coupling: ThermalCoupling,
+    t: np.ndarray,
+    mach: np.ndarray,
+    altitude: np.ndarray,
+    alpha: np.ndarray,
+    max_substep: float = MAX_SUBSTEP,
+) -> Iterator[np.ndarray]:
+    """Per span between rows, its ROS2 steps as rows (h [s], Mach, q_inf [Pa], a_inf [m/s],
+    alpha [rad]) of a :data:`FieldAdvance`: ceil(span / ``max_substep``) equal steps (none
+    for a zero span), each at the condition of its mid-time, linear in time between the
+    rows, q_inf and a_inf from the standard atmosphere at that altitude."""
+    gamma = coupling.model.config.discretization.gamma
+    counts = [max(1, math.ceil(d / max_substep - 1e-12)) if d > 0 else 0 for d in np.diff(t)]
+    # the mid-time fractions of every step, the atmosphere in one vectorized call (1 ms a call)
+    i = np.repeat(np.arange(len(counts)), counts).astype(int)
+    n = np.repeat(np.array(counts, dtype=float), counts)
+    s = (np.concatenate([np.arange(c) for c in counts] or [np.zeros(0)]) + 0.5) / n
+    hs = altitude[i] + s * (altitude[i + 1] - altitude[i])
+    p_all, a_all = np.zeros(0), np.zeros(0)
+    if hs.size:
+        p_all, _, a_all, _ = standard_atmosphere(hs)
+    Mk = mach[i] + s * (mach[i + 1] - mach[i])
+    rows = np.column_stack(
+        [
+            (t[i + 1] - t[i]) / n,
+            Mk,
+            0.5 * gamma * np.asarray(p_all, dtype=float) * Mk * Mk,
+            np.asarray(a_all, dtype=float),
+            alpha[i] + s * (alpha[i + 1] - alpha[i]),
+        ]
+    )
+    start = 0
+    for c in counts:
+        yield rows[start : start + c]
+        start += c
+
+
 def heating_history(
     coupling: ThermalCoupling,
     time_s: np.ndarray,
@@ -58,6 +123,7 @@ def heating_history(
     max_substep: float = MAX_SUBSTEP,
     mach_max: float | None = None,
     flutter: bool = True,
+    advance: FieldAdvance | None = None,
 ) -> HeatingHistory:
     """Integrate the field along a trajectory and evaluate it at every row.
 
@@ -70,7 +136,9 @@ def heating_history(
     searched to at least 1.5 x the largest flight Mach (and ``mach_max``, default
     :data:`hsvcs.analysis.boundary.MACH_MAX`). With local piston theory and ``alpha_rad``
     given, each row's flutter point takes its edge flow at that row's alpha (in place of
-    the model's own incidence), as the heating does.
+    the model's own incidence), as the heating does. ``advance`` steps the field
+    (:data:`FieldAdvance`; default :func:`python_advance`, the reference): the CLI passes
+    the compiled one (:class:`hsvcs.fmu.compiled.CompiledThermal`) where it exists.
     """
     t = check_times("time_s", time_s)
     M = check_array("mach", mach, MACH_INPUT).ravel()
@@ -79,31 +147,14 @@ def heating_history(
     al = np.ravel(al)
     if not (t.size == M.size == h.size == al.size) or t.size == 0:
         raise RangeError("time_s, mach, altitude_m and alpha_rad must be non-empty, same length")
-    th = coupling.thermal
-    gamma = coupling.model.config.discretization.gamma
+    step = python_advance(coupling) if advance is None else advance
     field = coupling.initial_state()
     fields = [field]
-    spans = np.diff(t)
-    counts = [max(1, math.ceil(d / max_substep - 1e-12)) if d > 0 else 0 for d in spans]
-    # the atmosphere at every substep's altitude in one vectorized call (1 ms a call)
-    hs = [h[i] + (k + 0.5) / n * (h[i + 1] - h[i]) for i, n in enumerate(counts) for k in range(n)]
-    p_all, a_all = np.zeros(0), np.zeros(0)
-    if hs:
-        p_all, _, a_all, _ = standard_atmosphere(np.array(hs))
-    j = 0
-    for i in range(t.size - 1):
-        span = t[i + 1] - t[i]
-        n = counts[i]
-        for k in range(n):
-            s = (k + 0.5) / n
-            Mk, ak = (v[i] + s * (v[i + 1] - v[i]) for v in (M, al))  # h: in p_all, a_all
-            q, a = 0.5 * gamma * float(p_all[j]) * Mk * Mk, float(a_all[j])
-            j += 1
-            try:
-                cond = th.condition(Mk, q, a, ak)
-            except DetachedShockError as exc:
-                raise InputError(f"trajectory between rows {i + 1} and {i + 2}: {exc}") from None
-            field = th.step(field, span / n, cond)
+    for i, rows in enumerate(trajectory_steps(coupling, t, M, h, al, max_substep)):
+        try:
+            field = step(field, rows)
+        except DetachedShockError as exc:
+            raise InputError(f"trajectory between rows {i + 1} and {i + 2}: {exc}") from None
         fields.append(field)
     F = np.array(fields)
     outs = [coupling.outputs(f) for f in F]

@@ -43,6 +43,7 @@ __all__ = [
     "FORCE_ENV",
     "LIBRARY",
     "CompiledStepper",
+    "CompiledThermal",
     "RuntimeLibrary",
     "config_arrays",
     "thermal_tables",
@@ -369,3 +370,70 @@ def describe(why: str) -> str:
         "(same results to rounding; a moving-condition step costs several times more: README, "
         "which FMU)"
     )
+
+
+#: a step row of :class:`CompiledThermal`: h [s], mach, q_inf [Pa], a_inf [m/s], alpha [rad]
+STEP_COLUMNS = 5
+
+
+class CompiledThermal:
+    """The chordwise field of a :class:`hsvcs.model.coupling.ThermalCoupling` stepped by the
+    library's thermal-only instance (``hsvrt_thermal_*``, runtime_api.c): the same ROS2
+    step at the same condition as :meth:`hsvcs.model.heating.PlateThermal.step` after
+    :meth:`~hsvcs.model.heating.PlateThermal.condition` (aeroheat.c, equal to rounding).
+
+    Called as ``advance(field, steps)`` (steps: rows of :data:`STEP_COLUMNS`, one ROS2
+    step each): the new field [K]. A call the C code refuses (a detached shock, an
+    expansion to vacuum, a step that fails) is redone by ``fallback`` (same signature:
+    the Python path), which raises the Python model's own error or returns its field.
+    Raises ValueError if the library has no thermal-only instance or more cells than it
+    takes (:attr:`cells_max`)."""
+
+    def __init__(self, rt: RuntimeLibrary, coupling: Any, fallback: Any) -> None:
+        lib = rt.lib
+        try:
+            lib.hsvrt_thermal_cells_max.restype = ctypes.c_int
+            lib.hsvrt_thermal_new.restype = _P
+            lib.hsvrt_thermal_new.argtypes = [ctypes.c_int, _P, _P, ctypes.c_size_t]
+            lib.hsvrt_thermal_free.restype = None
+            lib.hsvrt_thermal_free.argtypes = [_P]
+            lib.hsvrt_thermal_steps.restype = ctypes.c_int
+            lib.hsvrt_thermal_steps.argtypes = [_P, _P, ctypes.c_int, ctypes.c_int, _P, _P]
+            lib.hsvrt_thermal_why.restype = ctypes.c_char_p
+            lib.hsvrt_thermal_why.argtypes = [_P]
+        except AttributeError as e:
+            raise ValueError(f"{rt.path} has no thermal-only instance ({e})") from None
+        self.cells_max = int(lib.hsvrt_thermal_cells_max())
+        tt = thermal_tables(coupling)
+        if not 2 <= tt.n_cells <= self.cells_max:
+            raise ValueError(
+                f"{tt.n_cells} cells: the compiled runtime steps 2 to {self.cells_max}"
+            )
+        sc = np.array([v for _, v in tt.scalars])
+        powers = dict(tt.arrays)["powers"]
+        handle = lib.hsvrt_thermal_new(tt.n_cells, sc.ctypes.data, powers.ctypes.data, powers.size)
+        if not handle:
+            raise ValueError("the compiled runtime refused the thermal model (not finite?)")
+        self.rt, self.handle, self.n_cells, self.fallback = rt, handle, tt.n_cells, fallback
+        self._finalizer = weakref.finalize(self, lib.hsvrt_thermal_free, handle)
+        self._done = ctypes.c_int(0)
+        self._dp = ctypes.addressof(self._done)
+
+    def __call__(self, field: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        out = np.array(field, dtype=float)  # a copy, stepped in place
+        s = np.ascontiguousarray(steps, dtype=float)
+        if s.ndim != 2 or s.shape[1] != STEP_COLUMNS or out.shape != (self.n_cells,):
+            raise ValueError(
+                f"steps {s.shape} and field {out.shape}: expected (k, {STEP_COLUMNS}) and "
+                f"({self.n_cells},)"
+            )
+        if not s.shape[0]:
+            return out
+        fn = self.rt.lib.hsvrt_thermal_steps
+        if fn(self.handle, out.ctypes.data, self.n_cells, s.shape[0], s.ctypes.data, self._dp):
+            return np.asarray(self.fallback(field, steps), dtype=float)
+        return out
+
+    def why(self) -> str:
+        """The message of the last call the C code refused."""
+        return bytes(self.rt.lib.hsvrt_thermal_why(self.handle) or b"").decode("utf-8", "replace")

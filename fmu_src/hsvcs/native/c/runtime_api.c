@@ -324,3 +324,138 @@ RT_EXPORT int hsvrt_set_local(void *p, int on) {
     memset(C_(&rt->I), 0, model_cache_size());     /* nothing cached under the other theory */
     return 0;
 }
+
+/* ---- the field alone: hsvcs heating and the heating study (hsvcs.fmu.compiled.
+ * CompiledThermal; issue 21). A thermal-only instance steps the chordwise field of
+ * aeroheat.c at a flight condition per step, as hsvcs.analysis.heating_history does in
+ * Python (PlateThermal.condition, then one PlateThermal.step), without a structural model. */
+
+#define HSVRT_STEP_COLUMNS 5    /* a step's row: h [s], mach, q_inf [Pa], a_inf [m/s], alpha [rad] */
+
+typedef struct {
+    HsvThermal th;
+    double *powers;             /* th.powers, owned */
+    HsvHeatCond cond;           /* the condition of key (ok) */
+    double key[4];
+    int ok;
+    HsvHeatWork work;
+    double buf[2][HEAT_NCELLS_MAX];
+    char why[512];              /* the message of the last failed hsvrt_thermal_steps */
+} ThermalRun;
+
+/* the largest n_cells of hsvrt_thermal_new (the library's HEAT_NCELLS_MAX) */
+RT_EXPORT int hsvrt_thermal_cells_max(void) { return HEAT_NCELLS_MAX; }
+
+RT_EXPORT void hsvrt_thermal_free(void *p) {
+    ThermalRun *t = (ThermalRun *)p;
+    if (!t) return;
+    free(t->powers);
+    free(t);
+}
+
+/* A thermal-only instance of n_cells (2 .. HEAT_NCELLS_MAX) cells: hsvrt_set_thermal's
+ * HSVRT_THERMAL_SCALARS scalars (hsvcs.fmu.compiled.thermal_tables) and its first table,
+ * the cell edges' powers (2 x (n_cells + 1) = len doubles, copied); NULL if a size is out
+ * of range, a value not finite, the chord, rho c h or the profile norm not > 0, k h / dx^2
+ * or 2 eps sigma < 0, or memory is short. */
+RT_EXPORT void *hsvrt_thermal_new(int n_cells, const double *scalars, const double *powers, size_t len) {
+    ThermalRun *t;
+    HsvThermal *th;
+    size_t i;
+    if (!scalars || !powers || n_cells < 2 || n_cells > HEAT_NCELLS_MAX) return NULL;
+    if (len != 2 * ((size_t)n_cells + 1)) return NULL;
+    for (i = 0; i < HSVRT_THERMAL_SCALARS; i++) if (!is_finite(scalars[i])) return NULL;
+    for (i = 0; i < len; i++) if (!is_finite(powers[i])) return NULL;
+    if (!(scalars[0] > 0.0) || !(scalars[5] > 0.0) || !(scalars[11] > 0.0)) return NULL;
+    if (!(scalars[4] >= 0.0) || !(scalars[6] >= 0.0)) return NULL;
+    t = (ThermalRun *)calloc(1, sizeof *t);
+    if (!t) return NULL;
+    t->powers = (double *)malloc(sizeof(double) * len);
+    if (!t->powers) { hsvrt_thermal_free(t); return NULL; }
+    memcpy(t->powers, powers, sizeof(double) * len);
+    th = &t->th;
+    th->n_cells = n_cells;
+    th->chord = scalars[0];
+    th->thickness_ratio = scalars[1];
+    th->transition_reynolds = scalars[2];
+    th->t0 = scalars[3];
+    th->kh_dx2 = scalars[4];
+    th->heat_capacity = scalars[5];
+    th->radiation = scalars[6];
+    th->m[0] = scalars[7]; th->m[1] = scalars[8];
+    th->weight_factor[0] = scalars[9]; th->weight_factor[1] = scalars[10];
+    th->profile_norm = scalars[11];
+    th->powers = t->powers;
+    th->nkt = 0;                /* no KT: the projection, modal KT and profile are not read */
+    return t;
+}
+
+/* Advance field (n = n_cells values [K], finite) in place by count (1 .. HEAT_MAX_STEPS)
+ * ROS2 steps, step k at the row steps[HSVRT_STEP_COLUMNS k ..] = h [s] (> 0), mach,
+ * q_inf [Pa], a_inf [m/s], alpha [rad] nose up, the condition held over the step. 0: field
+ * is the new one; else field is unchanged, *done is the index of the step that failed (0
+ * for a bad call) and hsvrt_thermal_why says why: HSVRT_BAD_CALL (a size, h or the field
+ * out of range or not finite) or HSVRT_HEAT (the edge flow at the step's condition, or the
+ * step itself, failed). */
+RT_EXPORT int hsvrt_thermal_steps(void *p, double *field, int n, int count, const double *steps, int *done) {
+    ThermalRun *t = (ThermalRun *)p;
+    const double *cur;
+    int i, k, rc;
+    if (!t) return HSVRT_BAD_CALL;
+    if (!done) { snprintf(t->why, sizeof t->why, "no step index pointer"); return HSVRT_BAD_CALL; }
+    *done = 0;
+    if (!field || !steps || n != t->th.n_cells || count < 1 || count > HEAT_MAX_STEPS) {
+        snprintf(t->why, sizeof t->why, "%d cells and %d steps: the instance takes %d cells and 1 to %d steps",
+                 n, count, t->th.n_cells, HEAT_MAX_STEPS);
+        return HSVRT_BAD_CALL;
+    }
+    for (i = 0; i < n; i++)
+        if (!is_finite(field[i])) {
+            snprintf(t->why, sizeof t->why, "the field is not finite in cell %d", i);
+            return HSVRT_BAD_CALL;
+        }
+    cur = field;
+    for (k = 0; k < count; k++) {
+        const double *s = steps + (size_t)HSVRT_STEP_COLUMNS * (size_t)k;
+        double *nxt = t->buf[k % 2];
+        *done = k;
+        for (i = 0; i < HSVRT_STEP_COLUMNS; i++)
+            if (!is_finite(s[i])) {
+                snprintf(t->why, sizeof t->why, "step %d: a value is not finite", k);
+                return HSVRT_BAD_CALL;
+            }
+        if (!(s[0] > 0.0)) {
+            snprintf(t->why, sizeof t->why, "step %d: h = %g s must be > 0", k, s[0]);
+            return HSVRT_BAD_CALL;
+        }
+        if (!(t->ok && memcmp(t->key, s + 1, sizeof t->key) == 0)) {
+            double nu = 0.0;
+            t->ok = 0;
+            rc = hsv_heat_condition(&t->th, s[1], s[2], s[3], s[4], &t->cond, &nu);
+            if (rc != HEAT_OK) {
+                snprintf(t->why, sizeof t->why, "step %d: the edge flow at mach = %g, q_inf = %g Pa, a_inf = %g "
+                         "m/s, alpha = %g rad cannot be computed (%s)", k, s[1], s[2], s[3], s[4],
+                         rc == EDGE_DETACHED ? "a front-face shock detaches" :
+                         rc == EDGE_VACUUM ? "an expansion to vacuum" :
+                         rc == EDGE_BAD_FREE_STREAM ? "mach <= 1, a_inf <= 0 or q_inf < 0" : "no convergence");
+                return HSVRT_HEAT;
+            }
+            memcpy(t->key, s + 1, sizeof t->key);
+            t->ok = 1;
+        }
+        if ((rc = hsv_heat_step(&t->th, &t->cond, cur, s[0], nxt, &t->work)) != HEAT_OK) {
+            snprintf(t->why, sizeof t->why, "step %d of %g s: %s", k, s[0],
+                     rc == HEAT_SINGULAR ? "a stage matrix of the thermal step is singular" :
+                     "the thermal step met a field or flight condition that is not finite");
+            return HSVRT_HEAT;
+        }
+        cur = nxt;
+    }
+    memcpy(field, cur, sizeof(double) * (size_t)n);
+    *done = count;
+    t->why[0] = '\0';
+    return 0;
+}
+
+/* the message of the last hsvrt_thermal_steps that failed */
+RT_EXPORT const char *hsvrt_thermal_why(void *p) { return p ? ((ThermalRun *)p)->why : ""; }
