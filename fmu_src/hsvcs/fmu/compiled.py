@@ -312,6 +312,11 @@ class CompiledStepper:
         self.inp[:] = inp
         return int(self._step_fn(self.handle, self._zp, self._ip, held, h, self._yp, self._wp))
 
+    @property
+    def step_address(self) -> int:
+        """The address of the library's hsvrt_step (the shim's fast path calls it)."""
+        return int(ctypes.cast(self._step_fn, ctypes.c_void_p).value or 0)
+
     def set_thermal(self, coupling: Any, interval: float) -> None:
         """Step the aerodynamic mode: the field of ``coupling`` (:func:`thermal_tables`)
         kept in the C instance, updated every ``interval`` [s] (thermal_step), uniform at

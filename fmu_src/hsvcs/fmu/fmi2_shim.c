@@ -35,14 +35,31 @@
  *    shared_ptr is alive, and the later static destructor and ELF destructor find it
  *    empty.  pythonfmu finalizes the interpreter on its own thread, as designed.
  *
+ * The fast path (docs/fmu.md, "Fast path").  Once the Python slave steps on the compiled
+ * runtime, it fills the instance's HsvFast block (hsvcs.fmu.fastpath mirrors its layout)
+ * and arms it: fmi2SetReal of input value references, fmi2DoStep and fmi2GetReal of
+ * output value references are then served here -- the block's inputs, one call of the
+ * runtime's hsvrt_step on the slave's own [x; u] and output buffers -- without entering
+ * Python, doing what the slave's compiled path does, bit for bit.  Anything else (any
+ * other call or value reference, a step the runtime refuses, warnings that change, an
+ * output read before a step) disarms the block: the shim first lets the slave take over
+ * the state the C path changed (the block's sync callback) and forwards the call; the
+ * slave re-arms after its next compiled step.  A step whose warnings changed is kept and
+ * forwarded with ``pending`` set: the slave logs the warnings without stepping again.
+ * The slave finds its block during the forwarded fmi2Instantiate or fmi2Reset (which
+ * makes a new Python slave) through hsvcs_shim_attach, which answers only on the thread
+ * of that call (thread-local).
+ *
  * Global state: only that once-only exit hook (a mutex-guarded flag and the inner
- * library's finalizer); everything else lives in the per-instance Shim struct.
+ * library's finalizer) and the thread-local instance being instantiated; everything
+ * else lives in the per-instance Shim struct.
  * C99 + POSIX (dlopen/dladdr, pthread).  Build:
  *   gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -I<fmi2 headers> \
  *       fmi2_shim.c -o <id>.so -ldl -lpthread
  */
 #define _GNU_SOURCE 1
 #include <dlfcn.h>
+#include <float.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -52,6 +69,45 @@
 #include "fmi2Functions.h"
 
 #define SHIM_SUFFIX "_pythonfmu.so"
+
+/* --------------------------------------------------------------------------
+ * the fast path's block (layout: hsvcs.fmu.fastpath.FastBlock, HSV_FAST_ABI there)
+ * ------------------------------------------------------------------------ */
+
+#define HSV_FAST_ABI 1
+#define HSV_FAST_NIN 16     /* inputs at most */
+#define HSV_FAST_NVR 1024   /* value references 0 .. HSV_FAST_NVR - 1 are mapped */
+
+/* hsvrt_step of the runtime (runtime_api.c): 0 = stepped, z, y and *warn written */
+typedef int HsvFastStep(void *rt, double *z, const double *inp, int held, double h, double *y,
+                        int *warn);
+typedef void HsvFastSync(void);
+
+typedef struct {
+    int size;           /* sizeof, as the slave declares it (checked on attach) */
+    int armed;          /* slave: 1 = the calls below may be served here; shim: 0 on forwarding */
+    int served;         /* shim: the C path changed the state since the slave armed */
+    int pending;        /* shim: a forwarded fmi2DoStep already stepped; report its warnings */
+    int warn;           /* the warnings of the last C step (hsvrt_step's bits) */
+    int known;          /* slave: the warning bits it holds; another value is forwarded */
+    int checked;        /* the inputs are those of the last successful step */
+    int y_valid;        /* y holds the outputs at the state and inputs */
+    int has_held;       /* held[] is the flight condition of the last step */
+    int nin, nout;      /* sizes of inp and y */
+    int i_mach, i_q, i_a, i_T; /* slots of mach, q_inf, a_inf, delta_T in inp */
+    int reserved;
+    double time;        /* the FMU's time after the last step [s] */
+    double held_t;      /* delta_T of the last step [K] */
+    double held[3];     /* (mach, q_inf, a_inf) of the last step */
+    double inp[HSV_FAST_NIN]; /* the inputs, value-reference order of the runtime */
+    void *rt;           /* the runtime instance (hsvrt_new) */
+    double *z;          /* the slave's [x; u] */
+    double *y;          /* the slave's output buffer (nout) */
+    HsvFastStep *step;  /* hsvrt_step */
+    HsvFastSync *sync;  /* the slave takes over the block's state (NULL: none) */
+    short in_slot[HSV_FAST_NVR];  /* value reference -> slot of inp, or -1 */
+    short out_slot[HSV_FAST_NVR]; /* value reference -> slot of y, or -1 */
+} HsvFast;
 
 /* Read-only anchor whose address identifies this shared object (dladdr). */
 static const char shim_anchor = 0;
@@ -87,7 +143,102 @@ typedef struct {
     fmi2Component inner;
     InnerApi api;
     char instanceName[256];         /* for messages the shim itself emits */
+    HsvFast fast;                   /* the fast path (armed by the slave) */
 } Shim;
+
+/* the instance whose inner fmi2Instantiate / fmi2Reset runs on this thread */
+static __thread Shim *shim_attaching;
+
+/* The block of the instance being instantiated (or reset) on this thread, cleared and
+ * not armed, for a slave that declares the layout (size, abi); NULL otherwise. */
+__attribute__((visibility("default"))) void *hsvcs_shim_attach(size_t size, int abi)
+{
+    Shim *s = shim_attaching;
+    if (s == NULL || size != sizeof(HsvFast) || abi != HSV_FAST_ABI) return NULL;
+    memset(&s->fast, 0, sizeof s->fast);
+    s->fast.size = (int)sizeof(HsvFast);
+    return &s->fast;
+}
+
+/* Before a call is forwarded: disarm, and let the slave take over what the C path changed. */
+static void shim_unfast(Shim *s)
+{
+    HsvFast *f = &s->fast;
+    if (!f->armed) return;
+    f->armed = 0;
+    if (f->served) {
+        f->served = 0;
+        if (f->sync != NULL) f->sync();
+    }
+}
+
+/* Before the Python slave is replaced or freed: the block is no longer its. */
+static void shim_detach(Shim *s)
+{
+    shim_unfast(s);
+    s->fast.sync = NULL;
+    s->fast.pending = 0;
+}
+
+/* the armed block, if the block's sizes are in range */
+static HsvFast *shim_fast(Shim *s)
+{
+    HsvFast *f = &s->fast;
+    if (!f->armed || f->step == NULL || f->rt == NULL || f->z == NULL || f->y == NULL) return NULL;
+    if (f->nin < 1 || f->nin > HSV_FAST_NIN || f->nout < 1) return NULL;
+    return f;
+}
+
+/* fmi2SetReal of inputs only: 1 if served (the inputs stored, to be checked at the step) */
+static int fast_set(HsvFast *f, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    size_t i;
+    if (nvr == 0 || vr == NULL || value == NULL) return 0;
+    for (i = 0; i < nvr; i++)
+        if (vr[i] >= HSV_FAST_NVR || f->in_slot[vr[i]] < 0 || f->in_slot[vr[i]] >= f->nin) return 0;
+    for (i = 0; i < nvr; i++) f->inp[f->in_slot[vr[i]]] = value[i];
+    f->checked = 0;
+    f->y_valid = 0;
+    f->served = 1;
+    return 1;
+}
+
+/* fmi2GetReal of outputs after a step: 1 if served */
+static int fast_get(const HsvFast *f, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    size_t i;
+    if (!f->y_valid || nvr == 0 || vr == NULL || value == NULL) return 0;
+    for (i = 0; i < nvr; i++)
+        if (vr[i] >= HSV_FAST_NVR || f->out_slot[vr[i]] < 0 || f->out_slot[vr[i]] >= f->nout) return 0;
+    for (i = 0; i < nvr; i++) value[i] = f->y[f->out_slot[vr[i]]];
+    return 1;
+}
+
+/* fmi2DoStep as SlaveCore.step's compiled path: 0 = not served (nothing changed), 1 =
+ * stepped, 2 = stepped with other warnings than the slave's (pending: forward) */
+static int fast_step(HsvFast *f, double t, double h)
+{
+    const double *u = f->inp;
+    int held, warn = 0, rc;
+    if (!(h > 0.0 && h <= DBL_MAX)) return 0;          /* the slave's message */
+    held = f->has_held && u[f->i_mach] == f->held[0] && u[f->i_q] == f->held[1] &&
+           u[f->i_a] == f->held[2];
+    rc = f->step(f->rt, f->z, u, held, h, f->y, &warn);
+    if (rc != 0) return 0;    /* refused, nothing written: the slave's path and message */
+    f->time = t + h;
+    f->has_held = 1;
+    f->held[0] = u[f->i_mach];
+    f->held[1] = u[f->i_q];
+    f->held[2] = u[f->i_a];
+    f->held_t = u[f->i_T];
+    f->checked = 1;
+    f->y_valid = 1;
+    f->served = 1;
+    f->warn = warn;
+    if (warn == f->known) return 1;
+    f->pending = 1;
+    return 2;
+}
 
 /* --------------------------------------------------------------------------
  * logging
@@ -345,8 +496,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     s->innerCb.componentEnvironment = s;
 
     s->logged = 0;
+    shim_attaching = s;
     s->inner = s->api.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation,
                                       &s->innerCb, visible, fmi2True);
+    shim_attaching = NULL;
     if (s->inner == NULL) {
         shim_free(s);
         return NULL;
@@ -359,6 +512,7 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     Shim *s = (Shim *)c;
     if (s == NULL) return;
     s->logged = 0;
+    shim_detach(s);
     if (s->inner != NULL) s->api.fmi2FreeInstance(s->inner);
     shim_free(s);
 }
@@ -372,6 +526,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
     fmi2Status st = fmi2OK;
 
     if (s == NULL) return fmi2Error;
+    shim_unfast(s);
     if (loggingOn && nCategories > 0 && categories != NULL) {
         copy = (char **)calloc(nCategories, sizeof *copy);
         if (copy == NULL) return fmi2Error;
@@ -401,6 +556,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
     Shim *s = (Shim *)c;                                                       \
     if (s == NULL) return fmi2Error;                                           \
     if (s->api.name == NULL) return shim_missing(s, #name);                    \
+    shim_unfast(s);                                                            \
     s->logged = 0;                                                             \
     return shim_map(s, s->api.name(s->inner, __VA_ARGS__));
 
@@ -408,6 +564,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
     Shim *s = (Shim *)c;                                                       \
     if (s == NULL) return fmi2Error;                                           \
     if (s->api.name == NULL) return shim_missing(s, #name);                    \
+    shim_unfast(s);                                                            \
     s->logged = 0;                                                             \
     return shim_map(s, s->api.name(s->inner));
 
@@ -423,11 +580,28 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 { SHIM_BODY0(fmi2ExitInitializationMode) }
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) { SHIM_BODY0(fmi2Terminate) }
-FMI2_Export fmi2Status fmi2Reset(fmi2Component c) { SHIM_BODY0(fmi2Reset) }
+/* pythonfmu makes a new Python slave: it may attach to the block again */
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status st;
+    if (s == NULL) return fmi2Error;
+    if (s->api.fmi2Reset == NULL) return shim_missing(s, "fmi2Reset");
+    shim_detach(s);
+    s->logged = 0;
+    shim_attaching = s;
+    st = s->api.fmi2Reset(s->inner);
+    shim_attaching = NULL;
+    return shim_map(s, st);
+}
 
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                    fmi2Real value[])
-{ SHIM_BODY(fmi2GetReal, vr, nvr, value) }
+{
+    if (c != NULL && shim_fast((Shim *)c) != NULL && fast_get(&((Shim *)c)->fast, vr, nvr, value))
+        return fmi2OK;
+    { SHIM_BODY(fmi2GetReal, vr, nvr, value) }
+}
 FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       fmi2Integer value[])
 { SHIM_BODY(fmi2GetInteger, vr, nvr, value) }
@@ -440,7 +614,11 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
 
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                    const fmi2Real value[])
-{ SHIM_BODY(fmi2SetReal, vr, nvr, value) }
+{
+    if (c != NULL && shim_fast((Shim *)c) != NULL && fast_set(&((Shim *)c)->fast, vr, nvr, value))
+        return fmi2OK;
+    { SHIM_BODY(fmi2SetReal, vr, nvr, value) }
+}
 FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       const fmi2Integer value[])
 { SHIM_BODY(fmi2SetInteger, vr, nvr, value) }
@@ -487,7 +665,13 @@ FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2V
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                                   fmi2Real communicationStepSize,
                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{ SHIM_BODY(fmi2DoStep, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint) }
+{
+    /* served: fmi2OK; pending (other warnings): forwarded, the slave reports them */
+    if (c != NULL && shim_fast((Shim *)c) != NULL &&
+        fast_step(&((Shim *)c)->fast, currentCommunicationPoint, communicationStepSize) == 1)
+        return fmi2OK;
+    { SHIM_BODY(fmi2DoStep, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint) }
+}
 FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) { SHIM_BODY0(fmi2CancelStep) }
 
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *value)

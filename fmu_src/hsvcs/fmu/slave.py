@@ -18,6 +18,7 @@ even when the host did not switch logging on (docs/fmu.md, "Errors and warnings"
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 from collections.abc import Callable, Collection, Mapping, Sequence
@@ -31,7 +32,7 @@ from ..model import limits
 from ..model.config import THEORIES, ConfigError, resolve_config_name, shipped_configs
 from ..model.system import INPUT_NAMES, ReducedModel, load_model
 from ..model.system import output_names as model_output_names
-from . import compiled
+from . import compiled, fastpath
 from .heating import HEATING_WARNINGS, AerodynamicHeating, ProfileTemperatures
 from .monitor import WARNING_KINDS, ValidityMonitor
 from .stepper import HeldInputStepper, StepMatrixOverflow
@@ -381,6 +382,10 @@ class SlaveCore:
         self.held_t: float | None = None  # and its delta_T
         self._y: Sequence[float] = [0.0] * len(self.out_names)
         self._y_valid = False
+        #: the shim's fast-path block (:mod:`hsvcs.fmu.fastpath`; :meth:`attach_fast`)
+        self.fast: fastpath.FastBlock | None = None
+        self._fast_sync: Any = None  # its sync callback (kept alive here)
+        self._fast_error: str | None = None
 
     def log(self, msg: str, status: Status) -> None:
         self._log(msg, status)
@@ -559,6 +564,8 @@ class SlaveCore:
         """One communication step [t, t + h] [s] with the inputs held."""
         L: LoadedModel | None = None
         warned_before: dict[str, bool] | None = None
+        if self.fast is not None and (self.fast.pending or self._fast_error):
+            return self._fast_finish(t, h)
         try:
             if not 0.0 < h < math.inf:
                 return self._reject(
@@ -588,11 +595,7 @@ class SlaveCore:
             held = cond == self.held
             rc = -1 if cs is None else cs.step(self.inp, h, held)
             if rc == 0:  # the compiled step wrote x into self._z, its outputs into y
-                x = None
-                # the monitor (its messages, its episodes) only when what holds changed
-                bits = cs.warn.value & ((1 << len(WARNING_KINDS)) - 1)  # type: ignore[union-attr]
-                if bits != self._warn_bits(L.monitor.warned):
-                    warned = L.monitor.update(self.inp, self._warn)
+                x = None  # its warnings: _compiled_warnings (below)
             elif rc in (compiled.HEAT, compiled.EDGE):  # no field update / edge flow: kept
                 return self._reject(t, h, cs.why())  # type: ignore[union-attr]
             elif rc == compiled.OVERFLOW:
@@ -644,11 +647,10 @@ class SlaveCore:
         self._warn_due = False
         self.held, self.time = cond, t + h
         self.held_t = T if heat is None else None  # type: ignore[assignment]
-        if heat is not None and L.heat_in_c and x is None:  # the C step kept its field
-            hb = L.compiled.warn.value >> len(WARNING_KINDS)  # type: ignore[union-attr]
-            if hb != sum(1 << k for k, on in enumerate(heat.warned.values()) if on):
-                L.pull_heat()  # the warnings' messages and episodes: the Python code's
-                warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        if x is None:  # the compiled step: its warnings, then the shim may serve the next
+            warned = self._compiled_warnings(L, L.compiled.warn.value)  # type: ignore[union-attr]
+            if self.fast is not None:
+                self._fast_arm(L)
         elif heat is not None:
             if field is None:
                 heat.elapsed = elapsed
@@ -673,6 +675,108 @@ class SlaveCore:
         except limits.InputError as e:
             return f"the temperature field cannot be advanced: {e}", (), None, 0.0
         return None, heat.coefficients, field, elapsed
+
+    def _compiled_warnings(self, L: LoadedModel, warn: int) -> bool:
+        """After a compiled step whose warning bits (hsvrt_step's) are ``warn``: the
+        monitor's and the computed field's episodes and messages, only where what holds
+        changed (True: a warning was logged)."""
+        warned = False
+        if warn & ((1 << len(WARNING_KINDS)) - 1) != self._warn_bits(L.monitor.warned):
+            warned = L.monitor.update(self.inp, self._warn)
+        heat = L.heat
+        if heat is not None and L.heat_in_c and warn >> len(WARNING_KINDS) != _heat_bits(heat):
+            L.pull_heat()  # the warnings' messages and episodes: the Python code's
+            warned = heat.update_warnings(self.inp[self._i_T], self.time, self._warn) or warned
+        return warned
+
+    def _known_bits(self, L: LoadedModel) -> int:
+        """The warning bits of the episodes this instance holds, as hsvrt_step's."""
+        bits = self._warn_bits(L.monitor.warned)
+        if L.heat is not None and L.heat_in_c:
+            bits |= _heat_bits(L.heat) << len(WARNING_KINDS)
+        return bits
+
+    # -- the shim's fast path (hsvcs.fmu.fastpath) --------------------------------------
+    def attach_fast(
+        self, binary: str | Path, input_vrs: Mapping[int, int], output_vrs: Mapping[int, int]
+    ) -> bool:
+        """Take the fast-path block of the shim ``binary`` being instantiated (call from the
+        slave's constructor), with the value references of :attr:`input_names` and
+        :attr:`out_names` (vr -> position); False (and no fast path) if there is none, or
+        the compiled runtime is not used (:data:`compiled.FORCE_ENV`)."""
+        if self.runtime is None or len(self.inp) > fastpath.NIN:
+            return False
+        if any(not 0 <= vr < fastpath.NVR for vr in (*input_vrs, *output_vrs)):
+            return False
+        b = fastpath.attach(binary)
+        if b is None:
+            return False
+        for i in range(fastpath.NVR):
+            b.in_slot[i] = b.out_slot[i] = -1
+        for vr, i in input_vrs.items():
+            b.in_slot[vr] = i
+        for vr, i in output_vrs.items():
+            b.out_slot[vr] = i
+        b.nin = len(self.inp)
+        b.i_mach, b.i_q, b.i_a = self._cond_idx
+        b.i_T = self._i_T
+        self._fast_sync = ctypes.CFUNCTYPE(None)(self._fast_pull)
+        b.sync = ctypes.cast(self._fast_sync, ctypes.c_void_p).value
+        self.fast = b
+        return True
+
+    def _fast_arm(self, L: LoadedModel) -> None:
+        """After a compiled step: publish the state the shim needs and let it serve."""
+        b, cs = self.fast, L.compiled
+        assert b is not None and cs is not None
+        if L.local:  # aero_theory = 'local': the Python monitor's edge-flow check
+            return
+        n = len(self.inp)
+        b.inp[:n] = self.inp
+        b.time, b.held_t = self.time, self.inp[self._i_T]
+        b.held[:] = self._cond
+        b.has_held = b.checked = b.y_valid = 1
+        b.known, b.served, b.pending = self._known_bits(L), 0, 0
+        b.nout = len(cs.y)
+        b.rt, b.z, b.y, b.step = cs.handle, self._z.ctypes.data, cs._yp, cs.step_address
+        b.armed = 1
+
+    def _fast_pull(self) -> None:
+        """The shim's sync callback: take over the state its C path changed (the inputs,
+        the time, the held condition, whether the inputs are checked and y current)."""
+        try:
+            b, L = self.fast, self.loaded
+            assert b is not None and L is not None and L.compiled is not None
+            inp = self.inp
+            inp[:] = b.inp[: len(inp)]
+            self.time = b.time
+            self.held = (b.held[0], b.held[1], b.held[2]) if b.has_held else None
+            self.held_t = b.held_t if L.heat is None else None
+            self._warn_due = False
+            self._checked = bool(b.checked)
+            if self._checked:
+                self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
+                ci = self._cond_idx
+                self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
+                self._s = ()
+            self._y_valid = bool(b.y_valid)
+            if self._y_valid:
+                self._y = L.compiled.y
+        except BaseException as e:  # never into the shim; the next step reports it
+            self._fast_error = f"{type(e).__name__}: {e}"
+
+    def _fast_finish(self, t: float, h: float) -> Status:
+        """fmi2DoStep forwarded by the shim after it stepped (``pending``: the warnings
+        changed): the step's warnings; or the error of a failed sync."""
+        b, L = self.fast, self.loaded
+        assert b is not None
+        b.pending = 0
+        if self._fast_error is not None or L is None:
+            why, self._fast_error = self._fast_error, None
+            return self._reject(t, h, f"internal error of the fast path ({why})")
+        warned = self._compiled_warnings(L, b.warn)
+        self._fast_arm(L)
+        return Status.WARNING if warned else Status.OK
 
     def _warn_bits(self, warned: Mapping[str, bool]) -> int:
         """The episodes ``warned`` (the monitor's, replaced on every change) as the compiled
@@ -779,6 +883,11 @@ class SlaveCore:
             L.push_heat()
         L.monitor.restore(s["warned"])
         self.inputs_changed()
+
+
+def _heat_bits(heat: AerodynamicHeating) -> int:
+    """The computed field's warning episodes as hsvrt_step's bits above the monitor's."""
+    return sum(1 << k for k, on in enumerate(heat.warned.values()) if on)
 
 
 STATE_KEYS = frozenset(

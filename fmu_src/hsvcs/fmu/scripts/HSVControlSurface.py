@@ -162,6 +162,10 @@ class HSVControlSurface(Fmi2Slave):
             if isinstance(v, Real) and v.value_reference not in self._output_slot
         }
         self._last_set: tuple[list[int], list[int]] = ([], [])
+        # the shim's C fast path for the per-step calls (hsvcs.fmu.fastpath; none when this
+        # binary is not the shim, i.e. a pythonfmu FMU built without it)
+        binary = Path(self.resources).parent / "binaries" / "linux64" / f"{_SCRIPT}.so"
+        core.attach_fast(binary, self._input_slot, self._output_slot)
 
     def _log(self, msg: str, status: hf.Status) -> None:
         # the FMI logger's message is a printf format string (FMI 2.0 section 2.1.5)

@@ -1,0 +1,92 @@
+"""The pythonfmu FMU's C fast path (issue 21; docs/fmu.md, "Fast path").
+
+The FMU's binary shim (``fmi2_shim.c``, :mod:`hsvcs.fmu.shim`) keeps one
+:class:`FastBlock` per instance. The Python slave (:class:`hsvcs.fmu.slave.SlaveCore`)
+finds it while it is constructed (during the forwarded fmi2Instantiate or fmi2Reset:
+:func:`attach`) and, after each step on the compiled runtime, publishes its state there
+and arms it. The shim then serves fmi2SetReal of the inputs, fmi2DoStep and fmi2GetReal
+of the outputs itself (one hsvrt_step call on the slave's own buffers) until anything
+else happens; before it forwards a call it calls the block's ``sync`` callback, by which
+the slave takes the state back. The layout below is the C struct ``HsvFast`` of
+fmi2_shim.c, field for field (``size`` and :data:`ABI` are checked on attach).
+
+Off when :data:`ENV` = ``0``, when the compiled runtime is not used, and when the FMU's
+binary is not the shim (a pythonfmu FMU built without it): the slave then serves every
+call in Python, with the same results.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+__all__ = ["ABI", "ENV", "NIN", "NVR", "FastBlock", "attach", "enabled"]
+
+#: the block layout's version (fmi2_shim.c, HSV_FAST_ABI)
+ABI = 1
+#: environment variable: ``0`` keeps every call in Python
+ENV = "HSVCS_FMU_FASTPATH"
+NIN = 16  # inputs at most (HSV_FAST_NIN)
+NVR = 1024  # value references mapped (HSV_FAST_NVR)
+
+_I, _D, _P = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
+
+
+class FastBlock(ctypes.Structure):
+    """fmi2_shim.c's ``HsvFast`` (see there for each field)."""
+
+    _fields_ = [
+        ("size", _I),
+        ("armed", _I),
+        ("served", _I),
+        ("pending", _I),
+        ("warn", _I),
+        ("known", _I),
+        ("checked", _I),
+        ("y_valid", _I),
+        ("has_held", _I),
+        ("nin", _I),
+        ("nout", _I),
+        ("i_mach", _I),
+        ("i_q", _I),
+        ("i_a", _I),
+        ("i_T", _I),
+        ("reserved", _I),
+        ("time", _D),
+        ("held_t", _D),
+        ("held", _D * 3),
+        ("inp", _D * NIN),
+        ("rt", _P),
+        ("z", _P),
+        ("y", _P),
+        ("step", _P),
+        ("sync", _P),
+        ("in_slot", ctypes.c_short * NVR),
+        ("out_slot", ctypes.c_short * NVR),
+    ]
+
+
+def enabled() -> bool:
+    """False if :data:`ENV` switches the fast path off."""
+    return os.environ.get(ENV, "").strip() != "0"
+
+
+def attach(binary: str | Path) -> FastBlock | None:
+    """The block of the instance being instantiated by the already loaded shim
+    ``binary`` (the FMU's binaries/<platform>/<id>.so), or None: switched off
+    (:func:`enabled`), not loaded, not the shim, another layout, or not called from
+    within the shim's fmi2Instantiate / fmi2Reset."""
+    if not enabled():
+        return None
+    noload = getattr(os, "RTLD_NOLOAD", None)
+    if noload is None:  # not a POSIX dlopen: no shim of ours
+        return None
+    try:
+        lib = ctypes.CDLL(str(binary), mode=noload)
+        fn = lib.hsvcs_shim_attach
+    except (OSError, AttributeError):
+        return None
+    fn.restype, fn.argtypes = _P, [ctypes.c_size_t, _I]
+    addr = fn(ctypes.sizeof(FastBlock), ABI)
+    return None if not addr else FastBlock.from_address(addr)
