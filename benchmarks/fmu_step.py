@@ -13,9 +13,11 @@ examples/thesis_fig15.py (rigid pitch/plunge at Mach 12, 85,000 ft) with the
 0-300 degF heating ramp, and the same manoeuvre at constant delta_T = 100 K; and
 the ascent and the manoeuvre with heating = 'aerodynamic' (the field computed from the
 flight, updated every thermal_step = 0.01 s; issue target for the ascent: at most 2x the
-prescribed ascent). All cases run through the FMU's compiled runtime (hsvcs.fmu.compiled,
-issue 21; the aerodynamic mode's field too) and, marked "Python path", once more with it
-switched off (HSVCS_FMU_RUNTIME=python at instantiation).
+prescribed ascent); the ascent and the ramp with aero_theory = 'local' ("local": the edge
+flow at the input alpha, in C on the compiled path). All cases run through the FMU's
+compiled runtime (hsvcs.fmu.compiled, issue 21; the aerodynamic mode's field and local
+piston theory too) and, marked "Python path", once more with it switched off
+(HSVCS_FMU_RUNTIME=python at instantiation).
 Prints the step times, their ratio to the trivial FMU's and to the floor FMU's (issue 21's
 targets: <= 2x floor for the ascent, <= 1.3x floor for the heating ramp, <= 3x floor for
 the ascent with aerodynamic heating).
@@ -104,6 +106,9 @@ CASES = {
     "heating ramp, Python path": "ramp_python",
     "manoeuvre, constant delta_T": "constant",
     "manoeuvre, aerodynamic heating": "manoeuvre_heating",
+    "ascent, local": "ascent_local",
+    "ascent, local, Python path": "ascent_local_python",
+    "manoeuvre + ramp, local": "ramp_local",
 }
 
 
@@ -137,7 +142,7 @@ def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
     (Mach 8 -> 12, q_inf and a_inf falling, delta_T 0 -> 150 K, pitch and plunge: every
     input changes every step), or the Fig. 15 manoeuvre with its 0-300 degF heating ramp,
     or at a constant delta_T = 100 K."""
-    case = case.removesuffix("_python")
+    case = case.removesuffix("_python").removesuffix("_local")
     man = ascent() if case.startswith("ascent") else thesis_fig15()
     man = dataclasses.replace(man, duration=steps * h)  # the ramps span the whole run
     if case == "constant":
@@ -176,7 +181,9 @@ def main(argv: list[str] | None = None) -> int:
         labels = ["floor: 9 inputs, no model (pythonfmu + adapter alone)", *CASES]
         insts = [floor]
         for case in CASES.values():
-            params = {"heating": "aerodynamic"} if "heating" in case else None
+            params = {"heating": "aerodynamic"} if "heating" in case else {}
+            if "local" in case:
+                params["aero_theory"] = "local"
             if case.endswith("_python"):
                 os.environ[FORCE_ENV] = "python"
             try:

@@ -28,7 +28,8 @@ from hsvcs.model.system import INPUT_NAMES
 from hsvcs.validation.scenarios import SCENARIOS, SIGNALS, Scenario
 
 N_EXPOSED = 15
-#: the shipped scenarios the compiled path steps (local piston theory runs in Python)
+#: the shipped prescribed-heating scenarios of the classical theory (local piston theory:
+#: tests/test_compiled_lpt.py)
 PRESCRIBED = [
     s
     for s in SCENARIOS.values()
@@ -169,13 +170,12 @@ def test_the_environment_variable_forces_the_python_path(runtime, monkeypatch):
     assert not c._log.take()  # type: ignore[attr-defined]  # asked for: not said
 
 
-def test_what_the_c_runtime_lacks_runs_in_python(runtime):
-    """By design, so without a message (docs/fmu.md, "Compiled runtime")."""
-    for params, what in (({"aero_theory": "local"}, "local"),):
+def test_both_theories_take_the_compiled_path(runtime):
+    """Local piston theory too (tests/test_compiled_lpt.py), without a message."""
+    for params in ({"aero_theory": "classical"}, {"aero_theory": "local"}):
         c = core(runtime, params)
         c.initialize()
-        assert c.loaded is not None and c.loaded.compiled is None
-        assert what in c.loaded.compiled_why
+        assert c.loaded is not None and c.loaded.compiled is not None
         assert not any("compiled runtime" in m for _, m in c._log.take())  # type: ignore[attr-defined]
 
 

@@ -1,0 +1,219 @@
+"""Local piston theory on the pythonfmu FMU's compiled runtime (issue 19 in C, issue 21's path).
+
+With ``aero_theory = 'local'`` the compiled runtime (native/c/runtime_api.c over
+hsvcs_model.c: the C edge flow of native/c/edgeflow.c at the input alpha weighting the
+configuration's tables, ``hsvrt_set_local``) steps the pythonfmu FMU. Checked against the
+Python reference path (hsvcs.model.edgeflow, hsvcs.model.aero.local_weights and the
+affine stepper of hsvcs.fmu.stepper: independent implementations of the edge flow and of
+the step):
+
+- the SSP ascent with local piston theory (scenario lpt_ascent: mach, q_inf, a_inf and
+  alpha move every step) and the Fig. 15 manoeuvre (a held flight condition, alpha moving),
+  in both heating modes: every output within the derived bound below, and the same log;
+- a detached shock mid-run is fmi2Error with the message of
+  :func:`hsvcs.model.edgeflow.detachment` on both paths, and the state is kept; the C call
+  itself refuses it (``EDGE``) with that message and writes nothing;
+- local piston theory's own warning (a near-sonic face) is the same on both paths;
+- a state saved on the compiled path continues bit for bit, and on the Python path;
+- ``HSVCS_FMU_RUNTIME=python`` still forces the Python path.
+
+The bound of the two paths' disagreement, relative to each output's peak, is derived from
+what each path certifies per step, summed over the N steps (errors carried forward by a
+response that does not grow faster than its peak): at most ``2 GRID_TOL`` from the two T-grid
+interpolations of a held condition (each within GRID_TOL = 1e-12 of the exact step matrix,
+hsvcs.fmu.stepper), ``2 EDGE_TOL`` from the two edge flows (equal to 1e-12 relative,
+tests/test_native_heating.py), and 64 roundings of each path's expm / Taylor step
+(tolerance.rounding). Issue 19's own criterion (1e-9 of the peak) is checked too; the measured
+disagreement is 3e-13 (lpt_ascent) and 2e-10 (Fig. 15, which flutters at its end).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hsvcs.fmu import compiled
+from hsvcs.fmu.slave import SlaveCore, Status, state_from_bytes, state_to_bytes
+from hsvcs.model import edgeflow as E
+from hsvcs.validation.scenarios import SCENARIOS, Scenario
+from test_compiled_runtime import (  # the same runtime build and helpers
+    PEAK_TOL,
+    _not_forced,  # noqa: F401 (autouse fixture)
+    core,
+    run,
+    run_heated,
+    runtime,  # noqa: F401 (fixture)
+    scenario_params,
+)
+from tolerance import rounding
+
+LOCAL = {"aero_theory": "local"}
+HEATING = {"prescribed": {}, "aerodynamic": {"heating": "aerodynamic"}}
+#: per-step budgets of the bound (module docstring): the T grid's and the edge flow's
+#: tolerance, and 64 roundings of the expm / Taylor step, each for each path
+GRID_TOL = 1e-12
+EDGE_TOL = 1e-12
+PER_STEP = 2 * GRID_TOL + 2 * EDGE_TOL + 2 * rounding(64)
+
+CASES = [
+    (SCENARIOS["lpt_ascent"], "prescribed"),
+    (SCENARIOS["lpt_ascent"], "aerodynamic"),
+    (SCENARIOS["fig15"], "prescribed"),
+    (SCENARIOS["fig15"], "aerodynamic"),
+]
+
+
+def _bound(scn: Scenario) -> float:
+    """The derived bound of the module docstring for the N steps of ``scn``."""
+    steps = round((scn.stop - scn.start) / scn.step)
+    return steps * PER_STEP
+
+
+def _params(scn: Scenario, heating: str) -> dict:
+    return {**scenario_params(scn), **LOCAL, **HEATING[heating]}
+
+
+@pytest.mark.parametrize(
+    "scn,heating", CASES, ids=[f"{s.name}-{h}" for s, h in CASES]
+)  # fmt: skip
+def test_local_on_the_compiled_path_equals_the_python_path(runtime, scn, heating):  # noqa: F811
+    p = _params(scn, heating)
+    fast, ref = core(runtime, p), core(None, p)
+    runner = run if heating == "prescribed" else run_heated
+    y_fast, y_ref = runner(fast, scn), runner(ref, scn)
+    assert fast.loaded is not None and fast.loaded.compiled is not None
+    assert fast.loaded.compiled.local and fast.loaded.local
+    assert ref.loaded is not None and ref.loaded.compiled is None
+    assert fast.loaded.heat_in_c == (heating == "aerodynamic")
+    peak = np.abs(y_ref).max(axis=0)
+    live = peak > 0.0  # Q[k], q_modal[k] past n are 0 on both paths
+    assert np.all(y_fast[:, ~live] == 0.0)
+    err = (np.abs(y_fast - y_ref).max(axis=0) / np.where(live, peak, 1.0))[live]
+    bound = _bound(scn)
+    assert err.max() <= bound, f"{scn.name}: {err.max():.3g} of a peak > {bound:.3g}"
+    assert err.max() <= PEAK_TOL, f"{scn.name}: {err.max():.3g} of a peak (issue 19: 1e-9)"
+    assert fast._log.take() == ref._log.take()  # type: ignore[attr-defined]
+
+
+def test_local_takes_the_compiled_path_without_a_note(runtime):  # noqa: F811
+    c = core(runtime, LOCAL)
+    assert c.initialize() == Status.OK
+    assert c.loaded is not None and c.loaded.compiled is not None
+    assert not any("compiled runtime" in m for _, m in c._log.take())  # type: ignore[attr-defined]
+
+
+def test_forcing_the_python_path_still_works_for_local(runtime, monkeypatch):  # noqa: F811
+    scn = SCENARIOS["lpt_ascent"]
+    p = _params(scn, "prescribed")
+    monkeypatch.setenv(compiled.FORCE_ENV, "python")
+    forced = core(runtime, p)
+    y_forced = run(forced, scn)
+    assert forced.runtime is None and forced.loaded is not None and forced.loaded.compiled is None
+    assert not [m for _, m in forced._log.take() if "compiled" in m]  # type: ignore[attr-defined]  # asked for: not said
+    monkeypatch.delenv(compiled.FORCE_ENV)
+    y_ref = run(core(None, p), scn)
+    assert np.array_equal(y_forced, y_ref)  # the same (Python) code path: exact
+
+
+def _steps(c: SlaveCore, n: int, t: float, h: float = 1e-3) -> float:
+    """n steps of a moving condition (mach, alpha) from t; returns the new time."""
+    idx = [c.input_index[k] for k in ("alpha", "mach")]
+    for _ in range(n):
+        c.set_inputs(idx, [0.01 * math.sin(40 * t), 12.0 + t])
+        assert c.step(t, h) != Status.ERROR, c._log.take()  # type: ignore[attr-defined]
+        t += h
+    return t
+
+
+@pytest.mark.parametrize("heating", list(HEATING))
+def test_a_detached_shock_mid_run_is_the_same_error_and_keeps_the_state(runtime, heating):  # noqa: F811
+    """Mach 3 at alpha 0.6 rad detaches the lower front shock: fmi2Error with the message
+    of edgeflow.detachment on both paths; x, the time, the outputs and the field are kept,
+    and the next valid step succeeds."""
+    tau = None
+    msgs = []
+    for rt in (runtime, None):
+        c = core(rt, {**LOCAL, **HEATING[heating]})
+        assert c.initialize() != Status.ERROR
+        assert (c.loaded.compiled is not None) == (rt is not None)  # type: ignore[union-attr]
+        tau = c.loaded.model.config.airfoil.thickness_ratio  # type: ignore[union-attr]
+        t = _steps(c, 20, 0.0)
+        x0, t0, y0, state = c.x.copy(), c.time, list(c.outputs()), c.get_state()
+        th0 = c.thermal_outputs()
+        c._log.take()  # type: ignore[attr-defined]
+        c.set_inputs([c.input_index["mach"], c.input_index["alpha"]], [3.0, 0.6])
+        assert c.step(t, 1e-3) == Status.ERROR
+        msgs.append([m for s, m in c._log.take() if s == Status.ERROR])  # type: ignore[attr-defined]
+        assert np.array_equal(c.x, x0) and c.time == t0
+        kept = {k: v for k, v in c.get_state().items() if k != "inputs"}  # (the host's)
+        assert kept == {k: v for k, v in state.items() if k != "inputs"}
+        assert c.thermal_outputs() == th0
+        c.set_inputs([c.input_index["mach"], c.input_index["alpha"]], [12.0 + t, 0.01])
+        assert c.step(t, 1e-3) != Status.ERROR
+        assert list(c.outputs()) != y0
+    why = E.detachment(3.0, 0.6, tau)
+    assert why is not None and "the shock on the lower front face detaches" in why
+    assert msgs[0] == msgs[1] and len(msgs[0]) == 1, msgs
+    assert msgs[0][0].startswith(why), msgs
+
+
+def test_the_c_call_refuses_a_detached_shock_with_the_python_message(runtime):  # noqa: F811
+    """Behind the slave's own check: hsvrt_step and hsvrt_outputs return EDGE, hsvrt_why
+    is edgeflow.detachment's message, and neither the state nor the outputs are written."""
+    c = core(runtime, LOCAL)
+    c.initialize()
+    _steps(c, 10, 0.0)
+    cs = c.loaded.compiled  # type: ignore[union-attr]
+    assert cs is not None
+    inp = list(c.inp)
+    inp[c.input_index["mach"]], inp[c.input_index["alpha"]] = 3.0, -0.6
+    z0, y0 = c._z.copy(), list(cs.y)
+    assert cs.step(inp, 1e-3, False) == compiled.EDGE
+    tau = c.loaded.model.config.airfoil.thickness_ratio  # type: ignore[union-attr]
+    assert cs.why() == E.detachment(3.0, -0.6, tau)
+    assert "upper front face" in cs.why()
+    assert np.array_equal(c._z, z0) and list(cs.y) == y0
+    assert not cs.outputs(inp) and list(cs.y) == y0
+
+
+def test_the_near_sonic_warning_is_the_same_on_both_paths(runtime):  # noqa: F811
+    """Local piston theory's own limit (an edge Mach below 2: Mach 2.5 at alpha 0.3
+    compresses the lower front face to about 1.7), once per episode, at the same steps; the
+    classical M tau and M alpha warnings are not given."""
+    assert min(f.mach for f in E.face_states(2.5, 1.0, 1.0, 0.3, 0.0336)) < 2.0
+    logs = []
+    for rt in (runtime, None):
+        c = core(rt, LOCAL)
+        c.initialize()
+        idx = [c.input_index[k] for k in ("alpha", "mach")]
+        t = 0.0
+        for k in range(60):
+            near = 10 <= k < 20 or 40 <= k < 45
+            c.set_inputs(idx, [0.3 if near else 0.01, 2.5 if near else 12.0])
+            assert c.step(t, 1e-3) != Status.ERROR
+            t += 1e-3
+        logs.append(c._log.take())  # type: ignore[attr-defined]
+    assert logs[0] == logs[1]
+    warned = [m for s, m in logs[0] if s == Status.WARNING]
+    assert len(warned) == 2 and all("near-sonic" in m for m in warned), warned
+
+
+def test_a_local_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):  # noqa: F811
+    c = core(runtime, LOCAL)
+    c.initialize()
+    t = _steps(c, 40, 0.0)
+    saved = state_to_bytes(c.get_state())
+    t1 = _steps(c, 40, t)
+    first, x_first = list(c.outputs()), c.x.copy()
+    c.set_state(state_from_bytes(saved))
+    assert _steps(c, 40, t) == t1
+    assert list(c.outputs()) == first and np.array_equal(c.x, x_first)  # same path: exact
+    other = core(None, LOCAL)  # the Python path continues the compiled path's state
+    other.initialize()
+    other.set_state(json.loads(saved))
+    _steps(other, 40, t)
+    worst = np.abs(other.x - x_first).max() / np.abs(x_first).max()
+    assert worst <= 40 * PER_STEP
