@@ -5,7 +5,8 @@
   :mod:`.heating`: the wall temperatures and the aerodynamic-heating field;
   :mod:`.monitor`: the validity warnings;
 - :mod:`.slave`: :class:`~.slave.SlaveCore`, the coordinator the slave script adapts;
-- :mod:`.shim`: the C shim in front of pythonfmu's binary; ``scripts/``: the pythonfmu
+- :mod:`.shim`: the C shim in front of pythonfmu's binary (:mod:`.fastpath`: the block by
+  which it serves the per-step calls in C); ``scripts/``: the pythonfmu
   slaves (package data, they import the FMU's private copy ``_hsvcs_fmu``).
 
 ``hsvcs.fmu.SlaveCore`` and the other names of 0.1's ``hsvcs.fmu`` module still resolve,
@@ -17,7 +18,9 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_SUBMODULES = frozenset({"compiled", "heating", "monitor", "shim", "slave", "stepper", "variables"})
+_SUBMODULES = frozenset(
+    {"compiled", "fastpath", "heating", "monitor", "shim", "slave", "stepper", "variables"}
+)
 
 
 def __getattr__(name: str) -> Any:
