@@ -18,6 +18,10 @@ flow at the input alpha, in C on the compiled path). All cases run through the F
 compiled runtime (hsvcs.fmu.compiled, issue 21; the aerodynamic mode's field and local
 piston theory too) and, marked "Python path", once more with it switched off
 (HSVCS_FMU_RUNTIME=python at instantiation).
+The shim's C fast path (hsvcs.fmu.fastpath: setReal / doStep / getReal served in C while
+the slave's compiled path is armed) is on in every compiled case; the rows marked "fast
+path off" run with HSVCS_FMU_FASTPATH=0 (every call through the Python slave, which steps
+through the compiled runtime).
 Prints the step times, their ratio to the trivial FMU's and to the floor FMU's (issue 21's
 targets: <= 2x floor for the ascent, <= 1.3x floor for the heating ramp, <= 3x floor for
 the ascent with aerodynamic heating).
@@ -45,6 +49,7 @@ from harness import interleaved, open_fmu
 
 from hsvcs.analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 from hsvcs.fmu.compiled import FORCE_ENV
+from hsvcs.fmu.fastpath import ENV as FASTPATH_ENV
 from hsvcs.fmu.shim import wrap_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,6 +110,9 @@ CASES = {
     "manoeuvre + heating ramp": "ramp",
     "heating ramp, Python path": "ramp_python",
     "manoeuvre, constant delta_T": "constant",
+    "ascent, fast path off": "ascent_nofast",
+    "heating ramp, fast path off": "ramp_nofast",
+    "ascent, aerodynamic, fast path off": "ascent_heating_nofast",
     "manoeuvre, aerodynamic heating": "manoeuvre_heating",
     "ascent, local": "ascent_local",
     "ascent, local, Python path": "ascent_local_python",
@@ -143,6 +151,7 @@ def input_rows(steps: int, h: float, case: str) -> list[list[float]]:
     input changes every step), or the Fig. 15 manoeuvre with its 0-300 degF heating ramp,
     or at a constant delta_T = 100 K."""
     case = case.removesuffix("_python").removesuffix("_local")
+    case = case.removesuffix("_nofast")
     man = ascent() if case.startswith("ascent") else thesis_fig15()
     man = dataclasses.replace(man, duration=steps * h)  # the ramps span the whole run
     if case == "constant":
@@ -186,10 +195,13 @@ def main(argv: list[str] | None = None) -> int:
                 params["aero_theory"] = "local"
             if case.endswith("_python"):
                 os.environ[FORCE_ENV] = "python"
+            elif case.endswith("_nofast"):
+                os.environ[FASTPATH_ENV] = "0"
             try:
                 f, v = open_fmu(tmp / "HSVControlSurface.fmu", case, params)
             finally:
                 os.environ.pop(FORCE_ENV, None)
+                os.environ.pop(FASTPATH_ENV, None)
             insts.append(f)
             rows = input_rows(args.steps, h, case)
             cases.append((f, [v[n] for n in names], rows, [v["tip_displacement"]]))
@@ -207,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, (t_hsv, m_hsv) in results:
         who = "" if label.startswith("floor") else "HSVControlSurface, "
         print(
-            f"{who}{label:29s}: {1 / t_hsv:8.0f} steps/s "
+            f"{who}{label:34s}: {1 / t_hsv:8.0f} steps/s "
             f"({t_hsv * 1e6:5.1f} us/step, "
             f"median {m_hsv * 1e6:5.1f})  ratio of step times {t_hsv / t_triv:.2f} "
             f"(medians {m_hsv / m_triv:.2f}), to the floor {t_hsv / t_floor:.2f} "
