@@ -14,6 +14,9 @@ import os
 # before numpy loads, and inherited by the subprocesses the tests start
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+# the CLI's build of the compiled runtime (hsvcs.cli.runtime): one per source hash, shared by
+# the workers and kept between runs, never in the user's home
+os.environ.setdefault("HSVCS_CACHE_DIR", f"/tmp/hsvcs-test-cache-{os.getuid()}")
 
 import csv
 import subprocess

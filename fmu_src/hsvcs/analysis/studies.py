@@ -846,12 +846,15 @@ def heating_case(
     n_modes: int | None = None,
     n_cells: int | None = None,
     max_substep: float | None = None,
+    integrator: Callable[[Any], Any] | None = None,
 ) -> HeatingCase:
     """Run one plate along one scenario with computed heating
     (:func:`hsvcs.analysis.heating_history.heating_history`, as ``hsvcs heating``) and with
     the prescribed ramp (:func:`hsvcs.analysis.boundary.trajectory_margin`, as ``hsvcs
     margin``), on ``scenario.rows()``;
-    ``n_cells`` and ``max_substep`` default to the CLI's."""
+    ``n_cells`` and ``max_substep`` default to the CLI's; ``integrator(coupling)`` gives
+    the field's ``advance`` (default the Python reference; the CLI's is compiled,
+    :func:`hsvcs.cli.runtime.integrator`)."""
     from ..model.coupling import ThermalCoupling
     from ..model.heating import DEFAULT_CELLS, MAX_SUBSTEP
     from .boundary import MACH_MAX, trajectory_margin
@@ -868,6 +871,7 @@ def heating_case(
         rows["alpha_rad"],
         max_substep=MAX_SUBSTEP if max_substep is None else max_substep,
         mach_max=MACH_MAX,
+        advance=None if integrator is None else integrator(coupling),
     )
     prescribed = trajectory_margin(
         model, rows["time_s"], rows["mach"], rows["altitude_m"], rows["t_ref_k"], MACH_MAX
@@ -1209,11 +1213,13 @@ def run_heating_study(
     progress: bool = True,
     n_cells: int | None = None,
     max_substep: float | None = None,
+    integrator: Callable[[Any], Any] | None = None,
 ) -> HeatingStudy:
     """``hsvcs study heating``: every plate along every scenario (default
     :func:`heating_scenarios`) with computed and prescribed heating; writes per scenario
     ``heating_trajectory_<s>.csv``, ``heating_<s>_<plate>.csv`` and ``heating_<s>.png``, then
-    ``heating_summary.csv`` and ``report.md`` into ``out``."""
+    ``heating_summary.csv`` and ``report.md`` into ``out``; ``integrator``: as
+    :func:`heating_case`'s."""
     from .plots import save
     from .progress import progress_bar
 
@@ -1229,7 +1235,7 @@ def run_heating_study(
         warnings.simplefilter("ignore", PistonTheoryWarning)
         for s, p in bar:
             bar.set_postfix_str(f"{s.name} {p}")
-            cases.append(heating_case(s, p, n_modes, n_cells, max_substep))
+            cases.append(heating_case(s, p, n_modes, n_cells, max_substep, integrator))
     for s in scens:
         sc = [c for c in cases if c.scenario is s]
         files.append(write_trajectory(s, out / f"heating_trajectory_{s.name}.csv"))

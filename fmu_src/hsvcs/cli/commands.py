@@ -432,8 +432,13 @@ def cmd_study(args: argparse.Namespace) -> int:
         ):
             if v is not None:
                 raise InputError(f"{opt} is an option of 'hsvcs study thesis' only")
+        from .runtime import integrator
+
         res = studies.run_heating_study(
-            args.out, n_modes=args.n_modes, progress=not args.no_progress
+            args.out,
+            n_modes=args.n_modes,
+            progress=not args.no_progress,
+            integrator=integrator(args.runtime),
         )
         for c in res.cases:
             print(
@@ -821,6 +826,9 @@ def build_parser() -> argparse.ArgumentParser:
         "built when run from the checkout root; else build it with hsvcs build-fmu)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .heating import add_runtime
+
+    add_runtime(p)  # the heating study's field
     p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("plot", help="figures: modes, planform, frequencies, flutter")

@@ -25,6 +25,7 @@ __all__ = [
     "station_columns",
     "write_heating",
     "heating_figure",
+    "add_runtime",
 ]
 
 STATIONS = Range(2, None, integer=True, why="both edges are stations")
@@ -79,7 +80,10 @@ def _history(args: argparse.Namespace):
 
     model = cli_model(args)
     tr = read_columns(args.trajectory, REQUIRED, OPTIONAL)
+    from .runtime import integrator
+
     coupling = ThermalCoupling.of(model, n_cells=args.cells)
+    of = integrator(args.runtime)
     return coupling, heating_history(
         coupling,
         tr["time_s"],
@@ -88,6 +92,7 @@ def _history(args: argparse.Namespace):
         tr.get("alpha_rad"),
         max_substep=args.max_step,
         mach_max=mach_max_of(args),
+        advance=None if of is None else of(coupling),
     )
 
 
@@ -211,6 +216,20 @@ def _add_thermal_options(p: argparse.ArgumentParser) -> None:
         default=MAX_SUBSTEP,
         metavar="SECONDS",
         help=f"largest thermal time step [s] (default {MAX_SUBSTEP:g})",
+    )
+    add_runtime(p)
+
+
+def add_runtime(p: argparse.ArgumentParser) -> None:
+    """``--runtime`` (:data:`hsvcs.cli.runtime.RUNTIMES`) of the commands that step the field."""
+    from .runtime import RUNTIMES
+
+    p.add_argument(
+        "--runtime",
+        choices=RUNTIMES,
+        default=RUNTIMES[0],
+        help="auto (default): the compiled thermal step (built once into the user cache; "
+        "HSVCS_FMU_RUNTIME=python also forces Python), python: the Python reference",
     )
 
 
