@@ -217,3 +217,44 @@ def test_a_local_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):  #
     _steps(other, 40, t)
     worst = np.abs(other.x - x_first).max() / np.abs(x_first).max()
     assert worst <= 40 * PER_STEP
+
+
+def test_the_c_edge_flow_verdict_is_the_python_one(runtime):  # noqa: F811
+    """The monitor's edge-flow check on the compiled path (hsvrt_edge_ok) against the
+    Python edge flow (ValidityMonitor's own) on a grid of Mach 1.2-40 and alpha -0.6..0.6
+    rad: attached, detached shocks (either face) and expansions to vacuum (Mach 30 at
+    0.2 rad: the upper rear face) alike."""
+    c = core(runtime, LOCAL)
+    c.initialize()
+    L = c.loaded
+    assert L is not None and L.compiled is not None and L.monitor.edge_check is not None
+    tau = L.model.config.airfoil.thickness_ratio
+    inp = list(c.inp)
+    im, ia = c.input_index["mach"], c.input_index["alpha"]
+    kinds = set()
+    for mach in (1.2, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 40.0):
+        for alpha in np.linspace(-0.6, 0.6, 25):
+            inp[im], inp[ia] = mach, float(alpha)
+            why = L.monitor._local_flow(mach, float(alpha))[0]  # the Python verdict
+            ok = L.compiled.edge_ok(inp)
+            assert ok == (why is None), (mach, alpha, why)
+            if not ok:
+                assert L.compiled.why() == why, (mach, alpha)  # the same message too
+            kinds.add("ok" if why is None else ("vacuum" if "vacuum" in why else "detached"))
+    assert kinds == {"ok", "detached", "vacuum"}
+    assert E.detachment(1.2, 0.0, tau) is None  # the grid's low corner is attached at 0
+
+
+def test_an_expansion_to_vacuum_mid_run_is_the_same_error(runtime):  # noqa: F811
+    msgs = []
+    for rt in (runtime, None):
+        c = core(rt, LOCAL)
+        c.initialize()
+        t = _steps(c, 10, 0.0)
+        x0 = c.x.copy()
+        c._log.take()  # type: ignore[attr-defined]
+        c.set_inputs([c.input_index["mach"], c.input_index["alpha"]], [30.0, 0.2])
+        assert c.step(t, 1e-3) == Status.ERROR
+        assert np.array_equal(c.x, x0)
+        msgs.append([m for s, m in c._log.take() if s == Status.ERROR])  # type: ignore[attr-defined]
+    assert msgs[0] == msgs[1] and len(msgs[0]) == 1 and "vacuum" in msgs[0][0], msgs

@@ -207,6 +207,8 @@ class RuntimeLibrary:
         lib.hsvrt_set_field.argtypes = [_P, _P, ctypes.c_int, ctypes.c_double]
         lib.hsvrt_set_local.restype = ctypes.c_int
         lib.hsvrt_set_local.argtypes = [_P, ctypes.c_int]
+        lib.hsvrt_edge_ok.restype = ctypes.c_int
+        lib.hsvrt_edge_ok.argtypes = [_P, _P]
         self.lib, self.path = lib, path
         self.nmax, self.nin, self.nout = lib.hsvrt_nmax(), lib.hsvrt_nin(), lib.hsvrt_nout()
 
@@ -287,6 +289,7 @@ class CompiledStepper:
                 f"{model.config.airfoil.thickness_ratio!r} is not in [0, 1))"
             )
         self._step_fn, self._out_fn = rt.lib.hsvrt_step, rt.lib.hsvrt_outputs
+        self._edge_fn = rt.lib.hsvrt_edge_ok
         self.inp = (ctypes.c_double * rt.nin)()  # the inputs of the call (copied in)
         self.y = (ctypes.c_double * rt.nout)()  # the outputs after the last call
         #: after a step: the validity warnings that hold at its inputs, bit k for
@@ -316,6 +319,14 @@ class CompiledStepper:
     def step_address(self) -> int:
         """The address of the library's hsvrt_step (the shim's fast path calls it)."""
         return int(ctypes.cast(self._step_fn, ctypes.c_void_p).value or 0)
+
+    def edge_ok(self, inp: Sequence[float]) -> bool:
+        """Local piston theory: True if the edge flow forms at the inputs ``inp`` (in their
+        ranges, checked by the caller), False at a detached shock or an expansion to vacuum
+        (the C check of :meth:`step`, which then finds the edge flow cached; the messages
+        are the Python code's). The classical theory: True."""
+        self.inp[:] = inp
+        return self._edge_fn(self.handle, self._ip) == 0
 
     def set_thermal(self, coupling: Any, interval: float) -> None:
         """Step the aerodynamic mode: the field of ``coupling`` (:func:`thermal_tables`)

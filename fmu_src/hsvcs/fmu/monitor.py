@@ -103,6 +103,10 @@ class ValidityMonitor:
             for i, r in self._ranges
         ]
         self.warned: dict[str, bool] = dict.fromkeys(WARNING_KINDS, False)
+        #: local piston theory: valid()'s edge-flow verdict on the inputs (in their ranges)
+        #: from another implementation of the same edge flow (the compiled runtime's, whose
+        #: step then finds it computed), or None: this module's (hsvcs.model.edgeflow)
+        self.edge_check: Callable[[Sequence[float]], bool] | None = None
 
     # -- errors ---------------------------------------------------------------------
     def valid(self, inputs: Sequence[float]) -> bool:
@@ -113,6 +117,8 @@ class ValidityMonitor:
             if not lo <= inputs[i] <= hi:
                 return False
         if self.theory == "local":
+            if self.edge_check is not None:
+                return self.edge_check(inputs)
             return self._local_flow(inputs[self._i_mach], inputs[self._i_alpha])[0] is None
         return True
 

@@ -459,3 +459,19 @@ RT_EXPORT int hsvrt_thermal_steps(void *p, double *field, int n, int count, cons
 
 /* the message of the last hsvrt_thermal_steps that failed */
 RT_EXPORT const char *hsvrt_thermal_why(void *p) { return p ? ((ThermalRun *)p)->why : ""; }
+
+/* Whether local piston theory's edge flow forms at the inputs inp (NIN, value-reference
+ * order; hsvcs.fmu.monitor.ValidityMonitor.valid's edge-flow check, done here so the step
+ * that follows finds it in the instance's cache): 0 if it does (or the theory is the
+ * classical one), HSVRT_EDGE (hsvrt_why: the native FMU's message) at a detached shock or
+ * an expansion to vacuum, HSVRT_BAD_CALL if an input is not finite or out of its range. */
+RT_EXPORT int hsvrt_edge_ok(void *p, const double *inp) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    if (!rt || !inp) return HSVRT_BAD_CALL;
+    m = M_(&rt->I);
+    memcpy(m->inp, inp, sizeof m->inp);     /* every call loads its own inputs */
+    m->y_ok = 0;
+    if (!inputs_ok(m)) return HSVRT_BAD_CALL;
+    return local_error(&rt->I, rt->why, sizeof rt->why) ? HSVRT_EDGE : 0;
+}
