@@ -278,3 +278,15 @@ def test_the_shim_offers_its_block_only_while_it_instantiates(built, monkeypatch
     monkeypatch.setenv(fastpath.ENV, "0")
     assert not fastpath.enabled()
     a.free()
+
+
+def test_a_host_that_reads_the_inputs_too_stays_on_the_fast_path(built, monkeypatch):
+    """libcosim reads every variable each step: the inputs are served from the block, the
+    other variables (parameters, stability_margin, wall temperatures) by the slave."""
+    rows = list(ramp_rows(40))
+    a, b = pair(built, monkeypatch, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+    counts = count_python_steps(monkeypatch)
+    run_both(a, b, rows, names=[*SIGNALS, *fast_outputs(a), *SIGNALS[:2]])
+    assert counts == {"python": 40, "fast": 1}, counts
+    run_both(a, b, rows, names=[*fast_outputs(a), "T_wall_max", "stability_margin"])
+    assert counts == {"python": 80, "fast": 40}, counts  # the first step of these in C

@@ -172,12 +172,15 @@ static void shim_unfast(Shim *s)
     }
 }
 
-/* Before the Python slave is replaced or freed: the block is no longer its. */
+/* Before the Python slave is replaced or freed: the block is no longer its, and the state
+ * the C path changed is discarded with it (no callback into Python: a host may free its
+ * instances after the interpreter was finalized at exit). */
 static void shim_detach(Shim *s)
 {
-    shim_unfast(s);
-    s->fast.sync = NULL;
+    s->fast.armed = 0;
+    s->fast.served = 0;
     s->fast.pending = 0;
+    s->fast.sync = NULL;
 }
 
 /* the armed block, if the block's sizes are in range */
@@ -203,14 +206,20 @@ static int fast_set(HsvFast *f, const fmi2ValueReference vr[], size_t nvr, const
     return 1;
 }
 
-/* fmi2GetReal of outputs after a step: 1 if served */
+/* fmi2GetReal of outputs after a step, and of inputs: 1 if served */
 static int fast_get(const HsvFast *f, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
-    if (!f->y_valid || nvr == 0 || vr == NULL || value == NULL) return 0;
-    for (i = 0; i < nvr; i++)
-        if (vr[i] >= HSV_FAST_NVR || f->out_slot[vr[i]] < 0 || f->out_slot[vr[i]] >= f->nout) return 0;
-    for (i = 0; i < nvr; i++) value[i] = f->y[f->out_slot[vr[i]]];
+    if (nvr == 0 || vr == NULL || value == NULL) return 0;
+    for (i = 0; i < nvr; i++) {
+        const int o = vr[i] < HSV_FAST_NVR ? f->out_slot[vr[i]] : -1;
+        const int k = vr[i] < HSV_FAST_NVR ? f->in_slot[vr[i]] : -1;
+        if (o >= 0 ? !f->y_valid || o >= f->nout : k < 0 || k >= f->nin) return 0;
+    }
+    for (i = 0; i < nvr; i++) {
+        const int o = f->out_slot[vr[i]];
+        value[i] = o >= 0 ? f->y[o] : f->inp[f->in_slot[vr[i]]];
+    }
     return 1;
 }
 
