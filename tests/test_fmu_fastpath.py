@@ -182,16 +182,17 @@ def test_warnings_that_start_and_clear_mid_run_are_logged_alike(built, monkeypat
     assert len(warned) >= 4
 
 
-def test_an_invalid_input_mid_run_is_refused_and_the_state_kept(built, monkeypatch):
+@pytest.mark.parametrize("params", [None, {"heating": "aerodynamic"}], ids=["prescribed", "aero"])
+def test_an_invalid_input_or_step_mid_run_is_refused_and_the_state_kept(built, monkeypatch, params):
     rows = list(ramp_rows(60))
-    iq = SIGNALS.index("q_inf")
-    for k in (20, 21):
+    iq, im = SIGNALS.index("q_inf"), SIGNALS.index("mach")
+    bad = {20: (iq, -1.0), 21: (iq, float("nan")), 30: (im, 0.5)}  # mach < 1: out of range
+    for k, (i, v) in bad.items():
         rows[k] = list(rows[k])
-        rows[k][iq] = -1.0 if k == 20 else float("nan")
-    a, b = pair(built, monkeypatch, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+        rows[k][i] = v
+    a, b = pair(built, monkeypatch, params, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
     names = fast_outputs(a)
-    for inst in (a, b):
-        inst.new_messages()
+    assert a.new_messages() == b.new_messages()
     trace = []
     for k, u in enumerate(rows):
         ra, rb = a.row(u, names), b.row(u, names)
@@ -199,19 +200,25 @@ def test_an_invalid_input_mid_run_is_refused_and_the_state_kept(built, monkeypat
         ma, mb = a.new_messages(), b.new_messages()
         assert ma == mb
         trace.append((ra, ma))
-    for k in (20, 21):
+        if k == 40:  # h = 0 is not a step; then h = 1 ms again
+            assert a.step(0.0) == b.step(0.0) == ERROR
+            assert a.new_messages() == b.new_messages() != []
+    for k in bad:
         (st, y), msgs = trace[k]
-        assert st == ERROR and "q_inf" in msgs[-1][1] and "the state is kept" in msgs[-1][1]
-        assert np.array_equal(y, trace[19][0][1])  # the last valid outputs
-    assert trace[22][0][0] == OK
+        assert st == ERROR and "the state is kept" in msgs[-1][1], msgs
+        assert np.array_equal(y, trace[k - 1][0][1])  # the last valid outputs
+        assert k + 1 in bad or trace[k + 1][0][0] != ERROR
 
 
-def test_fmu_state_get_and_set_mid_run(built, monkeypatch):
+@pytest.mark.parametrize("params", [None, {"heating": "aerodynamic"}], ids=["prescribed", "aero"])
+def test_fmu_state_get_and_set_mid_run(built, monkeypatch, params):
     rows = list(ramp_rows(90))
-    a, b = pair(built, monkeypatch, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+    a, b = pair(built, monkeypatch, params, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
     names = fast_outputs(a)
     first = run_both(a, b, rows[:30], names)
     sa, sb = a.fmu.getFMUstate(), b.fmu.getFMUstate()
+    # the whole state (time, x, inputs, held condition, warnings, field) byte for byte
+    assert a.fmu.serializeFMUstate(sa) == b.fmu.serializeFMUstate(sb)
     t0 = a.t
     later = run_both(a, b, rows[30:60], names)
     a.fmu.setFMUstate(sa)
@@ -226,6 +233,10 @@ def test_fmu_state_get_and_set_mid_run(built, monkeypatch):
     a.fmu.setFMUstate(sa)
     a.t = b.t = t0
     run_both(a, b, rows[30:90], names)
+    s3, s4 = a.fmu.getFMUstate(), b.fmu.getFMUstate()
+    assert a.fmu.serializeFMUstate(s3) == b.fmu.serializeFMUstate(s4)
+    a.fmu.freeFMUstate(s3)
+    b.fmu.freeFMUstate(s4)
     for inst, s in ((a, sa), (b, sb)):
         inst.fmu.freeFMUstate(s)
     b.fmu.freeFMUstate(s2)
