@@ -25,7 +25,7 @@ ALPHA = INPUT_NAMES.index("alpha")
 
 
 def _model(order: int, **over):
-    cfg = SurfaceConfig().with_overrides(piston_order=order, **over)
+    cfg = SurfaceConfig().with_overrides(theory="classical", piston_order=order, **over)
     return reduce(build_surface(cfg), 6)
 
 

@@ -11,7 +11,12 @@ from hsvcs.analysis.flutter import CallableSystem, classify_root, find_instabili
 from hsvcs.model.config import from_mapping
 from hsvcs.model.system import load_model
 
-DESIGN = {"planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05}}
+# issue 18's design with classical piston theory (its single-mode rear-face roots are
+# classical second order's; local piston theory has none)
+DESIGN = {
+    "planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05},
+    "aerodynamics": {"theory": "classical"},
+}
 
 
 def test_negative_weight_mach_closed_form():

@@ -14,7 +14,12 @@ from hsvcs.model.system import load_model
 
 EPS = np.finfo(float).eps
 
-DESIGN = {"planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05}}
+# issue 18's design with classical piston theory (its single-mode rear-face roots are
+# classical second order's; local piston theory has none)
+DESIGN = {
+    "planform": {"taper": 0.5, "sweep": 0.3, "plate_thickness": 0.05},
+    "aerodynamics": {"theory": "classical"},
+}
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.01, 0.03])

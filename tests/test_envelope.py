@@ -128,9 +128,11 @@ def test_cli_envelope_range_checked(capsys):
 
 @pytest.fixture(scope="module")
 def design_15(tmp_path_factory, user_design):
-    """Issue 18's design with 15 modes: its first instability at 85,000 ft is a single-mode
-    rear-face root (mode 10, about 400 Hz) below the coalescence flutter of modes 2 and 1."""
-    return user_design(tmp_path_factory.mktemp("design"), "\n[discretization]\nn_modes = 15\n")
+    """Issue 18's design with 15 modes and classical piston theory: its first instability at
+    85,000 ft is a single-mode rear-face root (mode 10, about 400 Hz) below the coalescence
+    flutter of modes 2 and 1."""
+    extra = '\n[discretization]\nn_modes = 15\n\n[aerodynamics]\ntheory = "classical"\n'
+    return user_design(tmp_path_factory.mktemp("design"), extra)
 
 
 def test_flutter_at_mach_skips_single_mode_roots_as_flutter_does(design_15):

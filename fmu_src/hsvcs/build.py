@@ -261,14 +261,14 @@ def build_native_fmu(
     those of ``platforms`` (default every one whose cross-compiler is on PATH;
     :mod:`hsvcs.native.platforms`)."""
     from . import __version__
-    from .model.config import shipped_configs
+    from .model.config import DEFAULT_CONFIG, shipped_configs
     from .native.build import build_native
     from .native.spec import HEATING_NATIVE
     from .validation.scenarios import SQUARE
 
     given = list(configs or ())
     designs = _designs(given or list(shipped_configs()))
-    default = next((d for d in designs if d.name == "square"), designs[0])
+    default = next((d for d in designs if d.name == DEFAULT_CONFIG), designs[0])
     n_exposed = int(default.model().n)
     path = build_native(
         dest, [d.source() for d in designs], data_dir(), n_exposed, platforms=platforms

@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 
 from ..model.aero import MACH_THICKNESS_MAX, PistonTheoryWarning
 from ..model.atmosphere import FT_TO_M, THESIS_ALTITUDE_M
-from ..model.config import SurfaceConfig
+from ..model.config import SurfaceConfig, thesis_defaults
 from ..model.system import ReducedModel, load_model
 from ..model.units import K_TO_DEGF
 from .boundary import (
@@ -97,13 +97,14 @@ THESIS_FLUTTER_RANGE = (5.0, 45.0)
 
 
 def thesis_config(name: str, **overrides) -> SurfaceConfig:
-    """Configuration of a thesis geometry (:data:`THESIS_GEOMETRIES`) with overrides."""
+    """Configuration of a thesis geometry (:data:`THESIS_GEOMETRIES`) with overrides
+    (the thesis' classical theory unless ``theory`` is given)."""
     if name not in THESIS_GEOMETRIES:
         raise ValueError(
             f"unknown thesis geometry '{name}'; allowed: {', '.join(THESIS_GEOMETRIES)}"
         )
     geo = THESIS_GEOMETRIES[name][1]
-    return replace(SurfaceConfig(), name=name).with_overrides(**{**geo, **overrides})
+    return replace(thesis_defaults(), name=name).with_overrides(**{**geo, **overrides})
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,14 @@ from .units import K_TO_DEGF
 
 THEORIES = ("classical", "local")
 """``aerodynamics.theory`` (the same as :data:`hsvcs.model.aero.THEORIES`)."""
+THESIS_THEORY = "classical"
+"""The thesis' aerodynamics (piston theory about the free stream): what the shipped thesis
+configurations say and what :func:`thesis_defaults` takes; a configuration that does not say
+``theory`` takes the :class:`Aerodynamics` default, "local" (issue 19)."""
+
+DEFAULT_CONFIG = "square"
+"""The shipped configuration that :func:`load_config` (None) loads: the default model of the
+CLI, of both FMUs (``config = ""``) and of the builds, so that they are one file."""
 
 
 class ConfigError(InputError):
@@ -160,15 +168,15 @@ class Discretization:
 class Aerodynamics:
     """Aerodynamic theory (docs/model.md §6 and "Local piston theory").
 
-    ``theory = "classical"``: piston theory about the free stream, of
-    ``discretization.piston_order`` (the thesis; the shipped thesis configurations say so).
-    ``theory = "local"``: first-order piston theory about each face's shock-expansion edge
-    state at the mean incidence, with the exact steady shock-expansion loads. The default
-    is "classical" for now (docs/model.md, "Local piston theory": why the switch of a
-    file's default to "local" waits).
+    ``theory = "local"`` (the default: a file or an object that does not say ``theory``):
+    first-order piston theory about each face's shock-expansion edge state at the mean
+    incidence, with the exact steady shock-expansion loads. ``theory = "classical"``:
+    piston theory about the free stream, of ``discretization.piston_order`` (the thesis,
+    :data:`THESIS_THEORY`; the shipped thesis configurations say so). Why local is the
+    default: docs/configurations.md, ``[aerodynamics]``.
     """
 
-    theory: str = "classical"
+    theory: str = "local"
 
 
 @dataclass(frozen=True)
@@ -469,11 +477,18 @@ def resolve_config_name(name_or_path: str | Path) -> Traversable:
     )
 
 
+def thesis_defaults() -> SurfaceConfig:
+    """The thesis' Table 1 surface built in Python: the dataclass defaults with the thesis'
+    classical theory (:data:`THESIS_THEORY`); field for field the shipped ``square.toml``."""
+    return SurfaceConfig(aerodynamics=Aerodynamics(theory=THESIS_THEORY))
+
+
 def load_config(name_or_path: str | Path | None = None) -> SurfaceConfig:
     """Load a TOML configuration: a file path or the name of a shipped one
-    (:func:`shipped_configs`); ``None`` gives the default square plate."""
+    (:func:`shipped_configs`); ``None`` loads the shipped :data:`DEFAULT_CONFIG` (the
+    square plate, classical piston theory as the thesis)."""
     if name_or_path is None:
-        return SurfaceConfig()
+        name_or_path = DEFAULT_CONFIG
     source = resolve_config_name(name_or_path)
     label = str(name_or_path) if isinstance(source, Path) else source.name
     try:

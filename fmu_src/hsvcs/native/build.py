@@ -128,10 +128,11 @@ def build_runtime(dest: str | Path, models_dir: str | Path, n_exposed: int) -> P
     (the FMI layer it links for its logging helpers stays local). Raises RuntimeError with
     the compiler's output (or what to install) on failure."""
     from ..fmu.shim import compile_c
+    from ..model.config import DEFAULT_CONFIG
 
     dest = Path(dest)
     files = generator.runtime_sources(
-        generator.load_configs(["square"], Path(models_dir)), n_exposed
+        generator.load_configs([DEFAULT_CONFIG], Path(models_dir)), n_exposed
     )
     with tempfile.TemporaryDirectory(prefix="hsvcs_runtime_") as tmp:
         src = Path(tmp)

@@ -376,6 +376,7 @@ def edgeflow_data_h(configs: Sequence[BakedConfig]) -> str:
         # local piston theory (hsvcs.model.aero): the secant's smallest |alpha| [rad] and
         # the edge Mach number of the near-sonic warning
         "LOCAL_ALPHA_SECANT_MIN": _f(AE.ALPHA_SECANT_MIN),
+        "LOCAL_SECANT_HALVINGS": int(AE.ALPHA_SECANT_HALVINGS),
         "LOCAL_MACH_MIN": _f(AE.LOCAL_MACH_MIN),
     }
     faces = [_cstr(f.replace("_", " ")) for f in E.FACES]
@@ -795,11 +796,13 @@ def generate(
 ) -> tuple[dict[str, str], str]:
     """All files of the FMU as {path inside the FMU: text}, and the GUID.
 
-    ``default``: the configuration of ``config = ""`` (default: 'square' if
-    baked, else the first)."""
+    ``default``: the configuration of ``config = ""`` (default:
+    :data:`hsvcs.model.config.DEFAULT_CONFIG`, 'square', if baked, else the first)."""
+    from ..model.config import DEFAULT_CONFIG
+
     names = [c.name for c in configs]
     if default is None:
-        default = "square" if "square" in names else names[0]
+        default = DEFAULT_CONFIG if DEFAULT_CONFIG in names else names[0]
     lay = layout(configs, n_exposed)
     lay = Layout(native_specs(lay.specs, configs, default), lay.n_exposed, lay.nmax)
     data = model_data_c(lay, configs)

@@ -908,8 +908,9 @@ def _aero_run(
     N = len(fields) - 1
     ix = {k: i for i, k in enumerate(SIGNALS)}
     u = U[:, [ix[k] for k in SIGNALS[:5]]]
-    cond = U[:, [ix["mach"], ix["q_inf"], ix["a_inf"]]]
+    cond = U[:, [ix["mach"], ix["q_inf"], ix["a_inf"], ix["alpha"]]]
     model = coupling.model
+    local = model.theory == "local"  # the edge flow follows the input alpha, as in reference()
     n = model.n
     struct = [k for k in scn.outputs if k not in _THERMAL_KEYS]
     rows = _output_rows(n, struct)
@@ -919,7 +920,9 @@ def _aero_run(
     margin_err = 0.0
 
     def system(F: np.ndarray, c: np.ndarray):
-        return coupling.model_at(F).state_space(float(c[0]), float(c[1]), float(c[2]), 1.0)
+        m = coupling.model_at(F)
+        m = m.at_incidence(float(c[3])) if local else m
+        return m.state_space(float(c[0]), float(c[1]), float(c[2]), 1.0)
 
     def record(k: int, CD: np.ndarray, A_after: np.ndarray, uk: np.ndarray) -> None:
         nonlocal margin_err
