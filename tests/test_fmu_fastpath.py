@@ -145,11 +145,9 @@ def test_every_scenario_is_bit_identical_with_and_without_the_fast_path(built, m
     trace = run_both(a, b, rows, names=fast_outputs(a), every=50)
     assert all(st != ERROR for (st, _), _ in trace)
     # the Python instance steps every row in Python; the fast one a few times (the first
-    # step, the warnings that start or clear, the steps after a host's other reads);
-    # local piston theory stays in Python (the monitor's edge-flow check)
+    # step, the warnings that start or clear, the steps after a host's other reads)
     assert counts["python"] == len(rows)
-    if params.get("aero_theory") != "local":
-        assert 1 <= counts["fast"] <= len(rows) // 50 + 40, counts
+    assert 1 <= counts["fast"] <= len(rows) // 50 + 40, counts
 
 
 def ramp_rows(n: int) -> Iterator[list[float]]:
@@ -182,11 +180,17 @@ def test_warnings_that_start_and_clear_mid_run_are_logged_alike(built, monkeypat
     assert len(warned) >= 4
 
 
-@pytest.mark.parametrize("params", [None, {"heating": "aerodynamic"}], ids=["prescribed", "aero"])
+@pytest.mark.parametrize(
+    "params",
+    [None, {"heating": "aerodynamic"}, {"aero_theory": "local"}],
+    ids=["prescribed", "aero", "local"],
+)
 def test_an_invalid_input_or_step_mid_run_is_refused_and_the_state_kept(built, monkeypatch, params):
     rows = list(ramp_rows(60))
-    iq, im = SIGNALS.index("q_inf"), SIGNALS.index("mach")
+    iq, im, ia = SIGNALS.index("q_inf"), SIGNALS.index("mach"), SIGNALS.index("alpha")
     bad = {20: (iq, -1.0), 21: (iq, float("nan")), 30: (im, 0.5)}  # mach < 1: out of range
+    if params and params.get("aero_theory") == "local":
+        bad[35] = (ia, 0.9)  # 52 degrees at Mach 12: the shock detaches
     for k, (i, v) in bad.items():
         rows[k] = list(rows[k])
         rows[k][i] = v

@@ -731,8 +731,6 @@ class SlaveCore:
         """After a compiled step: publish the state the shim needs and let it serve."""
         b, cs = self.fast, L.compiled
         assert b is not None and cs is not None
-        if L.local:  # aero_theory = 'local': the Python monitor's edge-flow check
-            return
         n = len(self.inp)
         b.inp[:n] = self.inp
         b.time, b.held_t = self.time, self.inp[self._i_T]
