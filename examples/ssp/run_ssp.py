@@ -91,7 +91,13 @@ def run(
 ) -> dict[str, np.ndarray]:
     """Co-simulate; returns time [s] and, per connector, 'component.name' arrays sampled
     after each step (an input is the value its FMU used for that step). ``parameters``:
-    component -> {name: value} set as initial values (Real or String)."""
+    component -> {name: value} set as initial values (Real or String).
+
+    libcosim steps the whole run itself (``simulate_until``) and records only the package's
+    connectors (a time-series observer, read once at the end): a last-value observer
+    would fetch every variable of every FMU after every step, and a Python loop around
+    ``step()`` adds its own overhead (benchmarks/ssp_ascent.py)."""
+    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -112,20 +118,22 @@ def run(
                 ok = ex.real_initial_value(index[slave], refs[slave, name], float(value))
             if not ok:
                 raise RuntimeError(f"libcosim did not accept {slave}.{name} = {value!r}")
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(observer=obs)
-    wanted = connectors(ssp)
     n = int(round(stop_time / step))
-    out = {f"{slave}.{name}": np.empty(n) for slave, names in wanted.items() for name in names}
-    vrefs = {slave: [refs[slave, nm] for nm in names] for slave, names in wanted.items()}
-
-    for k in range(n):  # libcosim initializes the system on its first step
-        if not ex.step():
-            raise RuntimeError(f"libcosim: a step failed at t = {k * step:g} s")
-        for slave, names in wanted.items():
-            vals = obs.last_real_values(slave_index=index[slave], variable_references=vrefs[slave])
-            for nm, v in zip(names, vals, strict=True):
-                out[f"{slave}.{nm}"][k] = v
+    obs = CosimObserver.create_time_series(buffer_size=n + 1)
+    ex.add_observer(observer=obs)
+    wanted = [(slave, nm) for slave, names in connectors(ssp).items() for nm in names]
+    for slave, nm in wanted:
+        obs.start_time_series(index[slave], refs[slave, nm], CosimVariableType.REAL)
+    # libcosim initializes the system on its first step; sample k is after step k
+    if not ex.simulate_until(int(round(stop_time * NS))):
+        t = ex.status().current_time / NS
+        raise RuntimeError(f"libcosim: a step failed at t = {t:g} s")
+    out: dict[str, np.ndarray] = {}
+    for slave, nm in wanted:
+        _, steps, values = obs.time_series_real_samples(index[slave], refs[slave, nm], 1, n)
+        if list(steps) != list(range(1, n + 1)):
+            raise RuntimeError(f"libcosim recorded {len(steps)} of {n} steps of {slave}.{nm}")
+        out[f"{slave}.{nm}"] = np.array(values, dtype=float)
     out["time"] = step * np.arange(1, n + 1)
     return out
 
