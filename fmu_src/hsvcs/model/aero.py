@@ -116,14 +116,17 @@ def local_validity_issues(
     face; ``slope`` = |w_y| of the perturbation, 0 for the linear analyses' infinitesimal
     one). Not a warning but an error: a detached shock
     (:class:`hsvcs.model.edgeflow.DetachedShockError`, the message of
-    :func:`hsvcs.model.edgeflow.detachment`), free-stream Mach <= 1, and an expansion
-    to vacuum (InputError)."""
+    :func:`hsvcs.model.edgeflow.detachment`), subsonic flow behind a front-face shock
+    (:class:`hsvcs.model.edgeflow.SubsonicEdgeError`), free-stream Mach <= 1, and an
+    expansion to vacuum (InputError) -- at alpha or at the steady secant's incidence."""
     if not mach > 1.0:
         raise InputError(
             f"mach = {mach!r} is outside the allowed range (1, inf) of local piston theory "
             "(supersonic flow)"
         )
-    faces = edgeflow.face_states(mach, 1.0, 1.0, alpha, thickness_ratio)
+    # the flow of local piston theory itself (its steady secant's incidence included)
+    faces = _unit_local_flow(float(mach), 1.0, float(alpha), float(thickness_ratio)).faces
+    assert faces is not None
     issues = {}
     low = min(range(4), key=lambda i: faces[i].mach)
     if faces[low].mach < LOCAL_MACH_MIN:
@@ -339,6 +342,12 @@ ALPHA_SECANT_MIN = 1e-4
 """|alpha| [rad] below which the steady secant slope dp(alpha) / alpha of
 :func:`local_flow` is taken at this incidence instead (dp is odd in alpha, so the
 secant changes by O(alpha^2): about 1e-8 relative here)."""
+ALPHA_SECANT_HALVINGS = 40
+"""Where the shock-expansion flow does not exist at :data:`ALPHA_SECANT_MIN` although it
+does at alpha (a detached shock, or subsonic flow behind it, within 1e-4 rad of the
+condition: a thin plate just above Mach 1), the secant is taken at the largest
+``ALPHA_SECANT_MIN / 2^k``, k <= this, where it exists, and at |alpha| if that is reached
+first (:func:`_secant_faces`; docs/model.md, "Local piston theory")."""
 
 
 class LocalFlow(NamedTuple):
@@ -348,7 +357,8 @@ class LocalFlow(NamedTuple):
     ``damping`` D = rho_e a_e (upper) + rho_e a_e (lower) [Pa s/m]; ``stiffness``
     S = rho_e a_e u_e (upper + lower) [Pa]; ``pressure`` the steady net upward pressure
     p_lower - p_upper [Pa] of shock-expansion theory; ``secant`` = pressure / alpha
-    [Pa/rad] (at :data:`ALPHA_SECANT_MIN` when |alpha| is below it); ``faces`` the four
+    [Pa/rad] (at :data:`ALPHA_SECANT_MIN` when |alpha| is below it, or closer to 0 where
+    the flow does not exist there: :func:`_secant_faces`); ``faces`` the four
     edge states (:data:`hsvcs.model.edgeflow.FACES`), None when q_inf = 0.
     """
 
@@ -374,6 +384,28 @@ def _halves(faces: tuple[edgeflow.GasState, ...]) -> tuple[list[float], list[flo
 _LOCAL_CACHE: dict[tuple[float, float, float, float], LocalFlow] = {}
 
 
+def _secant_faces(
+    mach: float, a_inf: float, alpha: float, tau: float
+) -> tuple[float, tuple[edgeflow.GasState, ...]]:
+    """The incidence a [rad] of the steady secant for |alpha| < :data:`ALPHA_SECANT_MIN` and
+    the face states there (q_inf = 1 Pa): the first of ALPHA_SECANT_MIN / 2^k, k = 0 ..
+    :data:`ALPHA_SECANT_HALVINGS`, at which the flow exists, raised to |alpha| once it is
+    below (the flow exists there: it does at alpha, and -alpha is its mirror image). The
+    secant dp(a) / a tends to the derivative at 0 as O(a^2); near a detached shock or a
+    sonic face that term grows, so the smaller a is the more accurate, not the less.
+    Raises the edge flow's error at the last a if none exists (alpha = 0 only)."""
+    a = ALPHA_SECANT_MIN
+    for k in range(ALPHA_SECANT_HALVINGS + 1):
+        a = max(a, abs(alpha))  # (native/c/hsvcs_model.c: local_at, the same sequence)
+        try:
+            return a, edgeflow.face_states(mach, 1.0, a_inf, a, tau)
+        except (edgeflow.DetachedShockError, edgeflow.SubsonicEdgeError):
+            if a == abs(alpha) or k == ALPHA_SECANT_HALVINGS:
+                raise
+            a *= 0.5
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
 def _unit_local_flow(mach: float, a_inf: float, alpha: float, tau: float) -> LocalFlow:
     """:func:`local_flow` at q_inf = 1 Pa (everything but the faces scales with q_inf)."""
     key = (mach, a_inf, alpha, tau)
@@ -385,8 +417,9 @@ def _unit_local_flow(mach: float, a_inf: float, alpha: float, tau: float) -> Loc
     if abs(alpha) >= ALPHA_SECANT_MIN:
         sec = [v / alpha for v in p]
     else:
-        _, _, p_small = _halves(edgeflow.face_states(mach, 1.0, a_inf, ALPHA_SECANT_MIN, tau))
-        sec = [v / ALPHA_SECANT_MIN for v in p_small]
+        a_s, small = _secant_faces(mach, a_inf, alpha, tau)
+        _, _, p_small = _halves(small)
+        sec = [v / a_s for v in p_small]
         p = [v * alpha for v in sec]
     out = LocalFlow((d[0], d[1]), (s[0], s[1]), (p[0], p[1]), (sec[0], sec[1]), tuple(faces))
     if len(_LOCAL_CACHE) > 4096:

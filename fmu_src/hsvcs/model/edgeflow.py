@@ -14,7 +14,10 @@ The free stream comes from the FMU's inputs: ``T_inf = a_inf^2 / (gamma R)``,
 Relations: NACA Report 1135 (Ames Research Staff, 1953): the oblique-shock
 ratios in terms of ``M sin beta`` with the weak root of the theta-beta-M
 relation, and the Prandtl-Meyer function. A deflection beyond the maximum of the weak
-branch (a detached shock) is an :class:`DetachedShockError`.
+branch (a detached shock) is an :class:`DetachedShockError`; an attached shock with
+subsonic flow behind it (a deflection between the sonic one and the maximum) is a
+:class:`SubsonicEdgeError`: that flow cannot expand around the mid-chord ridge as a
+Prandtl-Meyer fan, so shock-expansion theory has no answer there.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ __all__ = [
     "CP_AIR",
     "FACES",
     "DetachedShockError",
+    "SubsonicEdgeError",
     "GasState",
     "free_stream",
     "max_deflection",
@@ -62,6 +66,13 @@ VACUUM_MESSAGE = (
     "Prandtl-Meyer angle {nu_deg:.4g} deg is outside [0, {max_deg:.4g}) deg: the expansion "
     "reaches vacuum"
 )
+#: the message of :class:`SubsonicEdgeError` (:func:`face_states`; C format generated too)
+SUBSONIC_MESSAGE = (
+    "the flow behind the shock on the {face} front face is subsonic (local Mach "
+    "{mach_e:.4g} after a flow deflection of {deflection_deg:.4g} deg at Mach {mach:.4g}): "
+    "it cannot expand around the mid-chord ridge, so shock-expansion theory does not apply "
+    "(thickness_ratio and |alpha| too large for this Mach number)"
+)
 
 FACES = ("upper_front", "upper_rear", "lower_front", "lower_rear")
 """The four faces of the double wedge, in the order of :func:`face_states`."""
@@ -69,6 +80,10 @@ FACES = ("upper_front", "upper_rear", "lower_front", "lower_rear")
 
 class DetachedShockError(InputError):
     """The flow deflection on a compression face exceeds the attached-shock maximum."""
+
+
+class SubsonicEdgeError(InputError):
+    """The shock on a front face is attached but the flow behind it is subsonic."""
 
 
 @dataclass(frozen=True)
@@ -313,7 +328,9 @@ def face_states(
 ) -> tuple[GasState, GasState, GasState, GasState]:
     """Edge states of the faces :data:`FACES` (upper front, upper rear, lower front,
     lower rear) of the double wedge of ``thickness_ratio`` at pitch ``alpha`` [rad],
-    nose up, in the free stream of :func:`free_stream`."""
+    nose up, in the free stream of :func:`free_stream`. Raises :class:`DetachedShockError`
+    or :class:`SubsonicEdgeError` where a front face's shock-expansion flow does not exist,
+    InputError (:data:`VACUUM_MESSAGE`) where a rear face expands to vacuum."""
     inf = free_stream(mach, q_inf, a_inf)
     why = detachment(mach, alpha, thickness_ratio)
     if why is not None:
@@ -321,6 +338,16 @@ def face_states(
     theta = math.atan(thickness_ratio)
     uf = turn(inf, theta - alpha)
     lf = turn(inf, theta + alpha)
+    for face, state, deflection in (("upper", uf, theta - alpha), ("lower", lf, theta + alpha)):
+        if state.mach < 1.0:  # (native/c/edgeflow.c: EDGE_SUBSONIC, the same order)
+            raise SubsonicEdgeError(
+                SUBSONIC_MESSAGE.format(
+                    face=face,
+                    mach_e=state.mach,
+                    deflection_deg=math.degrees(deflection),
+                    mach=mach,
+                )
+            )
     return uf, turn(uf, -2.0 * theta), lf, turn(lf, -2.0 * theta)
 
 

@@ -528,6 +528,11 @@ def heating_messages() -> dict[str, Message]:
             ("nu_deg", "max_deg"),
             "expansion to vacuum",
         ),
+        "heat_subsonic": _expect(
+            _to_c("the temperature field cannot be advanced: " + _subsonic()),
+            ("face", "mach_e", "turn_deg", "mach"),
+            "subsonic edge flow",
+        ),
         "heat_warn_delta_t": _expect(
             _to_c(HEATING_WARNINGS["delta_T_ignored"].format(**t) + ONCE),
             ("delta_T",),
@@ -539,6 +544,19 @@ def heating_messages() -> dict[str, Message]:
             "field_buckled",
         ),
     }
+
+
+def _subsonic() -> str:
+    """hsvcs.model.edgeflow.SUBSONIC_MESSAGE with the C arguments' markers: the face, its
+    edge Mach, its deflection in degrees and mach."""
+    from ..model.edgeflow import SUBSONIC_MESSAGE
+
+    return SUBSONIC_MESSAGE.format(
+        face=_mark("face", "s"),
+        mach_e=_Sym(1.0, "mach_e"),
+        deflection_deg=_Sym(1.0, "turn_deg"),
+        mach=_Sym(12.0, "mach"),
+    )
 
 
 def local_messages() -> dict[str, Message]:
@@ -578,6 +596,9 @@ def local_messages() -> dict[str, Message]:
             _to_c(VACUUM_MESSAGE.format(nu_deg=_Sym(1.0, "nu_deg"), max_deg=_Sym(1.0, "max_deg"))),
             ("nu_deg", "max_deg"),
             "local expansion to vacuum",
+        ),
+        "local_subsonic": _expect(
+            _to_c(_subsonic()), ("face", "mach_e", "turn_deg", "mach"), "local subsonic edge flow"
         ),
         "local_warn_mach_low": _expect(
             _to_c(warn),

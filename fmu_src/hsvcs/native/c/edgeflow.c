@@ -180,6 +180,8 @@ int hsv_face_states(double mach, double q_inf, double a_inf, double alpha, doubl
     theta = atan(thickness_ratio);
     if ((rc = hsv_turn(&inf, theta - alpha, &faces[HSV_UPPER_FRONT], nu_bad)) != EDGE_OK) return rc;
     if ((rc = hsv_turn(&inf, theta + alpha, &faces[HSV_LOWER_FRONT], nu_bad)) != EDGE_OK) return rc;
+    /* hsvcs.model.edgeflow.SubsonicEdgeError: no Prandtl-Meyer fan from subsonic flow */
+    if (faces[HSV_UPPER_FRONT].mach < 1.0 || faces[HSV_LOWER_FRONT].mach < 1.0) return EDGE_SUBSONIC;
     if ((rc = hsv_turn(&faces[HSV_UPPER_FRONT], -2.0 * theta, &faces[HSV_UPPER_REAR], nu_bad)) != EDGE_OK)
         return rc;
     return hsv_turn(&faces[HSV_LOWER_FRONT], -2.0 * theta, &faces[HSV_LOWER_REAR], nu_bad);

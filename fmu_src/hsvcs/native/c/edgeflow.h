@@ -19,6 +19,7 @@ enum { HSV_UPPER_FRONT = 0, HSV_UPPER_REAR, HSV_LOWER_FRONT, HSV_LOWER_REAR, HSV
 #define EDGE_DETACHED 2          /* a front-face deflection beyond the attached maximum */
 #define EDGE_VACUUM 3            /* a Prandtl-Meyer angle outside [0, nu_max) */
 #define EDGE_NO_CONVERGENCE 4    /* a bounded iteration did not converge */
+#define EDGE_SUBSONIC 5          /* attached, but subsonic behind a front-face shock (no ridge fan) */
 
 /* the largest number of iterations of each solve (Newton, then bisection) */
 #define EDGE_NEWTON_MAX 30
