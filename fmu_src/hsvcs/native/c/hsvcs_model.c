@@ -126,6 +126,7 @@ typedef struct { int ok, cfg, order, heat; double key[5], kc[HEAT_NKT_MAX], marg
  * steady secant (p_lower - p_upper) / alpha */
 typedef struct {
     int ok, rc; double key[4], nu_bad;
+    double alpha_bad;                              /* the incidence where rc != EDGE_OK [rad] */
     HsvGas faces[HSV_NFACES]; double unit[3][2];
 } LocalCache;
 /* the thermal condition of a field update, a function of (mach, q_inf, a_inf, alpha) */
@@ -223,6 +224,22 @@ static double sys_T(const Model *m) { return m->heat_on ? 1.0 : m->inp[IN_T]; }
 
 static double degrees(double rad) { return rad / (3.141592653589793 / 180.0); }
 
+/* the message fmt (MSG_LOCAL_SUBSONIC, MSG_HEAT_SUBSONIC: hsvcs.model.edgeflow.SUBSONIC_MESSAGE)
+ * of an EDGE_SUBSONIC edge flow at (mach, a_inf, alpha) on thickness ratio tau: the first
+ * front face (upper, lower) that is subsonic, as edgeflow.face_states raises it */
+static void subsonic_message(char *why, size_t len, const char *fmt, double mach, double a_inf, double alpha,
+                             double tau) {
+    HsvGas f[HSV_NFACES];
+    const double th = atan(tau);
+    double nu = 0.0;
+    int up;
+    memset(f, 0, sizeof f);
+    (void)hsv_face_states(mach, 1.0, a_inf, alpha, tau, f, &nu);
+    up = f[HSV_UPPER_FRONT].mach < 1.0;
+    snprintf(why, len, fmt, up ? "upper" : "lower", f[up ? HSV_UPPER_FRONT : HSV_LOWER_FRONT].mach,
+             degrees(up ? th - alpha : th + alpha), mach);
+}
+
 /* AerodynamicHeating.check: 1 and the message if a front-face shock detaches */
 static int heat_detached(const Model *m, const HsvConfig *c, char *why, size_t len) {
     const double mach = m->inp[IN_MACH], alpha = m->inp[IN_ALPHA];
@@ -278,6 +295,10 @@ static int heat_advance(Instance *I, double h, int *due, double *elapsed, char *
         rc = hsv_heat_condition(c->thermal, key[0], key[1], key[2], key[3], &hc->c, &nu);
         if (rc == EDGE_VACUUM) {
             snprintf(why, len, MSG_HEAT_VACUUM, degrees(nu), degrees(hsv_nu_max()));
+            return 1;
+        }
+        if (rc == EDGE_SUBSONIC) {
+            subsonic_message(why, len, MSG_HEAT_SUBSONIC, key[0], key[2], key[3], c->thermal->thickness_ratio);
             return 1;
         }
         if (rc != HEAT_OK) {
@@ -573,18 +594,28 @@ static const LocalCache *local_at(Instance *I, double tau, double mach, double a
     if (lc->ok && memcmp(lc->key, key, sizeof key) == 0) return lc;
     lc->ok = 0;
     lc->nu_bad = 0.0;
+    lc->alpha_bad = alpha;
     lc->rc = hsv_face_states(mach, 1.0, a, alpha, tau, lc->faces, &lc->nu_bad);
     if (lc->rc == EDGE_OK) {
         local_halves(lc->faces, d, s, p);
         for (h = 0; h < 2; h++) { lc->unit[0][h] = d[h]; lc->unit[1][h] = s[h]; }
         if (fabs(alpha) >= LOCAL_ALPHA_SECANT_MIN) {
             for (h = 0; h < 2; h++) lc->unit[2][h] = p[h] / alpha;
-        } else {   /* dp is odd in alpha: the secant at the smallest incidence */
+        } else {   /* dp is odd in alpha: the secant at the incidence of aero._secant_faces,
+                    * LOCAL_ALPHA_SECANT_MIN / 2^k where the flow exists (at least |alpha|) */
             HsvGas small[HSV_NFACES];
-            lc->rc = hsv_face_states(mach, 1.0, a, LOCAL_ALPHA_SECANT_MIN, tau, small, &lc->nu_bad);
+            double as = LOCAL_ALPHA_SECANT_MIN;
+            int k;
+            for (k = 0; k <= LOCAL_SECANT_HALVINGS; k++) {
+                if (as <= fabs(alpha)) as = fabs(alpha);
+                lc->rc = hsv_face_states(mach, 1.0, a, as, tau, small, &lc->nu_bad);
+                if ((lc->rc != EDGE_DETACHED && lc->rc != EDGE_SUBSONIC) || as == fabs(alpha)) break;
+                if (k < LOCAL_SECANT_HALVINGS) as *= 0.5;
+            }
+            lc->alpha_bad = as;
             if (lc->rc == EDGE_OK) {
                 local_halves(small, d, s, p);
-                for (h = 0; h < 2; h++) lc->unit[2][h] = p[h] / LOCAL_ALPHA_SECANT_MIN;
+                for (h = 0; h < 2; h++) lc->unit[2][h] = p[h] / as;
             }
         }
     }
@@ -842,7 +873,13 @@ static int local_error(Instance *I, char *why, size_t len) {
     if (lc->rc == EDGE_OK) return 0;
     if (!why) return 1;
     if (lc->rc == EDGE_VACUUM) snprintf(why, len, MSG_LOCAL_VACUUM, degrees(lc->nu_bad), degrees(hsv_nu_max()));
-    else {
+    else if (lc->rc == EDGE_SUBSONIC)   /* at alpha, or at the secant's incidence (alpha_bad) */
+        subsonic_message(why, len, MSG_LOCAL_SUBSONIC, mach, m->inp[IN_A], lc->alpha_bad, tau);
+    else if (lc->rc == EDGE_DETACHED) {   /* the secant's incidence (alpha itself: above) */
+        (void)hsv_detachment(mach, lc->alpha_bad, tau, &turn, &dmax);
+        snprintf(why, len, MSG_LOCAL_DETACHED, lc->alpha_bad >= 0 ? "lower" : "upper", degrees(turn), mach,
+                 degrees(dmax));
+    } else {
         char r1[40], r2[40];
         snprintf(why, len, "the edge flow of local piston theory at mach = %s, alpha = %s rad cannot be computed "
                  "(error %d)", fmu_repr(mach, r1), fmu_repr(alpha, r2), lc->rc);
