@@ -305,3 +305,60 @@ def test_a_host_that_reads_the_inputs_too_stays_on_the_fast_path(built, monkeypa
     assert counts == {"python": 40, "fast": 1}, counts
     run_both(a, b, rows, names=[*fast_outputs(a), "T_wall_max", "stability_margin"])
     assert counts == {"python": 80, "fast": 40}, counts  # the first step of these in C
+
+
+_PLAIN_DRIVER = """
+import json, os, sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+d, rows, ins, names = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], sys.argv[4]
+md = read_model_description(os.path.join(d, "modelDescription.xml"))
+vr = {v.name: v.valueReference for v in md.modelVariables}
+f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="HSVControlSurface",
+              instanceName="plain")
+f.instantiate(); f.setupExperiment(startTime=0.0); f.enterInitializationMode()
+f.exitInitializationMode()
+mod = [m for n, m in sys.modules.items() if n.startswith("_hsvcs_fmu") and n.endswith(".slave")]
+steps = [0]
+orig = mod[0].SlaveCore.step
+def step(self, t, h):
+    steps[0] += 1
+    return orig(self, t, h)
+mod[0].SlaveCore.step = step
+in_vrs, out_vrs = [vr[n] for n in ins.split(",")], [vr[n] for n in names.split(",")]
+out, t = [], 0.0
+for r in rows:
+    f.setReal(in_vrs, r)
+    f.doStep(t, 1e-3)
+    out.append(f.getReal(out_vrs))
+    t += 1e-3
+print(json.dumps({"steps": steps[0], "y": [[v.hex() for v in y] for y in out]}), flush=True)
+os._exit(0)  # pythonfmu's own library writes into freed memory at exit (docs/fmu.md)
+"""
+
+
+def test_a_pythonfmu_binary_without_the_shim_steps_in_python_alike(built, monkeypatch, tmp_path):
+    """The FMU with pythonfmu's own library as its binary (as plain pythonfmu builds it):
+    no block to find, every call in Python, the same outputs bit for bit."""
+    import json
+    import shutil
+    import subprocess
+
+    d = tmp_path / "plain"
+    shutil.copytree(built["dir"], d)
+    lib = d / "binaries" / "linux64"
+    shutil.copy(lib / "HSVControlSurface_pythonfmu.so", lib / "HSVControlSurface.so")
+    rows = [[float(v) for v in r] for r in ramp_rows(30)]
+    a = Inst(built, "fast", True, monkeypatch, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+    names = fast_outputs(a)
+    want = [a.row(u, names)[1] for u in rows]
+    env = {k: v for k, v in __import__("os").environ.items() if k != compiled.FORCE_ENV}
+    r = subprocess.run(
+        [sys.executable, "-c", _PLAIN_DRIVER, str(d), json.dumps(rows), ",".join(SIGNALS),
+         ",".join(names)],
+        capture_output=True, text=True, timeout=300, env={**env, "OPENBLAS_NUM_THREADS": "1"},
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    assert got["steps"] == len(rows)
+    assert [[float.fromhex(v) for v in y] for y in got["y"]] == want
