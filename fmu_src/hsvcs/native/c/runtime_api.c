@@ -437,6 +437,7 @@ RT_EXPORT int hsvrt_thermal_steps(void *p, double *field, int n, int count, cons
                          "m/s, alpha = %g rad cannot be computed (%s)", k, s[1], s[2], s[3], s[4],
                          rc == EDGE_DETACHED ? "a front-face shock detaches" :
                          rc == EDGE_VACUUM ? "an expansion to vacuum" :
+                         rc == EDGE_SUBSONIC ? "subsonic flow behind a front-face shock" :
                          rc == EDGE_BAD_FREE_STREAM ? "mach <= 1, a_inf <= 0 or q_inf < 0" : "no convergence");
                 return HSVRT_HEAT;
             }
