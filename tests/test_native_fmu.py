@@ -145,7 +145,7 @@ def test_validates_and_identifies(native):
 
 #: parameters the native FMU describes as built (its configurations, fixed values): the
 #: model's, but aero_theory, which it applies at run time under the common description
-NATIVE_DESCRIBED = tuple(n for n in MODEL_OVERRIDES if n != "aero_theory")
+NATIVE_DESCRIBED = tuple(MODEL_OVERRIDES)  # aero_theory too: its start is the baked default's
 
 
 def test_same_interface_as_the_pythonfmu_fmu(native, pyfmu):
@@ -205,6 +205,35 @@ def test_equal_to_pythonfmu_fmu(native, pyfmu, config):
         err = rel_peak_error(run_cs(native, config, U, outs), run_cs(pyfmu, config, U, outs))
         worst = int(np.argmax(err))
         assert err.max() < 1e-9, (config, outs[worst], err.max())
+
+
+def test_default_parameters_are_the_default_config_in_both_fmus(native, pyfmu):
+    """A host that sets no parameter: both FMUs run the one default file (issue 19:
+    hsvcs.model.config.DEFAULT_CONFIG, the shipped square.toml, classical theory; a file
+    without theory would be local): equal to each other to 1e-9 of peak, and each bit for bit
+    its own run with config = 'square' set."""
+    from hsvcs.model.config import DEFAULT_CONFIG
+
+    outs = real_outputs(pyfmu)
+    U = scenario(man.thesis_fig15(), window=0.2)
+
+    def run(b: dict[str, Any], params: dict[str, Any]) -> np.ndarray:
+        inst = Inst(b, params=params, inputs=dict(zip(SIGNALS, U[0], strict=False)))
+        vin = [b["vr"][k].valueReference for k in SIGNALS]
+        vout = [b["vr"][k].valueReference for k in outs]
+        Y = np.empty((len(U), len(outs)))
+        for k, u in enumerate(U):
+            inst.fmu.setReal(vin, list(u))
+            assert inst.step() in (OK, WARNING), inst.messages
+            Y[k] = inst.fmu.getReal(vout)
+        inst.free()
+        return Y
+
+    default = {k: run(b, {}) for k, b in (("native", native), ("py", pyfmu))}
+    assert rel_peak_error(default["native"], default["py"]).max() < 1e-9
+    for k, b in (("native", native), ("py", pyfmu)):
+        assert np.array_equal(default[k], run(b, {"config": DEFAULT_CONFIG})), k
+        assert np.array_equal(default[k], run(b, {"aero_theory": "classical"})), k
 
 
 def _held_ramp(window: float, h: float) -> np.ndarray:

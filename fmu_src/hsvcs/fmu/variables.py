@@ -533,7 +533,8 @@ def variable_specs(n: int = N_EXPOSED) -> list[VarSpec]:
             "Override (used only if set): aerodynamic theory, 'classical' (piston theory about "
             "the free stream, of piston_order; the thesis) or 'local' (first-order piston "
             "theory about each face's shock-expansion flow at the input alpha, with the exact "
-            "steady loads; pythonfmu FMU only); start = shipped default",
+            "steady loads); a configuration that does not say [aerodynamics] theory takes "
+            "'local'; start = shipped default",
             THEORIES[0],
         ),
     ]

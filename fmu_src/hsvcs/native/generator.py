@@ -564,7 +564,7 @@ def native_specs(
     """The common variable table as this native FMU has it (issue 20): ``config`` lists the
     baked configurations (no files, no resources); the parameters fixed at build time
     start at the values of the default configuration ``default`` (the one of config = "")
-    and say so; ``piston_order`` starts at its piston order."""
+    and say so; ``piston_order`` and ``aero_theory`` start at its piston order and theory."""
     from dataclasses import replace
 
     by = {c.name: c for c in configs}
@@ -577,6 +577,7 @@ def native_specs(
         "pivot": float(cfg.pivot),
         "n_modes": int(by[default].model.n),
         "piston_order": int(cfg.discretization.piston_order),
+        "aero_theory": str(cfg.aerodynamics.theory),  # a file without theory: "local"
     }
     zeta = baked_damping_ratio(by[default].model)
     if zeta is not None:
@@ -604,6 +605,8 @@ def native_specs(
                     f"; fixed at build time: start = the value of {default!r}, another "
                     "value than the selected configuration's is an error"
                     if fixed
+                    else f"; start = the theory of {default!r}"
+                    if sp.name == "aero_theory"
                     else f"; start = the piston order of {default!r}"
                 ),
             )
