@@ -2,12 +2,12 @@
 "faster than real time with either surface FMU").
 
     python benchmarks/ssp_ascent.py [--out /tmp/hsvcs_ssp_ascent] [--stop 20] [--step 1e-3]
-                                    [--surfaces python,native] [--repeats 3] [--rebuild]
+                                    [--surfaces python,native] [--repeats 3] [--reuse]
 
-Builds (once; ``--rebuild`` to redo) examples/ssp's ``ascent.ssp`` with ``--heating
-aerodynamic`` for HSVControlSurface.fmu (pythonfmu) and HSVControlSurfaceNative.fmu
-(build_ssp.py, into ``--out``/<surface>), then runs libcosim (libcosimpy, as
-examples/ssp/run_ssp.py does) over ``--stop`` s at ``--step`` s, each run in a fresh
+Builds examples/ssp's ``ascent.ssp`` with ``--heating aerodynamic`` for
+HSVControlSurface.fmu (pythonfmu) and HSVControlSurfaceNative.fmu (build_ssp.py, into
+``--out``/<surface>; ``--reuse`` keeps the packages already there), then runs libcosim
+(libcosimpy, as examples/ssp/run_ssp.py does) over ``--stop`` s at ``--step`` s, each run in a fresh
 process, ``--repeats`` times (the fastest is printed: the least disturbed by the machine's
 load):
 
@@ -40,10 +40,10 @@ SURFACES = ("python", "native")
 CASES = ("system", "vehicle", "run_ssp")
 
 
-def build(out: Path, surface: str, rebuild: bool) -> Path:
-    """``out/<surface>/ascent.ssp`` with aerodynamic heating (built if missing)."""
+def build(out: Path, surface: str, reuse: bool) -> Path:
+    """``out/<surface>/ascent.ssp`` with aerodynamic heating (kept with ``reuse``)."""
     ssp = out / surface / "ascent.ssp"
-    if ssp.is_file() and not rebuild:
+    if ssp.is_file() and reuse:
         return ssp
     sys.path.insert(0, str(SSP_DIR))
     from build_ssp import build as build_ssp
@@ -105,14 +105,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     ap.add_argument("--surfaces", default=",".join(SURFACES), help="python,native")
     ap.add_argument("--repeats", type=int, default=3, help="runs per case (fastest kept)")
-    ap.add_argument("--rebuild", action="store_true", help="rebuild the packages")
+    ap.add_argument("--reuse", action="store_true", help="keep packages already built")
     args = ap.parse_args(argv)
     surfaces = [s for s in args.surfaces.split(",") if s]
     bad = sorted(set(surfaces) - set(SURFACES))
     if bad:
         ap.error(f"--surfaces: {', '.join(bad)} not among {', '.join(SURFACES)}")
     out = Path(args.out)
-    ssps = {s: build(out, s, args.rebuild) for s in surfaces}
+    ssps = {s: build(out, s, args.reuse) for s in surfaces}
     print(
         f"SSP open-loop ascent, heating = aerodynamic, {args.stop:g} s at h = {args.step:g} s "
         f"({os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}); fastest of {args.repeats}"
