@@ -43,7 +43,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 import numpy as np
 
-from ..model.config import ConfigError
+from ..model.config import DEFAULT_CONFIG, ConfigError
 from .scenarios import (
     REL_TOL,
     ScenarioFiles,
@@ -586,7 +586,7 @@ def plan_run(
             f"scenario {name!r} needs heating = {heating!r}, which this FMU does not implement "
             f"(it implements: {', '.join(modes) or 'none'}): skipped",
         )
-    cfg = str(params.get("config") or "square")
+    cfg = str(params.get("config") or DEFAULT_CONFIG)
     want = (meta.get("config") or {}).get("sha256")
     carried = info.get("configs")
     files = info.get("config_files", False)

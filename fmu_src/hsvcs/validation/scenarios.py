@@ -80,6 +80,7 @@ import numpy as np
 
 from ..analysis.manoeuvre import SIGNALS, ascent, thesis_fig15
 from ..fmu.variables import A_85KFT, MACH_START, MODEL_OVERRIDES, Q_START, SPEC_BY_NAME
+from ..model.config import DEFAULT_CONFIG
 
 __all__ = [
     "Scenario",
@@ -373,7 +374,7 @@ class Scenario:
     @property
     def design(self) -> Design:
         p = dict(self.parameters)
-        name = str(p.pop("config", "") or "square")
+        name = str(p.pop("config", "") or DEFAULT_CONFIG)
         return Design(name, self.config_file, {k: v for k, v in p.items() if k in OVERRIDABLE})
 
     @property
@@ -650,7 +651,7 @@ def model_for(parameters: Mapping[str, Any], config_file: str | Path | None = No
     ``config_file``: the TOML of a configuration that is not shipped, in place of the
     ``config`` name)."""
     p = dict(parameters)
-    name = str(p.pop("config", "") or "") or "square"
+    name = str(p.pop("config", "") or "") or DEFAULT_CONFIG
     for k in ("heating", "thermal_step"):
         p.pop(k, None)
     return Design(name, None if config_file is None else str(config_file), p).model()
