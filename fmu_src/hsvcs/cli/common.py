@@ -84,8 +84,9 @@ def add_aero(p: argparse.ArgumentParser) -> None:
         choices=THEORIES,
         default=None,
         help="aerodynamic theory: 'classical' piston theory about the free stream (the thesis) "
-        "or 'local' piston theory about each face's shock-expansion flow (default from the "
-        "config: [aerodynamics] theory)",
+        "or 'local' piston theory about each face's shock-expansion flow (default: the "
+        "config's [aerodynamics] theory, 'classical' in the shipped thesis configs, 'local' "
+        "in a config that does not say)",
     )
     p.add_argument(
         "--alpha",
