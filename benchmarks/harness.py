@@ -12,10 +12,10 @@ from fmpy.fmi2 import FMU2Slave
 
 
 def open_fmu(
-    path: Path, name: str, params: dict[str, str] | None = None
+    path: Path, name: str, params: dict[str, str | float] | None = None
 ) -> tuple[FMU2Slave, dict[str, int]]:
-    """An initialized co-simulation instance (String parameters ``params``) and the value
-    references by name."""
+    """An initialized co-simulation instance (parameters ``params``: String for a str value,
+    else Real) and the value references by name."""
     md = read_model_description(str(path))
     f = FMU2Slave(
         guid=md.guid,
@@ -28,7 +28,10 @@ def open_fmu(
     f.enterInitializationMode()
     vr = {v.name: v.valueReference for v in md.modelVariables}
     for k, v in (params or {}).items():
-        f.setString([vr[k]], [v])
+        if isinstance(v, str):
+            f.setString([vr[k]], [v])
+        else:
+            f.setReal([vr[k]], [float(v)])
     f.exitInitializationMode()
     return f, vr
 

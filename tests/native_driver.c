@@ -2,6 +2,7 @@
  * tests and the benchmark of the native HSVControlSurface FMU. No Python.
  *
  *   native_driver LIB GUID NSTEPS MODE VR_TIP VR_LIFT VR_MOMENT VR_QMODAL1 VR_CONFIG [CONFIG]
+ *                 [VR_HEATING HEATING [VR_TSTEP THERMAL_STEP]]
  *
  * MODE "print": steps the scenario below at h = 1e-3 s and prints
  * "t tip lift pivot_moment q_modal[1]" per step (%.17g); "moving" / "constant" / "ramp":
@@ -9,7 +10,10 @@
  * "us_per_step X". Scenario (moving): alpha = 0.02 sin(2 pi 0.5 t) with its
  * derivatives, mach = 8 + 0.2 t, q_inf = 5e4 (1 - 0.01 t), a_inf = 295 - 0.1 t,
  * delta_T = 5 t; constant: the same with the flight condition frozen at t = 0;
- * ramp: the flight condition frozen, delta_T = 5 t (a heating ramp). */
+ * ramp: the flight condition frozen, delta_T = 5 t (a heating ramp); "aero" / "aeroprint":
+ * as "moving" / "print" with delta_T = 0 (for heating = 'aerodynamic', set by the optional
+ * VR_HEATING HEATING, and its thermal_step [s] by VR_TSTEP THERMAL_STEP; CONFIG "" keeps
+ * the default configuration). */
 #include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
@@ -27,7 +31,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 #define LOAD(T, f) T *f = (T *)dlsym(lib, #f); if (!f) { fprintf(stderr, "missing %s\n", #f); return 2; }
 
 static void inputs(double t, int moving, double u[9]) {
-    const double w = 2.0 * 3.141592653589793 * 0.5, tc = moving == 1 ? t : 0.0;
+    const double w = 2.0 * 3.141592653589793 * 0.5, tc = moving == 1 || moving == 3 ? t : 0.0;
     u[0] = 0.02 * sin(w * t);
     u[1] = 0.02 * w * cos(w * t);
     u[2] = -0.02 * w * w * sin(w * t);
@@ -35,7 +39,7 @@ static void inputs(double t, int moving, double u[9]) {
     u[4] = 0.0;
     u[5] = 8.0 + 0.2 * tc;
     u[6] = 5e4 * (1.0 - 0.01 * tc);
-    u[7] = 5.0 * (moving ? t : 0.0);
+    u[7] = moving == 3 ? 0.0 : 5.0 * (moving ? t : 0.0);
     u[8] = 295.0 - 0.1 * tc;
 }
 
@@ -46,16 +50,17 @@ int main(int argc, char **argv) {
     const fmi2ValueReference vin[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
     fmi2ValueReference vout[4];
     double u[9], y[4], h = 1e-3;
-    int k, nsteps, print, moving;
+    int k, nsteps, print, moving, aero;
     struct timespec t0, t1;
     if (argc < 10) {
-        fprintf(stderr, "usage: %s LIB GUID NSTEPS print|moving|constant|ramp VR_TIP VR_LIFT VR_MOMENT "
-                "VR_QMODAL1 VR_CONFIG [CONFIG]\n", argv[0]);
+        fprintf(stderr, "usage: %s LIB GUID NSTEPS print|moving|constant|ramp|aero|aeroprint VR_TIP VR_LIFT "
+                "VR_MOMENT VR_QMODAL1 VR_CONFIG [CONFIG [VR_HEATING HEATING [VR_TSTEP THERMAL_STEP]]]\n", argv[0]);
         return 2;
     }
     nsteps = atoi(argv[3]);
-    print = strcmp(argv[4], "print") == 0;
-    moving = strcmp(argv[4], "constant") == 0 ? 0 : (strcmp(argv[4], "ramp") == 0 ? 2 : 1);
+    aero = strcmp(argv[4], "aero") == 0 || strcmp(argv[4], "aeroprint") == 0;
+    print = strcmp(argv[4], "print") == 0 || strcmp(argv[4], "aeroprint") == 0;
+    moving = aero ? 3 : strcmp(argv[4], "constant") == 0 ? 0 : (strcmp(argv[4], "ramp") == 0 ? 2 : 1);
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
     {
@@ -74,10 +79,20 @@ int main(int argc, char **argv) {
         if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
         if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return 4;
         if (fmi2EnterInitializationMode(c) != fmi2OK) return 4;
-        if (argc > 10) {
+        if (argc > 10 && argv[10][0]) {
             const fmi2ValueReference vcfg = (fmi2ValueReference)atoi(argv[9]);
             fmi2String s = argv[10];
             if (fmi2SetString(c, &vcfg, 1, &s) != fmi2OK) return 4;
+        }
+        if (argc > 12) {
+            const fmi2ValueReference vh = (fmi2ValueReference)atoi(argv[11]);
+            fmi2String s = argv[12];
+            if (fmi2SetString(c, &vh, 1, &s) != fmi2OK) return 4;
+        }
+        if (argc > 14) {
+            const fmi2ValueReference vt = (fmi2ValueReference)atoi(argv[13]);
+            const double ts = atof(argv[14]);
+            if (fmi2SetReal(c, &vt, 1, &ts) != fmi2OK) return 4;
         }
         inputs(0.0, moving, u);
         if (fmi2SetReal(c, vin, 9, u) != fmi2OK) return 4;

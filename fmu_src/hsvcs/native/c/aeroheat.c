@@ -6,8 +6,20 @@
  * equal the Python ones to the rounding of the math library. Loops are bounded
  * by n_cells (<= HEAT_NCELLS_MAX) and the step count by HEAT_MAX_STEPS. */
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 #include "aeroheat.h"
+
+/* The flux loops (hsv_heat_flux) are compiled twice on x86 with GCC or clang: for the
+ * baseline ISA and for AVX2 (no FMA: the same operations in the same order on more lanes,
+ * so both give the same bits), chosen at run time by the CPU; -DHSVN_NO_AVX keeps the
+ * baseline only (as hsvcs_model.c's Taylor series). */
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
+#define HEAT_AVX 1
+#define HEAT_INLINE static inline __attribute__((always_inline))
+#else
+#define HEAT_INLINE static
+#endif
 
 static int is_front(int face) { return face == HSV_UPPER_FRONT || face == HSV_LOWER_FRONT; }
 
@@ -64,10 +76,78 @@ int hsv_heat_condition(const HsvThermal *th, double mach, double q_inf, double a
     return HEAT_OK;
 }
 
-/* T*^p1 (T* + 110.4)^p2 [K^(p1 + p2)]: by square roots for the laminar exponents (1/4,
- * -1/2) and one pow for the turbulent ones (-1/2, p2), the general form
+/* x^(-1/5) for x = T* + 110.4 (> 110 K, finite: a non-finite or negative T* makes the
+ * flux not finite through sqrt(T*) whatever this returns): x = m 2^e, m in [1, 2),
+ * e = 5 q + r with q = round(e / 5), r in {-2, ..., 2}, so x^(-1/5) = 2^-q 2^(-r/5)
+ * m^(-1/5); 2^(-r/5) by its interpolating quartic in r, m^(-1/5) by a degree-5 Chebyshev
+ * fit (6.4e-6), then two Newton steps on x y^5 = 1 (relative error 3 eps^2 each: below
+ * 1 ulp). No branch, no table, no call: the flux loops vectorize. */
+HEAT_INLINE double inv_fifth_root(double x) {
+    const double big = 4503599627370496.0;          /* 2^52 */
+    uint64_t b, u;
+    double m, e, q, r, y, s, t, y5;
+    memcpy(&b, &x, sizeof b);
+    u = (b & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL;
+    memcpy(&m, &u, sizeof m);
+    u = ((b >> 52) & 0x7ffULL) | 0x4330000000000000ULL;    /* 2^52 + the biased exponent */
+    memcpy(&e, &u, sizeof e);
+    e = (e - big) - 1023.0;
+    q = (e * 0.2 + 1.5 * big) - 1.5 * big;           /* round(e / 5): e / 5 is never near a half */
+    r = e - 5.0 * q;
+    t = (1023.0 - q) + big;                          /* 2^52 + the biased exponent of 2^-q */
+    memcpy(&u, &t, sizeof u);
+    u <<= 52;
+    memcpy(&s, &u, sizeof s);
+    t = 2.0 * m - 3.0;
+    y = ((((-0.0002591229536356035 * t + 0.0008992439832120939) * t - 0.0029889877596115146) * t
+          + 0.012261049744096296) * t - 0.061475719536364576) * t + 0.9221095455932297;
+    y *= (((1.5438368977239144e-05 * r - 0.00044617034298939504) * r + 0.009609020777602555) * r
+          - 0.13862772550746655) * r + 0.9999999999999998;
+    y *= s;
+    y5 = y * y;
+    y5 = y5 * y5 * y;
+    y = y + y * ((1.0 - x * y5) * 0.2);
+    y5 = y * y;
+    y5 = y5 * y5 * y;
+    return y + y * ((1.0 - x * y5) * 0.2);
+}
+
+/* 1 / sqrt(x) for a positive normal x: the bit-level first guess (3.4e-2), then four
+ * Newton steps y (3 - x y^2) / 2 (relative error 1.5 eps^2 each: 1.4e-21, below 1 ulp); NaN
+ * for x <= 0 (as 1 / sqrt(x) for x < 0; T* = 0 cannot occur: T* > 0.42 T_e for T_w > 0).
+ * No call (sqrt sets errno) and no floating-point branch: the flux loops vectorize. */
+HEAT_INLINE double inv_sqrt(double x) {
+    uint64_t b, u, bad;
+    double y;
+    memcpy(&b, &x, sizeof b);
+    u = 0x5fe6eb50c7b537a9ULL - (b >> 1);
+    memcpy(&y, &u, sizeof y);
+    y = y * (1.5 - (0.5 * x) * (y * y));
+    y = y * (1.5 - (0.5 * x) * (y * y));
+    y = y * (1.5 - (0.5 * x) * (y * y));
+    y = y * (1.5 - (0.5 * x) * (y * y));
+    bad = 0 - ((b >> 63) | (uint64_t)(b == 0));     /* all ones for x <= 0 */
+    memcpy(&u, &y, sizeof u);
+    u |= bad & 0x7ff8000000000000ULL;               /* a quiet NaN */
+    memcpy(&y, &u, sizeof y);
+    return y;
+}
+
+/* a, or +0 if w is zero (w = +-0: a cell outside the span's part of the face), by
+ * integer operations (no floating-point branch: vectorizable) */
+HEAT_INLINE double where_weight(double w, double a) {
+    uint64_t bw, ba;
+    memcpy(&bw, &w, sizeof bw);
+    memcpy(&ba, &a, sizeof ba);
+    ba &= 0 - (uint64_t)((bw & 0x7fffffffffffffffULL) != 0);
+    memcpy(&a, &ba, sizeof a);
+    return a;
+}
+
+/* T*^p1 (T* + 110.4)^p2 [K^(p1 + p2)] of a span that is not turbulent (span_flux): by
+ * square roots for the laminar exponents (1/4, -1/2), the general form
  * exp(p1 log T* + p2 log(T* + 110.4)) of _FluxTerms._powers otherwise (equal to it to
- * rounding; the flux is the step's cost) */
+ * rounding) */
 static double span_powers(double ts, double p1, double p2) {
     const double e = ts + 110.4;
     if (p1 == 0.25 && p2 == -0.5) return sqrt(sqrt(ts)) / sqrt(e);
@@ -75,24 +155,72 @@ static double span_powers(double ts, double p1, double p2) {
     return exp(log(ts) * p1 + log(e) * p2);
 }
 
-void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq) {
+/* the terms of one span s of hsv_heat_flux; the turbulent exponents (-1/2, -1/5) by
+ * inv_sqrt and inv_fifth_root in branch-free loops (the bulk of the cells: the thermal
+ * step's cost), equal to T*^-1/2 (T* + 110.4)^-1/5 to rounding */
+HEAT_INLINE void span_flux(const HsvHeatCond *cond, int s, const double *field, double *q, double *dq) {
+    const double off = cond->offset[s], rec = cond->recovery[s], s1 = cond->s1[s], s2 = cond->s2[s];
+    const double p1 = cond->p1[s], p2 = cond->p2[s], *sc = cond->scale[s];
+    const int lo = cond->lo[s], hi = cond->hi[s];
+    int i;
+    if (p1 == -0.5 && p2 == -0.2) {     /* turbulent: branch-free loops (a cell of w = 0 adds 0) */
+        if (dq) {
+            for (i = lo; i < hi; i++) {
+                const double w = sc[i], tw = field[i], ts = tw * 0.58 + off, e = ts + 110.4;
+                const double b = inv_fifth_root(e) * inv_sqrt(ts) * w, a = (rec - tw) * b;
+                const double da = ((s1 * e + s2 * ts) / (ts * e)) * a - b;
+                q[i] += where_weight(w, a);
+                dq[i] += where_weight(w, da);
+            }
+        } else {
+            for (i = lo; i < hi; i++) {
+                const double w = sc[i], tw = field[i], ts = tw * 0.58 + off, e = ts + 110.4;
+                const double b = inv_fifth_root(e) * inv_sqrt(ts) * w, a = (rec - tw) * b;
+                q[i] += where_weight(w, a);
+            }
+        }
+        return;
+    }
+    for (i = lo; i < hi; i++) {
+        const double w = sc[i];
+        double tw, ts, e, b, a;
+        if (w == 0.0) continue;
+        tw = field[i];
+        ts = tw * 0.58 + off;
+        e = ts + 110.4;
+        b = span_powers(ts, p1, p2) * w;
+        a = (rec - tw) * b;
+        q[i] += a;
+        if (dq) dq[i] += ((s1 * e + s2 * ts) / (ts * e)) * a - b;   /* s1 / T* + s2 / (T* + 110.4) */
+    }
+}
+
+HEAT_INLINE void flux_body(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q,
+                           double *dq) {
     const int n = th->n_cells;
     int s, i;
     for (i = 0; i < n; i++) q[i] = 0.0;
     if (dq) for (i = 0; i < n; i++) dq[i] = 0.0;
     /* per cell the terms in (face, regime) order, as np.bincount adds them */
-    for (s = 0; s < 2 * HSV_NFACES; s++)
-        for (i = cond->lo[s]; i < cond->hi[s]; i++) {
-            const double w = cond->scale[s][i];
-            double tw, ts, b, a;
-            if (w == 0.0) continue;
-            tw = field[i];
-            ts = tw * 0.58 + cond->offset[s];
-            b = span_powers(ts, cond->p1[s], cond->p2[s]) * w;
-            a = (cond->recovery[s] - tw) * b;
-            q[i] += a;
-            if (dq) dq[i] += (cond->s1[s] / ts + cond->s2[s] / (ts + 110.4)) * a - b;
-        }
+    for (s = 0; s < 2 * HSV_NFACES; s++) span_flux(cond, s, field, q, dq);
+}
+
+static void flux_base(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq) {
+    flux_body(th, cond, field, q, dq);
+}
+
+#ifdef HEAT_AVX
+__attribute__((target("avx2")))
+static void flux_avx(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq) {
+    flux_body(th, cond, field, q, dq);
+}
+#endif
+
+void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double *q, double *dq) {
+#ifdef HEAT_AVX
+    if (__builtin_cpu_supports("avx2")) { flux_avx(th, cond, field, q, dq); return; }
+#endif
+    flux_base(th, cond, field, q, dq);
 }
 
 /* rho c h_p dT/dt [W/m^2] from the field and its convective flux (PlateThermal._heating); t2 = T^2 */
@@ -256,11 +384,26 @@ int hsv_heat_advance(const HsvThermal *th, const HsvHeatCond *cond, const double
 
 void hsv_heat_coefficients(const HsvThermal *th, const double *field, double *c) {
     const int n = th->n_cells;
-    int j, i;
-    for (j = 0; j < th->nkt; j++) {
+    double d[HEAT_NCELLS_MAX];
+    int j = 0, i;
+    if (n < 1 || n > HEAT_NCELLS_MAX) return;
+    for (i = 0; i < n; i++) d[i] = field[i] - th->t0;
+    /* each c_j summed over the cells in order; four of them at a time (independent chains) */
+    for (; j + 4 <= th->nkt; j += 4) {
+        const double *p0 = th->projection + (size_t)j * n, *p1 = p0 + n, *p2 = p1 + n, *p3 = p2 + n;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (i = 0; i < n; i++) {
+            s0 += p0[i] * d[i];
+            s1 += p1[i] * d[i];
+            s2 += p2[i] * d[i];
+            s3 += p3[i] * d[i];
+        }
+        c[j] = s0; c[j + 1] = s1; c[j + 2] = s2; c[j + 3] = s3;
+    }
+    for (; j < th->nkt; j++) {
         const double *p = th->projection + (size_t)j * n;
         double s = 0.0;
-        for (i = 0; i < n; i++) s += p[i] * (field[i] - th->t0);
+        for (i = 0; i < n; i++) s += p[i] * d[i];
         c[j] = s;
     }
 }

@@ -42,6 +42,7 @@
  * 'aerodynamic' is an initialization error; thermal_step has no effect. */
 #include <math.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <string.h>
 #include "fmu_model.h"
 #include "hsvcs_model.h"
@@ -59,8 +60,24 @@
 #define TAYLOR_MAX_TERMS 80
 #define HEAT_EXACT_STEPS 32.0  /* held steps per field update that pay for an exact step matrix */
 #define TAYLOR_TOL 5.551115123125783e-17   /* 2^-54: tail bound / |sum| */
+#define TAYLOR_LD(n) (((n) + 3) / 4 * 4)   /* rows of the Taylor action's Lt (whole vectors) */
 #define DBL_BIG 1.7976931348623157e308
 #define ORDER_LOCAL 0          /* Model.order of aero_theory = 'local' (piston_order has no effect) */
+#if defined(_MSC_VER)
+#define HSV_RESTRICT __restrict
+#else
+#define HSV_RESTRICT restrict  /* C99 */
+#endif
+/* The Taylor series of a moving condition (taylor_series) is compiled twice on x86 with
+ * GCC or clang: for the baseline ISA and for AVX (no FMA: the same operations in the same
+ * order on twice the lanes, so both give the same bits), chosen at run time by the CPU;
+ * -DHSVN_NO_AVX keeps the baseline only. */
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
+#define HSV_AVX 1
+#define HSV_INLINE static inline __attribute__((always_inline))
+#else
+#define HSV_INLINE static
+#endif
 
 enum { P_CONFIG = 0, P_TAPER, P_SWEEP, P_THICK, P_PIVOT, P_NMODES, P_ORDER, P_PROFILE, P_HEATING,
        P_TSTEP, P_ZETA, P_AERO };
@@ -133,8 +150,11 @@ typedef struct {
 typedef struct { int ok, cfg; double key[4]; HsvHeatCond c; } HeatCondCache;
 /* the wall temperatures and buckling of a field (functions of it and the configuration) */
 typedef struct { int ok, cfg, buckled; double field[HEAT_NCELLS_MAX], out[4]; } HeatOutCache;
+/* max |KT1| and max |K| (kt_maxima) of a configuration and, aerodynamic, the field's KT */
+typedef struct { int ok, cfg, heat; double kc[HEAT_NKT_MAX], max[2]; } KtMaxCache;
 typedef struct {
     SysCache sys;
+    KtMaxCache kt_max;
     GridCache grid[NGRID]; int grid_next;
     NodeCache node[NNODE]; unsigned long clock;
     MatCache mat;
@@ -149,12 +169,13 @@ typedef struct {
     double A[NX * NX], B[NX * NU], C[NY * NX], D[NY * NU];
     double Phi[NX * NX], Gam[NX * NU];
     double E1[NX * NCMAX], E2[NX * NCMAX], E3[NX * NCMAX];
-    double At[NX * NX];
+    double At[NX * NX + 8 * NMAX];                 /* Lt: 2n x TAYLOR_LD(n) <= 2 NMAX (NMAX + 3) */
     double v[8][NCMAX];
     HsvHeatWork heat;
     double field[HEAT_NCELLS_MAX];                 /* the field of a step, before it is kept */
     double kc[HEAT_NKT_MAX];
     double chol[NMAX * NMAX];
+    double rd[NMAX];                               /* 1 / omega_i of the Taylor action */
 } Work;
 /* linalg work after it, 64-byte aligned relative to the (malloc-aligned) area */
 #define LIN_OFFSET (((sizeof(Work) + 63) / 64) * 64)
@@ -351,8 +372,11 @@ static int heat_warnings(Instance *I) {
     char r[40];
     if (!m->heat_on) return 0;
     now[0] = m->inp[IN_T] != 0.0;
-    now[1] = heat_buckled(I);
-    o = heat_of_field(I)->out;
+    {
+        const HeatOutCache *ho = heat_of_field(I);     /* one look-up of the field's cache */
+        now[1] = ho->buckled;
+        o = ho->out;
+    }
     for (k = 0; k < 2; k++) {
         if (now[k] && !m->heat_warned[k]) {
             logged = 1;
@@ -692,21 +716,33 @@ static void assemble(const HsvConfig *c, int order, double mach, double q, doubl
             Gf0u[i] = fs;
         }
     }
-    memset(A, 0, sizeof(double) * (size_t)n2 * n2);
-    memset(B, 0, sizeof(double) * (size_t)n2 * NU);
-    memset(C, 0, sizeof(double) * (size_t)(n + 3) * n2);
-    memset(D, 0, sizeof(double) * (size_t)(n + 3) * NU);
-    for (i = 0; i < n; i++) {
-        if (which == 0) A[(size_t)i * n2 + n + i] = 1.0;
+    if (which == 0) {   /* the value (every step of a moving condition): only the zero blocks
+                         * are cleared, the rest is written below, by the formulas of the loop
+                         * after it (the same operations) */
+        memset(A, 0, sizeof(double) * (size_t)n * n2);          /* top rows [0 I] */
+        memset(B, 0, sizeof(double) * (size_t)n * NU);
+        memset(C, 0, sizeof(double) * (size_t)(n + 1) * n2);    /* tip and Q rows */
+        memset(D, 0, sizeof(double) * NU);                      /* tip row */
+        for (i = 0; i < n; i++) {
+            const double *kr = c->K + (size_t)i * n, *tr = c->KT1 + (size_t)i * n;
+            const double *gs = Gs + (size_t)i * n, *gd = Gd + (size_t)i * n;
+            double *as = A + (size_t)(n + i) * n2, *ad = as + n;
+            A[(size_t)i * n2 + n + i] = 1.0;
+            for (j = 0; j < n; j++) as[j] = -((kr[j] + T * tr[j]) + gs[j]);
+            for (j = 0; j < n; j++) ad[j] = 0.0 - gd[j];
+            ad[i] = -c->cs[i] - gd[i];
+        }
+    } else {
+        memset(A, 0, sizeof(double) * (size_t)n2 * n2);
+        memset(B, 0, sizeof(double) * (size_t)n2 * NU);
+        memset(C, 0, sizeof(double) * (size_t)(n + 3) * n2);
+        memset(D, 0, sizeof(double) * (size_t)(n + 3) * NU);
+    }
+    for (i = 0; i < n && which != 0; i++) {     /* the partial derivatives */
         for (j = 0; j < n; j++) {
-            double kt;
-            if (which == 0) kt = (c->K[i * n + j] + T * c->KT1[i * n + j]) + Gs[i * n + j];
-            else if (which == 4) kt = c->KT1[i * n + j];
-            else kt = Gs[i * n + j];
-            A[(size_t)(n + i) * n2 + j] = -kt;
-            /* the velocity block: -(structural damping CS, diagonal) - aerodynamic damping */
-            A[(size_t)(n + i) * n2 + n + j] =
-                which == 4 ? 0.0 : (which == 0 && i == j ? -c->cs[i] : 0.0) - Gd[i * n + j];
+            A[(size_t)(n + i) * n2 + j] = -(which == 4 ? c->KT1[i * n + j] : Gs[i * n + j]);
+            /* the velocity block: the aerodynamic damping's */
+            A[(size_t)(n + i) * n2 + n + j] = which == 4 ? 0.0 : 0.0 - Gd[i * n + j];
         }
     }
     if (which == 4) return;
@@ -768,6 +804,47 @@ static const double *cond_weights(Instance *I, const double cond[4], double lw[9
     return lw;
 }
 
+/* 1 if the len values are finite (|v| <= DBL_BIG): an exponent field of all ones sets
+ * bit 63 of (bits & exponent mask) + 2^52; integer operations, vectorizable */
+static int all_finite(const double *v, int len) {
+    uint64_t acc = 0;
+    int i;
+    for (i = 0; i < len; i++) {
+        uint64_t b;
+        memcpy(&b, v + i, sizeof b);
+        acc |= (b & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+    }
+    return !(acc >> 63);
+}
+
+/* max |v_i| over the values that are not NaN (0 if none), in four independent maxima */
+static double max_abs(const double *v, int len) {
+    double m[4] = {0.0, 0.0, 0.0, 0.0};
+    int i, k;
+    for (i = 0; i + 4 <= len; i += 4)
+        for (k = 0; k < 4; k++) { const double a = fabs(v[i + k]); m[k] = a > m[k] ? a : m[k]; }
+    for (; i < len; i++) { const double a = fabs(v[i]); m[0] = a > m[0] ? a : m[0]; }
+    m[0] = m[1] > m[0] ? m[1] : m[0];
+    m[2] = m[3] > m[2] ? m[3] : m[2];
+    return m[2] > m[0] ? m[2] : m[0];
+}
+
+/* max |KT1| and max |K| of the system's configuration c (sys_config: KT1 is the field's KT
+ * in the aerodynamic mode), cached under (configuration, mode, field coefficients) */
+static const double *kt_maxima(Instance *I, const HsvConfig *c) {
+    const Model *m = M_(I);
+    KtMaxCache *k = &C_(I)->kt_max;
+    if (!(k->ok && k->cfg == m->cfg && kc_equal(m, k->heat, k->kc))) {
+        k->max[0] = max_abs(c->KT1, c->n * c->n);
+        k->max[1] = max_abs(c->K, c->n * c->n);
+        k->cfg = m->cfg;
+        k->heat = m->heat_on;
+        memcpy(k->kc, m->kc, sizeof k->kc);
+        k->ok = 1;
+    }
+    return k->max;
+}
+
 /* B, C, D at the current flight condition (they do not depend on delta_T), and
  * A at the delta_T of the cache entry (cached) */
 static SysCache *ensure_condition(Instance *I) {
@@ -783,29 +860,22 @@ static SysCache *ensure_condition(Instance *I) {
     assemble(sys_config(I, &tmp), m->order, in[IN_MACH], in[IN_Q], in[IN_A], sys_T(m), 0,
              s->A, s->B, s->C, s->D, s->Gs, cond_weights(I, cond, lw));
     {   /* which parts are finite (a huge q_inf or delta_T overflows them): the
-         * top rows of A are [0 I], the bottom rows [-stiffness, -damping]. The
-         * tests "<= DBL_BIG" are false for NaN too. */
+         * top rows of A are [0 I], the bottom rows [-stiffness, -damping] */
         const HsvConfig *c = sys_config(I, &tmp);
         const int n = c->n, n2 = 2 * n;
-        int i, j, rest = 1, stiff = 1, gs_ok = 1;
-        double kt1 = 0.0, k = 0.0, gs = 0.0;
+        int i, rest = 1, stiff = 1;
+        double gs;
         for (i = n; i < n2; i++) {
-            const double *row = s->A + (size_t)i * n2, *b = s->B + (size_t)i * NU;
-            for (j = 0; j < n; j++) stiff &= fabs(row[j]) <= DBL_BIG;
-            for (j = n; j < n2; j++) rest &= fabs(row[j]) <= DBL_BIG;
-            for (j = 0; j < NU; j++) rest &= fabs(b[j]) <= DBL_BIG;
+            const double *row = s->A + (size_t)i * n2;
+            stiff &= all_finite(row, n);
+            rest &= all_finite(row + n, n) & all_finite(s->B + (size_t)i * NU, NU);
         }
-        for (i = 0; i < n * n; i++) {
-            const double a1 = fabs(c->KT1[i]), a2 = fabs(c->K[i]), a3 = fabs(s->Gs[i]);
-            kt1 = a1 > kt1 ? a1 : kt1;
-            k = a2 > k ? a2 : k;
-            gs = a3 > gs ? a3 : gs;
-            gs_ok &= a3 <= DBL_BIG;
-        }
+        gs = max_abs(s->Gs, n * n);
         s->finite_rest = rest;
         s->finite_stiff = stiff;
-        s->kt1_max = kt1;
-        s->k_gs_max = gs_ok ? k + gs : HUGE_VAL;   /* a non-finite G_stiff: the entries decide */
+        s->kt1_max = kt_maxima(I, c)[0];
+        /* a non-finite G_stiff: the entries decide */
+        s->k_gs_max = all_finite(s->Gs, n * n) ? kt_maxima(I, c)[1] + gs : HUGE_VAL;
     }
     memcpy(s->key, cond, sizeof cond); s->T = sys_T(m);
     s->cfg = m->cfg;
@@ -1510,11 +1580,19 @@ static int step_matrix(Instance *I, double h, int kind, double dT, const double 
     return 0;
 }
 
-static double norm1(const double *v, int len) {
-    double s = 0.0;
-    int i;
-    for (i = 0; i < len; i++) s += fabs(v[i]);
-    return s;
+/* sum |v_i| in four interleaved partial sums (independent chains: the stopping test of
+ * the Taylor series runs it on every term), then (s0 + s1) + (s2 + s3) */
+HSV_INLINE double norm1(const double *v, int len) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int i = 0;
+    for (; i + 4 <= len; i += 4) {
+        s0 += fabs(v[i]);
+        s1 += fabs(v[i + 1]);
+        s2 += fabs(v[i + 2]);
+        s3 += fabs(v[i + 3]);
+    }
+    for (; i < len; i++) s0 += fabs(v[i]);
+    return (s0 + s1) + (s2 + s3);
 }
 
 /* Moving condition: x+ = x + sum_{k>=1} (h A)^(k-1) h (A x + B u) / k!, the
@@ -1524,20 +1602,71 @@ static double norm1(const double *v, int len) {
  * Stops at the first k with (k + 1) >= 2 |h A / s|_1 and |term_k|_1 <=
  * TAYLOR_TOL |sum|_1: the rest of the series is then below |term_k|_1.
  * Returns 1 (use the exact matrix) if more than TAYLOR_MAX_SUBSTEPS are needed. */
-/* y (n) += L v, L (n x 2n) stored by columns (Lt[j n + i] = L[i][j]): four
- * columns at a time, independent sums over the rows (vectorizable) */
-static void lower_product(int n, const double *Lt, const double *v, double *y) {
+/* y (ld) = y0 + L v (y0 NULL: 0; y0 has n rows, the rest of y starts at 0), L (n x 2n)
+ * stored by columns with ld >= n rows, zero below row n (Lt[j ld + i] = L[i][j]; ld a
+ * multiple of 4: whole vectors, no remainder loop): four columns at a time, independent
+ * sums over the rows (vectorizable; the pointers do not alias, so no run-time overlap
+ * checks). Rows n..ld-1 of y are 0 (v finite): written, never read. */
+HSV_INLINE void lower_product(int n, int ld, const double *HSV_RESTRICT Lt, const double *HSV_RESTRICT v,
+                              const double *HSV_RESTRICT y0, double *HSV_RESTRICT y) {
     const int n2 = 2 * n;
     int i, j = 0;
+    for (i = 0; i < ld; i++) y[i] = y0 && i < n ? y0[i] : 0.0;
     for (; j + 4 <= n2; j += 4) {
         const double v0 = v[j], v1 = v[j + 1], v2 = v[j + 2], v3 = v[j + 3];
-        const double *c0 = Lt + (size_t)j * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
-        for (i = 0; i < n; i++) y[i] += (c0[i] * v0 + c1[i] * v1) + (c2[i] * v2 + c3[i] * v3);
+        const double *c0 = Lt + (size_t)j * ld, *c1 = c0 + ld, *c2 = c1 + ld, *c3 = c2 + ld;
+        for (i = 0; i < ld; i++) y[i] += (c0[i] * v0 + c1[i] * v1) + (c2[i] * v2 + c3[i] * v3);
     }
     for (; j < n2; j++) {
-        const double vj = v[j], *c = Lt + (size_t)j * n;
-        for (i = 0; i < n; i++) y[i] += c[i] * vj;
+        const double vj = v[j], *c = Lt + (size_t)j * ld;
+        for (i = 0; i < ld; i++) y[i] += c[i] * vj;
     }
+}
+
+/* the terms of one substep of the Taylor action: om (n) = hs omega_i, Lt the bottom
+ * rows of hs A_t (lower_product's layout), bu (2n) = hs D B u, xt (2n) advanced in place;
+ * term, next, sum: 2n + 3 each. 0, or 1 if the series did not converge in
+ * TAYLOR_MAX_TERMS terms */
+HSV_INLINE int series_body(int n, const double *Lt, const double *om, const double *bu, double norm, double *xt,
+                           double *term, double *next, double *sum) {
+    const int n2 = 2 * n, ld = TAYLOR_LD(n);
+    int i, k;
+    for (i = 0; i < n; i++) term[i] = bu[i] + om[i] * xt[n + i];
+    lower_product(n, ld, Lt, xt, bu + n, term + n);
+    for (i = 0; i < n2; i++) sum[i] = term[i];
+    for (k = 2; k <= TAYLOR_MAX_TERMS; k++) {
+        const double rk = 1.0 / k;
+        double *t;
+        for (i = 0; i < n; i++) { next[i] = (om[i] * term[n + i]) * rk; sum[i] += next[i]; }
+        lower_product(n, ld, Lt, term, NULL, next + n);
+        for (i = n; i < n2; i++) { next[i] *= rk; sum[i] += next[i]; }
+        t = term; term = next; next = t;
+        if (k + 1 >= 2.0 * norm && norm1(term, n2) <= TAYLOR_TOL * norm1(sum, n2)) break;
+    }
+    if (k > TAYLOR_MAX_TERMS) return 1;
+    for (i = 0; i < n2; i++) xt[i] += sum[i];
+    return 0;
+}
+
+static int series_base(int n, const double *Lt, const double *om, const double *bu, double norm, double *xt,
+                       double *term, double *next, double *sum) {
+    return series_body(n, Lt, om, bu, norm, xt, term, next, sum);
+}
+
+#ifdef HSV_AVX
+__attribute__((target("avx")))
+static int series_avx(int n, const double *Lt, const double *om, const double *bu, double norm, double *xt,
+                      double *term, double *next, double *sum) {
+    return series_body(n, Lt, om, bu, norm, xt, term, next, sum);
+}
+#endif
+
+static int taylor_series(int n, const double *Lt, const double *om, const double *bu, double norm, double *xt,
+                         double *term, double *next, double *sum) {
+#ifdef HSV_AVX
+    if (__builtin_cpu_supports("avx")) return series_avx(n, Lt, om, bu, norm, xt, term, next, sum);
+#endif
+    return series_base(n, Lt, om, bu, norm, xt, term, next, sum);
 }
 
 static int taylor_step(Instance *I, double h, double *xn) {
@@ -1547,19 +1676,23 @@ static int taylor_step(Instance *I, double h, double *xn) {
     Work *w = W_(I);
     const int n = m->n, n2 = 2 * n;
     double *d = w->v[0], *xt = w->v[1], *bu = w->v[2], *term = w->v[3], *next = w->v[4], *sum = w->v[5];
-    double *om = w->v[6], *Lt = w->At;     /* hs omega_i; bottom rows of hs A_t, transposed (n2 x n) */
-    double norm = 0.0, hs;
-    int i, j, k, sub, nsub;
+    double *om = w->v[6], *Lt = w->At;     /* hs omega_i; bottom rows of hs A_t, transposed (n2 x ld) */
+    double *rd = w->rd, norm = 0.0, hs;
+    int i, j, sub, nsub;
     for (i = 0; i < n; i++) {
         const double kii = c->K[(size_t)i * n + i];
         d[i] = sqrt(kii > 1e-300 ? kii : 1e-300);
         d[n + i] = 1.0;
+        rd[i] = 1.0 / d[i];
     }
     /* A_t = D A D^-1: the top rows of A are [0 I] (dq/dt = q_dot), so row i < n
-     * of A_t is omega_i in column n + i, and only the bottom rows are full */
+     * of A_t is omega_i in column n + i, and only the bottom rows are full: their
+     * column j is A's divided by d_j (d_j = 1 for j >= n) */
     for (j = 0; j < n2; j++) {
-        double col = j >= n ? d[j - n] : 0.0;
-        for (i = n; i < n2; i++) col += fabs(s->A[(size_t)i * n2 + j] / d[j]);
+        const double *a = s->A + (size_t)n * n2 + j;
+        double col = 0.0;
+        for (i = 0; i < n; i++) col += fabs(a[(size_t)i * n2]);
+        col = j < n ? col * rd[j] : d[j - n] + col;
         if (col > norm) norm = col;
     }
     norm *= h;
@@ -1570,33 +1703,20 @@ static int taylor_step(Instance *I, double h, double *xn) {
     hs = h / nsub;
     norm /= nsub;
     for (i = 0; i < n; i++) om[i] = hs * d[i];
-    for (j = 0; j < n2; j++)
-        for (i = 0; i < n; i++) Lt[(size_t)j * n + i] = hs * (s->A[(size_t)(n + i) * n2 + j] / d[j]);
+    for (j = 0; j < n2; j++) {      /* the bottom rows of hs A_t, transposed, ld rows */
+        const double *a = s->A + (size_t)n * n2 + j, f = j < n ? hs * rd[j] : hs;
+        double *lt = Lt + (size_t)j * TAYLOR_LD(n);
+        for (i = 0; i < n; i++) lt[i] = a[(size_t)i * n2] * f;
+        for (; i < TAYLOR_LD(n); i++) lt[i] = 0.0;
+    }
     for (i = 0; i < n2; i++) {
         double acc = 0.0;
         for (j = 0; j < NU; j++) acc += s->B[(size_t)i * NU + j] * m->inp[j];
         bu[i] = hs * (d[i] * acc);
         xt[i] = d[i] * m->x[i];
     }
-    /* products in column order: independent sums over the rows (vectorizable) */
-    for (sub = 0; sub < nsub; sub++) {
-        for (i = 0; i < n; i++) term[i] = bu[i] + om[i] * xt[n + i];
-        for (i = 0; i < n; i++) term[n + i] = bu[n + i];
-        lower_product(n, Lt, xt, term + n);
-        for (i = 0; i < n2; i++) sum[i] = term[i];
-        for (k = 2; k <= TAYLOR_MAX_TERMS; k++) {
-            const double rk = 1.0 / k;
-            double *t;
-            for (i = 0; i < n; i++) next[i] = om[i] * term[n + i];
-            for (i = 0; i < n; i++) next[n + i] = 0.0;
-            lower_product(n, Lt, term, next + n);
-            for (i = 0; i < n2; i++) { next[i] *= rk; sum[i] += next[i]; }
-            t = term; term = next; next = t;
-            if (k + 1 >= 2.0 * norm && norm1(term, n2) <= TAYLOR_TOL * norm1(sum, n2)) break;
-        }
-        if (k > TAYLOR_MAX_TERMS) return 1;
-        for (i = 0; i < n2; i++) xt[i] += sum[i];
-    }
+    for (sub = 0; sub < nsub; sub++)
+        if (taylor_series(n, Lt, om, bu, norm, xt, term, next, sum)) return 1;
     for (i = 0; i < n2; i++) xn[i] = xt[i] / d[i];
     return 0;
 }
