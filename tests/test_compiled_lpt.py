@@ -240,6 +240,7 @@ def test_the_c_edge_flow_verdict_is_the_python_one(runtime):  # noqa: F811
             assert ok == (why is None), (mach, alpha, why)
             if not ok:
                 assert L.compiled.why() == why, (mach, alpha)  # the same message too
+            assert L.monitor.edge_check(inp) == why  # what the monitor sees (None: valid)
             kinds.add("ok" if why is None else ("vacuum" if "vacuum" in why else "detached"))
     assert kinds == {"ok", "detached", "vacuum"}
     assert E.detachment(1.2, 0.0, tau) is None  # the grid's low corner is attached at 0

@@ -322,11 +322,15 @@ class CompiledStepper:
 
     def edge_ok(self, inp: Sequence[float]) -> bool:
         """Local piston theory: True if the edge flow forms at the inputs ``inp`` (in their
-        ranges, checked by the caller), False at a detached shock or an expansion to vacuum
-        (the C check of :meth:`step`, which then finds the edge flow cached; the messages
-        are the Python code's). The classical theory: True."""
+        ranges, checked by the caller), False at a detached shock, subsonic flow behind a
+        shock or an expansion to vacuum (the C check of :meth:`step`, which then finds the
+        edge flow cached; :meth:`why` its message). The classical theory: True."""
         self.inp[:] = inp
         return self._edge_fn(self.handle, self._ip) == 0
+
+    def edge_error(self, inp: Sequence[float]) -> str | None:
+        """:meth:`edge_ok` as None or the C message (the monitor's ``edge_check``)."""
+        return None if self.edge_ok(inp) else self.why()
 
     def set_thermal(self, coupling: Any, interval: float) -> None:
         """Step the aerodynamic mode: the field of ``coupling`` (:func:`thermal_tables`)

@@ -103,10 +103,11 @@ class ValidityMonitor:
             for i, r in self._ranges
         ]
         self.warned: dict[str, bool] = dict.fromkeys(WARNING_KINDS, False)
-        #: local piston theory: valid()'s edge-flow verdict on the inputs (in their ranges)
-        #: from another implementation of the same edge flow (the compiled runtime's, whose
-        #: step then finds it computed), or None: this module's (hsvcs.model.edgeflow)
-        self.edge_check: Callable[[Sequence[float]], bool] | None = None
+        #: local piston theory: valid()'s edge-flow verdict on the inputs (in their ranges,
+        #: None: the flow exists, else why not) from another implementation of the same
+        #: edge flow (the compiled runtime's, whose step then finds it computed), or None:
+        #: this module's (hsvcs.model.edgeflow), which also gives errors()' messages
+        self.edge_check: Callable[[Sequence[float]], str | None] | None = None
 
     # -- errors ---------------------------------------------------------------------
     def valid(self, inputs: Sequence[float]) -> bool:
@@ -118,7 +119,7 @@ class ValidityMonitor:
                 return False
         if self.theory == "local":
             if self.edge_check is not None:
-                return self.edge_check(inputs)
+                return self.edge_check(inputs) is None
             return self._local_flow(inputs[self._i_mach], inputs[self._i_alpha])[0] is None
         return True
 
@@ -146,6 +147,8 @@ class ValidityMonitor:
                 out.append(s.range.message(f"input '{s.name}'", v))
         if not out and self.theory == "local":
             why = self._local_flow(inputs[self._i_mach], inputs[self._i_alpha])[0]
+            if why is None and self.edge_check is not None:  # (a verdict at a rounding edge)
+                why = self.edge_check(inputs)
             if why is not None:
                 out.append(why)
         return out

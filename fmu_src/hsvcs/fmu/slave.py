@@ -279,7 +279,7 @@ class LoadedModel:
                     cs.set_thermal(self.heat.coupling, self.heat.interval)
                 self.compiled, self.heat_in_c = cs, self.heat is not None
                 if self.local:  # the C edge flow's verdict (computed once per condition)
-                    self.monitor.edge_check = cs.edge_ok
+                    self.monitor.edge_check = cs.edge_error
             except ValueError as e:
                 self.compiled_why = str(e)
 
