@@ -68,10 +68,11 @@
 #else
 #define HSV_RESTRICT restrict  /* C99 */
 #endif
-/* The Taylor series of a moving condition (taylor_series) is compiled twice on x86 with
- * GCC or clang: for the baseline ISA and for AVX (no FMA: the same operations in the same
- * order on twice the lanes, so both give the same bits), chosen at run time by the CPU;
- * -DHSVN_NO_AVX keeps the baseline only. */
+/* The work of every step of a moving condition, the Taylor series (taylor_series) and the
+ * assembly of the system (assemble), is compiled twice on x86 with GCC or clang: for the
+ * baseline ISA and for AVX (no FMA: the same operations in the same order on twice the
+ * lanes, so both give the same bits), chosen at run time by the CPU; -DHSVN_NO_AVX keeps
+ * the baseline only. */
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
 #define HSV_AVX 1
 #define HSV_INLINE static inline __attribute__((always_inline))
@@ -668,9 +669,9 @@ static void local_weights(const LocalCache *lc, double q, double tau, double lw[
  * a_inf; 4: with respect to delta_T. A (2n x 2n), B (2n x 5), C (n+3 x 2n),
  * D (n+3 x 5), row-major with the sizes of configuration c. lw: NULL (classical
  * piston theory of order), or local piston theory's weights (local_weights; which 0) */
-static void assemble(const HsvConfig *c, int order, double mach, double q, double a, double T,
-                     int which, double *A, double *B, double *C, double *D, double *gs_out,
-                     const double *lw) {
+HSV_INLINE void assemble_body(const HsvConfig *c, int order, double mach, double q, double a, double T,
+                              int which, double *A, double *B, double *C, double *D, double *gs_out,
+                              const double *lw) {
     const int n = c->n, n2 = 2 * n, nt = n + 2;
     double k[3], e[3], g[3], gmul, U = mach * a;
     double Gd[(NMAX + 2) * NMAX], Gs[(NMAX + 2) * NMAX], Gf[(NMAX + 2) * 2], Gf0u[NMAX + 2];
@@ -765,6 +766,31 @@ static void assemble(const HsvConfig *c, int order, double mach, double q, doubl
             C[(size_t)(i + 1) * n2 + j] = -Gs[i * n + j];
             C[(size_t)(i + 1) * n2 + n + j] = -Gd[i * n + j];
         }
+}
+
+static void assemble_base(const HsvConfig *c, int order, double mach, double q, double a, double T, int which,
+                          double *A, double *B, double *C, double *D, double *gs_out, const double *lw) {
+    assemble_body(c, order, mach, q, a, T, which, A, B, C, D, gs_out, lw);
+}
+
+#ifdef HSV_AVX
+__attribute__((target("avx")))
+static void assemble_avx(const HsvConfig *c, int order, double mach, double q, double a, double T, int which,
+                         double *A, double *B, double *C, double *D, double *gs_out, const double *lw) {
+    assemble_body(c, order, mach, q, a, T, which, A, B, C, D, gs_out, lw);
+}
+#endif
+
+/* assemble_body, for AVX where the CPU has it (every step of a moving condition) */
+static void assemble(const HsvConfig *c, int order, double mach, double q, double a, double T, int which,
+                     double *A, double *B, double *C, double *D, double *gs_out, const double *lw) {
+#ifdef HSV_AVX
+    if (__builtin_cpu_supports("avx")) {
+        assemble_avx(c, order, mach, q, a, T, which, A, B, C, D, gs_out, lw);
+        return;
+    }
+#endif
+    assemble_base(c, order, mach, q, a, T, which, A, B, C, D, gs_out, lw);
 }
 
 /* sum a[j] b[j] in four interleaved partial sums (independent chains), then
@@ -1688,11 +1714,13 @@ static int taylor_step(Instance *I, double h, double *xn) {
     /* A_t = D A D^-1: the top rows of A are [0 I] (dq/dt = q_dot), so row i < n
      * of A_t is omega_i in column n + i, and only the bottom rows are full: their
      * column j is A's divided by d_j (d_j = 1 for j >= n) */
+    for (j = 0; j < n2; j++) sum[j] = 0.0;     /* the column sums of |A|'s bottom rows, row by row */
+    for (i = n; i < n2; i++) {
+        const double *a = s->A + (size_t)i * n2;
+        for (j = 0; j < n2; j++) sum[j] += fabs(a[j]);
+    }
     for (j = 0; j < n2; j++) {
-        const double *a = s->A + (size_t)n * n2 + j;
-        double col = 0.0;
-        for (i = 0; i < n; i++) col += fabs(a[(size_t)i * n2]);
-        col = j < n ? col * rd[j] : d[j - n] + col;
+        const double col = j < n ? sum[j] * rd[j] : d[j - n] + sum[j];
         if (col > norm) norm = col;
     }
     norm *= h;
