@@ -367,6 +367,19 @@ b.reset(); b.setupExperiment(startTime=0.0); b.enterInitializationMode()
 b.exitInitializationMode()
 for k in range(20):
     step(b, k, True)
+d = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu),  # local piston theory (C edge flow)
+              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="d")
+d.instantiate(); d.setupExperiment(startTime=0.0); d.enterInitializationMode()
+d.setString([vr["aero_theory"]], ["local"]); d.exitInitializationMode()
+for k in range(40):
+    step(d, k, True)
+    if k == 20:  # a detached shock: refused (by the C step on the fast path), kept
+        d.setReal([vr["mach"], vr["alpha"]], [3.0, 0.6])
+        try:
+            d.doStep(k * 1e-3, 1e-3)
+        except Exception:
+            pass
+d.terminate(); d.freeInstance()
 used = [m for n, m in sys.modules.items() if n.startswith("_hsvcs_fmu") and n.endswith("compiled")]
 assert used and all(m._LOADED for m in used), "the FMU stepped on the Python path"
 for f in (b, c):
