@@ -347,3 +347,18 @@ def test_set_damping_ratio_reaches_the_reference_model():
     omega = sc.model_for({"config": "square"}).omega
     damped = sc.model_for(scn.parameters, scn.config_file)
     np.testing.assert_array_equal(np.diag(damped.structural_damping), 2 * zeta * np.abs(omega))
+
+
+def test_a_scenario_with_overrides_is_the_carried_design():
+    """A shipped scenario that overrides a parameter of the carried file (lpt_ascent:
+    aero_theory = 'local' on the square plate) is that design: check-fmu's plan notes no
+    "another design"; a carried file with another hash still is one."""
+    meta = json.loads((sc.DATA_DIR / "lpt_ascent" / "scenario.json").read_text())
+    assert meta["config"]["overrides"]  # the case this test is about
+    square = sc.config_sha256(sc.Design("square").load_config())
+    assert square != meta["config"]["sha256"]  # the override changes the hash
+    info = {"heating": ["prescribed"], "configs": {"square": square}}
+    what, _, note = xc.plan_run("lpt_ascent", meta, info)
+    assert what == "run" and "another design" not in note
+    other = {**info, "configs": {"square": "0" * 64}}
+    assert "another design" in xc.plan_run("lpt_ascent", meta, other)[2]

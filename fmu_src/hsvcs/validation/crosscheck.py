@@ -619,12 +619,32 @@ def plan_run(
         have = Design(cfg, str(path), overrides).sha256()
         if want and have != want:
             note += f" (sha256 {have[:12]}, the scenario's {want[:12]}: another design)"
-    elif carried and want and carried.get(cfg) and carried[cfg] != want:
+    elif carried and want and carried.get(cfg) and not _same_design(carried[cfg], want, meta):
         note = (
             f"config {cfg!r} of this FMU has sha256 {carried[cfg][:12]}, the scenario's "
             f"{want[:12]}: another design"
         )
     return "run", params, note
+
+
+def _same_design(carried: str, want: str, meta: Mapping[str, Any]) -> bool:
+    """The FMU's carried configuration (sha256 ``carried``, its file as baked: no overrides)
+    is the scenario's design (sha256 ``want``, with the scenario's parameter overrides, e.g.
+    ``aero_theory``): equal hashes, or, with overrides, this installation's file of that name
+    hashes to ``carried`` and with the overrides to ``want``."""
+    if carried == want:
+        return True
+    c = meta.get("config") or {}
+    overrides = c.get("overrides") or {}
+    if not overrides or not c.get("name"):
+        return False
+    from .scenarios import Design
+
+    try:
+        base = Design(str(c["name"]), c.get("file"), {})
+        return base.sha256() == carried and Design(base.name, base.file, overrides).sha256() == want
+    except Exception:  # a file that is gone, an override out of range: not provably the same
+        return False
 
 
 def check_fmu(
