@@ -10,8 +10,8 @@
 #include <string.h>
 #include "aeroheat.h"
 
-/* The flux loops (hsv_heat_flux) are compiled twice on x86 with GCC or clang: for the
- * baseline ISA and for AVX2 (no FMA: the same operations in the same order on more lanes,
+/* The flux loops and the ROS2 step (hsv_heat_flux, hsv_heat_step, hsv_heat_advance) are
+ * compiled twice on x86 with GCC or clang: for the baseline ISA and for AVX2 (no FMA: the same operations in the same order on more lanes,
  * so both give the same bits), chosen at run time by the CPU; -DHSVN_NO_AVX keeps the
  * baseline only (as hsvcs_model.c's Taylor series). */
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
@@ -223,22 +223,26 @@ void hsv_heat_flux(const HsvThermal *th, const HsvHeatCond *cond, const double *
     flux_base(th, cond, field, q, dq);
 }
 
-/* rho c h_p dT/dt [W/m^2] from the field and its convective flux (PlateThermal._heating); t2 = T^2 */
-static void heating(const HsvThermal *th, const double *field, const double *conv, double t_inf4, double *out,
-                    double *t2) {
+/* rho c h_p dT/dt [W/m^2] from the field and its convective flux (PlateThermal._heating); t2 = T^2:
+ * radiation and convection per cell, then the conduction (dr - dl) k h_p / dx^2 added last
+ * (dl = 0 at the first cell, dr = 0 at the last), in loops without branches */
+HEAT_INLINE void heating(const HsvThermal *th, const double *field, const double *conv, double t_inf4,
+                         double *out, double *t2) {
     const int n = th->n_cells;
+    const double rad = -th->radiation, kh = th->kh_dx2;
     int i;
     for (i = 0; i < n; i++) {
         const double f2 = field[i] * field[i];
-        const double dl = i > 0 ? field[i] - field[i - 1] : 0.0, dr = i < n - 1 ? field[i + 1] - field[i] : 0.0;
         double o = f2 * f2;
         o -= t_inf4;
-        o *= -th->radiation;
+        o *= rad;
         o += conv[i];
-        o += (dr - dl) * th->kh_dx2;
         out[i] = o;
         if (t2) t2[i] = f2;
     }
+    out[0] += ((field[1] - field[0]) - 0.0) * kh;
+    for (i = 1; i < n - 1; i++) out[i] += ((field[i + 1] - field[i]) - (field[i] - field[i - 1])) * kh;
+    out[n - 1] += (0.0 - (field[n - 1] - field[n - 2])) * kh;
 }
 
 /* LAPACK dpttrf: L D L^T of the symmetric tridiagonal (d, e); 1 if not positive definite */
@@ -327,8 +331,8 @@ static int step_banded(const HsvThermal *th, const HsvHeatCond *cond, const doub
     return HEAT_OK;
 }
 
-int hsv_heat_step(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double h, double *out,
-                  HsvHeatWork *w) {
+HEAT_INLINE int step_body(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double h,
+                          double *out, HsvHeatWork *w) {
     const int n = th->n_cells;
     const double gh = HEAT_ROS2_GAMMA * h, t_inf4 = pow(cond->t_inf, 4), r4 = 4.0 * th->radiation;
     const double offv = 1.0 * (-gh * th->kh_dx2), c2 = 2.0 * th->heat_capacity, a1 = 1.5 * h, a2 = 0.5 * h;
@@ -336,7 +340,7 @@ int hsv_heat_step(const HsvThermal *th, const HsvHeatCond *cond, const double *f
     double *k2 = w->v[6], *x = w->v[7];
     int i;
     if (n < 2 || n > HEAT_NCELLS_MAX) return HEAT_NOT_FINITE;
-    hsv_heat_flux(th, cond, field, q, dq);
+    flux_body(th, cond, field, q, dq);
     heating(th, field, q, t_inf4, k1, t2);
     for (i = 0; i < n; i++) {
         const double cd = (i == 0 || i == n - 1) ? th->kh_dx2 : 2.0 * th->kh_dx2;
@@ -352,7 +356,7 @@ int hsv_heat_step(const HsvThermal *th, const HsvHeatCond *cond, const double *f
     if (pttrf(n, d, e)) return step_banded(th, cond, field, h, out, w);
     ptts2(n, d, e, k1);
     for (i = 0; i < n; i++) { k2[i] = k1[i] * h; k2[i] += field[i]; }
-    hsv_heat_flux(th, cond, k2, q, NULL);
+    flux_body(th, cond, k2, q, NULL);
     heating(th, k2, q, t_inf4, x, NULL);
     for (i = 0; i < n; i++) k2[i] = x[i] - c2 * k1[i];
     ptts2(n, d, e, k2);
@@ -366,8 +370,8 @@ int hsv_heat_step(const HsvThermal *th, const HsvHeatCond *cond, const double *f
     return HEAT_OK;
 }
 
-int hsv_heat_advance(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double dt, double *out,
-                     HsvHeatWork *w) {
+HEAT_INLINE int advance_body(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double dt,
+                             double *out, HsvHeatWork *w) {
     const double ns = ceil(dt / HEAT_MAX_SUBSTEP - 1e-12);
     double *tmp = w->v[9];
     int k, steps, rc;
@@ -376,10 +380,50 @@ int hsv_heat_advance(const HsvThermal *th, const HsvHeatCond *cond, const double
     steps = ns < 1.0 ? 1 : (int)ns;
     memmove(out, field, sizeof(double) * (size_t)th->n_cells);
     for (k = 0; k < steps; k++) {
-        if ((rc = hsv_heat_step(th, cond, out, dt / steps, tmp, w)) != HEAT_OK) return rc;
+        if ((rc = step_body(th, cond, out, dt / steps, tmp, w)) != HEAT_OK) return rc;
         memcpy(out, tmp, sizeof(double) * (size_t)th->n_cells);
     }
     return HEAT_OK;
+}
+
+static int step_base(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double h, double *out,
+                     HsvHeatWork *w) {
+    return step_body(th, cond, field, h, out, w);
+}
+
+static int advance_base(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double dt, double *out,
+                        HsvHeatWork *w) {
+    return advance_body(th, cond, field, dt, out, w);
+}
+
+#ifdef HEAT_AVX
+__attribute__((target("avx2")))
+static int step_avx(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double h, double *out,
+                    HsvHeatWork *w) {
+    return step_body(th, cond, field, h, out, w);
+}
+
+__attribute__((target("avx2")))
+static int advance_avx(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double dt, double *out,
+                       HsvHeatWork *w) {
+    return advance_body(th, cond, field, dt, out, w);
+}
+#endif
+
+int hsv_heat_step(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double h, double *out,
+                  HsvHeatWork *w) {
+#ifdef HEAT_AVX
+    if (__builtin_cpu_supports("avx2")) return step_avx(th, cond, field, h, out, w);
+#endif
+    return step_base(th, cond, field, h, out, w);
+}
+
+int hsv_heat_advance(const HsvThermal *th, const HsvHeatCond *cond, const double *field, double dt, double *out,
+                     HsvHeatWork *w) {
+#ifdef HEAT_AVX
+    if (__builtin_cpu_supports("avx2")) return advance_avx(th, cond, field, dt, out, w);
+#endif
+    return advance_base(th, cond, field, dt, out, w);
 }
 
 void hsv_heat_coefficients(const HsvThermal *th, const double *field, double *c) {

@@ -1217,7 +1217,9 @@ static void evaluate_outputs(Instance *I) {
     if (m->cfg < 0 || !inputs_valid(I)) return;     /* keep the last valid outputs */
     s = ensure_condition(I);
     for (i = 0; i < n + 3; i++) {
-        double acc = dot(s->C + (size_t)i * n2, m->x, n2);
+        /* the rows of Q[1..n] have C = 0 (assemble: the generalized forces depend on the
+         * inputs only), where the dot product of the finite x would be +0 too */
+        double acc = i >= 1 && i <= n ? 0.0 : dot(s->C + (size_t)i * n2, m->x, n2);
         for (j = 0; j < NU; j++) acc += s->D[(size_t)i * NU + j] * m->inp[j];
         y[i] = acc;
     }
