@@ -8,8 +8,12 @@ affine stepper of hsvcs.fmu.stepper: independent implementations of the edge flo
 the step):
 
 - the SSP ascent with local piston theory (scenario lpt_ascent: mach, q_inf, a_inf and
-  alpha move every step) and the Fig. 15 manoeuvre (a held flight condition, alpha moving),
+  alpha move every step) and the Fig. 15 manoeuvre (mach, q_inf, a_inf held, alpha moving),
   in both heating modes: every output within the derived bound below, and the same log;
+- alpha enters A (the edge flow follows the mean incidence), so a condition whose alpha
+  moves is a moving condition: Fig. 15 takes one exact step matrix per step on the
+  reference path (not a T grid of them at every new alpha), on the compiled path the
+  slave asks for no held step; with alpha held too it is a held condition again;
 - a detached shock mid-run is fmi2Error with the message of
   :func:`hsvcs.model.edgeflow.detachment` on both paths, and the state is kept; the C call
   itself refuses it (``EDGE``) with that message and writes nothing;
@@ -20,7 +24,7 @@ the step):
 The bound of the two paths' disagreement, relative to each output's peak, is derived from
 what each path certifies per step, summed over the N steps (errors carried forward by a
 response that does not grow faster than its peak): at most ``2 GRID_TOL`` from the two T-grid
-interpolations of a held condition (each within GRID_TOL = 1e-12 of the exact step matrix,
+interpolations of a held condition (if any; each within GRID_TOL = 1e-12 of the exact step matrix,
 hsvcs.fmu.stepper), ``2 EDGE_TOL`` from the two edge flows (equal to 1e-12 relative,
 tests/test_native_heating.py), and 64 roundings of each path's expm / Taylor step
 (tolerance.rounding). Issue 19's own criterion (1e-9 of the peak) is checked too; the measured
@@ -38,7 +42,7 @@ import pytest
 from hsvcs.fmu import compiled
 from hsvcs.fmu.slave import SlaveCore, Status, state_from_bytes, state_to_bytes
 from hsvcs.model import edgeflow as E
-from hsvcs.validation.scenarios import SCENARIOS, Scenario
+from hsvcs.validation.scenarios import SCENARIOS, SIGNALS, Scenario
 from test_compiled_runtime import (  # the same runtime build and helpers
     PEAK_TOL,
     _not_forced,  # noqa: F401 (autouse fixture)
@@ -259,3 +263,62 @@ def test_an_expansion_to_vacuum_mid_run_is_the_same_error(runtime):  # noqa: F81
         assert np.array_equal(c.x, x0)
         msgs.append([m for s, m in c._log.take() if s == Status.ERROR])  # type: ignore[attr-defined]
     assert msgs[0] == msgs[1] and len(msgs[0]) == 1 and "vacuum" in msgs[0][0], msgs
+
+
+def _fig15_held_flags(c: SlaveCore, scn: Scenario, U: np.ndarray) -> list[bool]:
+    """Step ``c`` through the input rows ``U`` of ``scn``; the ``held`` flag of each step."""
+    flags: list[bool] = []
+    L = c.loaded
+    assert L is not None
+    target = L.compiled if L.compiled is not None else L.stepper
+    orig = target.step
+
+    def step(*a, **kw):
+        flags.append(bool(a[4] if L.compiled is None else a[2]))
+        return orig(*a, **kw)
+
+    target.step = step  # type: ignore[method-assign]
+    idx = [c.input_index[n] for n in SIGNALS]
+    for k in range(len(U) - 1):
+        c.set_inputs(idx, U[k].tolist())
+        assert c.step(k * scn.step, scn.step) != Status.ERROR, c._log.take()  # type: ignore[attr-defined]
+    del target.step
+    return flags
+
+
+@pytest.mark.parametrize("path", ["python", "compiled"])
+def test_a_held_mach_q_a_with_a_moving_alpha_is_a_moving_condition(runtime, path):  # noqa: F811
+    """Fig. 15 (mach, q_inf, a_inf constant, alpha moving every step): under local theory
+    every step after the first is a moving condition's (the reference path: one exact
+    step matrix per step, instead of a T grid's six nodes at every new alpha); under
+    classical theory, where alpha does not enter A, and under local theory with alpha held
+    too, the held condition's path as before (the T grid: far fewer step matrices)."""
+    scn = SCENARIOS["fig15"]
+    _, U = scn.input_table()
+    ia = SIGNALS.index("alpha")
+    assert np.all(np.diff(U[:-1, ia]) != 0.0)  # alpha moves every step
+    assert np.all(np.ptp(U[:, [SIGNALS.index(k) for k in ("mach", "q_inf", "a_inf")]], axis=0) == 0)
+    frozen = U.copy()
+    frozen[:, ia] = U[0, ia]
+    rt = runtime if path == "compiled" else None
+    steps = len(U) - 1
+    runs = {}
+    for name, p, rows in (
+        ("local", LOCAL, U),
+        ("classical", {}, U),
+        ("local, alpha held", LOCAL, frozen),
+    ):
+        c = core(rt, {**scenario_params(scn), **p})
+        c.set_inputs([c.input_index[n] for n in SIGNALS], rows[0].tolist())
+        assert c.initialize() != Status.ERROR
+        flags = _fig15_held_flags(c, scn, rows)
+        assert c.loaded is not None and (c.loaded.compiled is None) == (rt is None)
+        runs[name] = (flags, c.loaded.stepper.n_expm)
+    assert len(runs["local"][0]) == steps
+    assert not any(runs["local"][0])  # never held
+    for name in ("classical", "local, alpha held"):
+        assert runs[name][0] == [False] + [True] * (steps - 1), name  # held after the first
+    if rt is None:  # the reference path's count of exact step matrices
+        assert runs["local"][1] == steps  # one per step: alpha is new at every step
+        assert runs["classical"][1] < steps // 4
+        assert runs["local, alpha held"][1] < steps // 4

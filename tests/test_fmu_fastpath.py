@@ -362,3 +362,20 @@ def test_a_pythonfmu_binary_without_the_shim_steps_in_python_alike(built, monkey
     got = json.loads(r.stdout.strip().splitlines()[-1])
     assert got["steps"] == len(rows)
     assert [[float.fromhex(v) for v in y] for y in got["y"]] == want
+
+
+def test_local_theory_with_alpha_moving_at_a_held_condition_is_bit_identical(built, monkeypatch):
+    """Fig. 15 with aero_theory = 'local': mach, q_inf, a_inf held, alpha moving. alpha
+    enters A, so the shim's held comparison (the block's held[3], i_alpha) must call it a
+    moving condition exactly as the slave does: a held step there would take the T grid's
+    interpolated matrices instead of the moving condition's step, other bits."""
+    scn = SCENARIOS["fig15"]
+    params = {**scn.parameters, "aero_theory": "local"}
+    rows = scenario_rows(scn)[:400]
+    a, b = pair(built, monkeypatch, params, dict(zip(SIGNALS, rows[0], strict=True)), "lpt")
+    assert a.init_status == b.init_status != ERROR
+    counts = count_python_steps(monkeypatch)
+    trace = run_both(a, b, rows, names=fast_outputs(a), every=50)
+    assert all(st != ERROR for (st, _), _ in trace)
+    assert counts["pythonlpt"] == len(rows)
+    assert 1 <= counts["fastlpt"] <= len(rows) // 50 + 40, counts

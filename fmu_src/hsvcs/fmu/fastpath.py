@@ -24,7 +24,7 @@ from pathlib import Path
 __all__ = ["ABI", "ENV", "NIN", "NVR", "FastBlock", "attach", "enabled"]
 
 #: the block layout's version (fmi2_shim.c, HSV_FAST_ABI)
-ABI = 1
+ABI = 2  # 2: held[4] (alpha, local theory) and i_alpha
 #: environment variable: ``0`` keeps every call in Python
 ENV = "HSVCS_FMU_FASTPATH"
 NIN = 16  # inputs at most (HSV_FAST_NIN)
@@ -52,10 +52,10 @@ class FastBlock(ctypes.Structure):
         ("i_q", _I),
         ("i_a", _I),
         ("i_T", _I),
-        ("reserved", _I),
+        ("i_alpha", _I),
         ("time", _D),
         ("held_t", _D),
-        ("held", _D * 3),
+        ("held", _D * 4),
         ("inp", _D * NIN),
         ("rt", _P),
         ("z", _P),

@@ -74,7 +74,7 @@
  * the fast path's block (layout: hsvcs.fmu.fastpath.FastBlock, HSV_FAST_ABI there)
  * ------------------------------------------------------------------------ */
 
-#define HSV_FAST_ABI 1
+#define HSV_FAST_ABI 2  /* 2: held[4] (alpha, local theory) and i_alpha */
 #define HSV_FAST_NIN 16     /* inputs at most */
 #define HSV_FAST_NVR 1024   /* value references 0 .. HSV_FAST_NVR - 1 are mapped */
 
@@ -95,10 +95,10 @@ typedef struct {
     int has_held;       /* held[] is the flight condition of the last step */
     int nin, nout;      /* sizes of inp and y */
     int i_mach, i_q, i_a, i_T; /* slots of mach, q_inf, a_inf, delta_T in inp */
-    int reserved;
+    int i_alpha;        /* slot of alpha (local piston theory: in the condition), or -1 */
     double time;        /* the FMU's time after the last step [s] */
     double held_t;      /* delta_T of the last step [K] */
-    double held[3];     /* (mach, q_inf, a_inf) of the last step */
+    double held[4];     /* (mach, q_inf, a_inf, alpha; 0 if i_alpha < 0) of the last step */
     double inp[HSV_FAST_NIN]; /* the inputs, value-reference order of the runtime */
     void *rt;           /* the runtime instance (hsvrt_new) */
     double *z;          /* the slave's [x; u] */
@@ -189,6 +189,7 @@ static HsvFast *shim_fast(Shim *s)
     HsvFast *f = &s->fast;
     if (!f->armed || f->step == NULL || f->rt == NULL || f->z == NULL || f->y == NULL) return NULL;
     if (f->nin < 1 || f->nin > HSV_FAST_NIN || f->nout < 1) return NULL;
+    if (f->i_alpha < -1 || f->i_alpha >= f->nin) return NULL;
     return f;
 }
 
@@ -228,10 +229,12 @@ static int fast_get(const HsvFast *f, const fmi2ValueReference vr[], size_t nvr,
 static int fast_step(HsvFast *f, double t, double h)
 {
     const double *u = f->inp;
+    /* local piston theory: alpha enters A (the edge flow), so it is part of the condition */
+    const double alpha = f->i_alpha >= 0 ? u[f->i_alpha] : 0.0;
     int held, warn = 0, rc;
     if (!(h > 0.0 && h <= DBL_MAX)) return 0;          /* the slave's message */
     held = f->has_held && u[f->i_mach] == f->held[0] && u[f->i_q] == f->held[1] &&
-           u[f->i_a] == f->held[2];
+           u[f->i_a] == f->held[2] && alpha == f->held[3];
     rc = f->step(f->rt, f->z, u, held, h, f->y, &warn);
     if (rc != 0) return 0;    /* refused, nothing written: the slave's path and message */
     f->time = t + h;
@@ -239,6 +242,7 @@ static int fast_step(HsvFast *f, double t, double h)
     f->held[0] = u[f->i_mach];
     f->held[1] = u[f->i_q];
     f->held[2] = u[f->i_a];
+    f->held[3] = alpha;
     f->held_t = u[f->i_T];
     f->checked = 1;
     f->y_valid = 1;

@@ -57,8 +57,13 @@ from .variables import (  # noqa: F401  (re-exported: the FMU's public constants
 )
 
 STATE_FORMAT = "hsvcs.fmu.state"
-STATE_VERSION = 5  # 4: parameter damping_ratio (issue 18); 5: aero_theory (issue 19)
+STATE_VERSION = 6  # 4: damping_ratio (issue 18); 5: aero_theory (issue 19); 6: held alpha
+#: the older version still read: its held condition has no alpha (SlaveCore.set_state)
+STATE_VERSION_UPGRADED = 5
+STATE_VERSIONS_READ = (STATE_VERSION, STATE_VERSION_UPGRADED)
 BUILD_INFO = "hsvcs_fmu.json"
+#: a held flight condition: mach, q_inf [Pa], a_inf [m/s], alpha [rad] (0: classical theory)
+Held = tuple[float, float, float, float]
 #: a step whose new modal state has an entry |x| >= X_MAX (or NaN) is rejected
 X_MAX = 1e154
 
@@ -377,10 +382,13 @@ class SlaveCore:
         self._z = np.zeros(len(INPUT_NAMES))  # [x; u] of the current state and inputs
         self._xbuf = np.zeros(0)
         self._cond: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+        self._key: Held = (math.nan, math.nan, math.nan, math.nan)  # the held comparison's
         self._s: tuple[float, ...] = ()
         self._warn_due = True  # the current inputs' warnings are not yet checked
         self._wbits: tuple[Mapping[str, bool] | None, int] = (None, 0)  # _warn_bits' cache
-        self.held: tuple[float, float, float] | None = None  # condition of the last step
+        #: the condition of the last step: (mach, q_inf, a_inf, alpha), alpha 0 under
+        #: classical piston theory (it does not enter A; local: the edge flow's incidence)
+        self.held: Held | None = None
         self.held_t: float | None = None  # and its delta_T
         self._y: Sequence[float] = [0.0] * len(self.out_names)
         self._y_valid = False
@@ -444,6 +452,7 @@ class SlaveCore:
         ci = self._cond_idx
         self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
         self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
+        self._key = (*self._cond, inp[self._i_alpha] if L.local else 0.0)
         # the compiled stepper forms its own system: the scalars when a Python path needs them
         self._s = () if L.compiled is not None else L.scalars(self._cond, inp[self._i_alpha])
         self._checked = self._warn_due = True
@@ -593,8 +602,8 @@ class SlaveCore:
             cs = L.compiled
             # the compiled path checks the warnings in C, after its step (below)
             warned = cs is None and self._warn_due and L.monitor.update(self.inp, self._warn)
-            cond = self._cond
-            held = cond == self.held
+            key = self._key
+            held = key == self.held
             rc = -1 if cs is None else cs.step(self.inp, h, held)
             if rc == 0:  # the compiled step wrote x into self._z, its outputs into y
                 x = None  # its warnings: _compiled_warnings (below)
@@ -647,7 +656,7 @@ class SlaveCore:
             self._z[: L.ns] = x
             self._y_valid = False
         self._warn_due = False
-        self.held, self.time = cond, t + h
+        self.held, self.time = key, t + h
         self.held_t = T if heat is None else None  # type: ignore[assignment]
         if x is None:  # the compiled step: its warnings, then the shim may serve the next
             warned = self._compiled_warnings(L, L.compiled.warn.value)  # type: ignore[union-attr]
@@ -734,7 +743,8 @@ class SlaveCore:
         n = len(self.inp)
         b.inp[:n] = self.inp
         b.time, b.held_t = self.time, self.inp[self._i_T]
-        b.held[:] = self._cond
+        b.held[:] = self._key
+        b.i_alpha = self._i_alpha if L.local else -1  # classical: held[3] = 0
         b.has_held = b.checked = b.y_valid = 1
         b.known, b.served, b.pending = self._known_bits(L), 0, 0
         b.nout = len(cs.y)
@@ -750,7 +760,7 @@ class SlaveCore:
             inp = self.inp
             inp[:] = b.inp[: len(inp)]
             self.time = b.time
-            self.held = (b.held[0], b.held[1], b.held[2]) if b.has_held else None
+            self.held = (b.held[0], b.held[1], b.held[2], b.held[3]) if b.has_held else None
             self.held_t = b.held_t if L.heat is None else None
             self._warn_due = False
             self._checked = bool(b.checked)
@@ -758,6 +768,7 @@ class SlaveCore:
                 self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
                 ci = self._cond_idx
                 self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
+                self._key = (*self._cond, inp[self._i_alpha] if L.local else 0.0)
                 self._s = ()
             self._y_valid = bool(b.y_valid)
             if self._y_valid:
@@ -855,10 +866,10 @@ class SlaveCore:
     def set_state(self, s: Mapping[str, Any]) -> None:
         """Restore a state of :meth:`get_state` (possibly another instance's); raises
         ValueError (the adapter keeps the previous state) if it does not fit."""
-        if s.get("format") != STATE_FORMAT or s.get("version") != STATE_VERSION:
+        if s.get("format") != STATE_FORMAT or s.get("version") not in STATE_VERSIONS_READ:
             raise ValueError(
-                "not an HSVControlSurface FMU state of this version"
-                + (f" ({s['error']})" if "error" in s else "")
+                f"not an HSVControlSurface FMU state of this version ({STATE_VERSION}, or "
+                f"{STATE_VERSION_UPGRADED})" + (f" ({s['error']})" if "error" in s else "")
             )
         check_state(s, self.spec_by_name)  # all of it before anything changes
         params, over = dict(s["params"]), set(s["overridden"])
@@ -873,7 +884,11 @@ class SlaveCore:
             self.inp[self.input_index[k]] = float(v)
         self._z[: L.ns] = x
         self.time = float(s["time"])
-        self.held = None if s["held"] is None else tuple(float(v) for v in s["held"])  # type: ignore[assignment]
+        held = s["held"]
+        if held is not None and len(held) == 3:  # version 5: alpha of that step unknown
+            # classical: 0, the same steps bit for bit; local: a moving step comes next
+            held = None if L.local else [*held, 0.0]
+        self.held = None if held is None else tuple(float(v) for v in held)  # type: ignore[assignment]
         held_t = s.get("held_delta_T")
         self.held_t = None if held_t is None else float(held_t)
         if L.heat is not None:
@@ -958,9 +973,10 @@ def check_state(s: Mapping[str, Any], specs: Mapping[str, VarSpec]) -> None:
         raise ValueError(f"the FMU state's {e}") from None
     if s["held"] is not None:
         held = s["held"]
-        if not isinstance(held, list) or len(held) != 3:
-            raise ValueError(f"the FMU state's held = {held!r} is not (mach, q_inf, a_inf)")
-        for name, v in zip(("mach", "q_inf", "a_inf"), held, strict=True):
+        names = ("mach", "q_inf", "a_inf", "alpha")[: 3 if s["version"] == 5 else 4]
+        if not isinstance(held, list) or len(held) != len(names):
+            raise ValueError(f"the FMU state's held = {held!r} is not ({', '.join(names)})")
+        for name, v in zip(names, held, strict=True):
             if not specs[name].range.contains(_number(f"held {name!r}", v)):
                 raise ValueError("the FMU state's held " + specs[name].range.message(repr(name), v))
     if s["held_delta_T"] is not None:

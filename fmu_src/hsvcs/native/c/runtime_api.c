@@ -146,7 +146,8 @@ static void outputs(Runtime *rt, double *y) {
 }
 
 /* One step h [s] from z with the inputs inp held; held: the flight condition of inp
- * was also held over the previous step (the FMU state's). 0: z[0 .. 2n) is the new x,
+ * (mach, q_inf, a_inf; local piston theory: alpha too) was also held over the previous
+ * step (the FMU state's). 0: z[0 .. 2n) is the new x,
  * y the outputs there and *warn the validity warnings that hold for inp (bit k: the
  * native FMU's W_* = hsvcs.fmu.monitor.WARNING_KINDS[k], by the native FMU's own
  * checks; the caller logs the episodes that start, with its messages); else z, y and
@@ -166,6 +167,7 @@ RT_EXPORT int hsvrt_step(void *p, double *z, const double *inp, int held, double
     n2 = 2 * m->n;
     m->has_held = held;
     m->held[0] = inp[IN_MACH]; m->held[1] = inp[IN_Q]; m->held[2] = inp[IN_A];
+    m->held[3] = key_alpha(m);   /* the caller's held covers alpha too (local theory) */
     /* local piston theory: the edge flow at the input alpha (the native FMU's check) */
     if (local_error(&rt->I, rt->why, sizeof rt->why)) return HSVRT_EDGE;
     /* the aerodynamic mode: the field of the last update steps x; the next one, if due,
