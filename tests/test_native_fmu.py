@@ -1076,7 +1076,7 @@ def test_a_serialized_state_carries_the_fnv1a_checksum_of_its_bytes(native):
     assert inst.step() == OK
     blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
     assert len(blob) == HEADER + int.from_bytes(blob[88:96], sys.byteorder)  # size field
-    assert blob[:8] == b"hsvnst03"
+    assert blob[:8] == b"hsvnst04"
     assert _reseal(bytearray(blob)) == blob  # our FNV-1a of its bytes is the stored one
 
 
@@ -1110,6 +1110,60 @@ def test_a_state_of_the_other_interface_type_is_refused(native):
     with pytest.raises(FMICallException):
         me.fmu.deSerializeFMUstate(blob)
     assert any("written by a Co-Simulation instance" in m for _, m in me.messages), me.messages
+
+
+def _held_at(blob: bytes, inst: Inst) -> int:
+    """The offset of Model.held (mach, q_inf, a_inf, alpha) in a saved state: the last
+    place of the three condition inputs' bytes, past the inputs (9 doubles)."""
+    cond = np.array(inst.get(["mach", "q_inf", "a_inf"])).tobytes()
+    at = blob.rfind(cond)
+    assert at > HEADER + 72, "the held condition is not in the state"
+    return at
+
+
+@pytest.mark.parametrize("theory", ["classical", "local"])
+def test_the_held_condition_carries_alpha_under_local_theory(native, theory):
+    """Model.held[3]: the step's alpha under local piston theory (alpha enters A: a new
+    alpha is a moving condition), 0 under classical; checked like the rest of the held
+    condition when a state is set (finite, within the input's range)."""
+    inst = Inst(native, params={"config": "square", "aero_theory": theory}, inputs={"alpha": 0.01})
+    assert inst.step() == OK
+    blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    at = _held_at(blob, inst) + 24
+    alpha = np.frombuffer(blob[at : at + 8])[0]
+    assert alpha == (0.01 if theory == "local" else 0.0)
+    before = _snapshot(inst)
+    for bad_alpha in (math.nan, 10.0):
+        bad = bytearray(blob)
+        bad[at : at + 8] = np.float64(bad_alpha).tobytes()
+        inst.new_messages()
+        with pytest.raises(FMICallException):
+            inst.fmu.deSerializeFMUstate(_reseal(bad))
+        errs = [m for st, m in inst.new_messages() if st == ERROR]
+        assert errs and "held condition alpha" in errs[0], errs
+        assert _snapshot(inst) == before
+    inst.free()
+
+
+def test_a_state_of_the_previous_layout_is_refused_naming_its_format(native):
+    """A state of format hsvnst03 (before Model.held had alpha: 8 bytes shorter) is refused
+    with a message naming both formats; the instance keeps its state."""
+    inst = Inst(native, params={"config": "square"})
+    assert inst.step() == OK
+    blob = bytearray(inst.fmu.serializeFMUstate(inst.fmu.getFMUstate()))
+    at = _held_at(bytes(blob), inst) + 24
+    old = blob[:at] + blob[at + 8 :]  # held[3] removed
+    old[:8] = b"hsvnst03"
+    old[88:96] = (int.from_bytes(blob[88:96], sys.byteorder) - 8).to_bytes(8, sys.byteorder)
+    before = _snapshot(inst)
+    inst.new_messages()
+    with pytest.raises(FMICallException):
+        inst.fmu.deSerializeFMUstate(_reseal(old))
+    errs = [m for st, m in inst.new_messages() if st == ERROR]
+    assert errs and "format hsvnst03" in errs[0] and "hsvnst04" in errs[0], errs
+    assert "previous state is kept" in errs[0]
+    assert _snapshot(inst) == before
+    inst.free()
 
 
 def _equilibrium(models, config: str, u: np.ndarray) -> np.ndarray:

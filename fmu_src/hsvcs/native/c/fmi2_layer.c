@@ -40,7 +40,7 @@ static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
 #endif
 static Instance *live_head = NULL;
 
-#define STATE_MAGIC "hsvnst03"
+#define STATE_MAGIC "hsvnst04"  /* 04: the held condition's alpha (Model.held[3]) */
 
 /* ------------------------------------------------------------------ logging */
 
@@ -332,11 +332,28 @@ void fmu_state_seal(void *state, size_t size) {
     memcpy(state, &h, sizeof h);
 }
 
+/* 1 and the format (8 characters and NUL in fmt) if the bytes at state begin with the
+ * magic of another version of this state format (hsvnst and two digits); else 0 */
+static int other_format(const void *state, size_t size, char fmt[9]) {
+    const unsigned char *p = (const unsigned char *)state;
+    if (!state || size < 8 || memcmp(p, STATE_MAGIC, 6) != 0 || memcmp(p, STATE_MAGIC, 8) == 0) return 0;
+    if (p[6] < '0' || p[6] > '9' || p[7] < '0' || p[7] > '9') return 0;
+    memcpy(fmt, p, 8);
+    fmt[8] = '\0';
+    return 1;
+}
+
 /* 0 if the size bytes at state are a state of this FMU for instance I; else
  * logs why (prefixed by fn) and returns nonzero. Reads at most size bytes. */
 static int state_error(Instance *I, const char *fn, const void *state, size_t size) {
     StateHeader h;
-    char guid[sizeof h.guid], why[512];
+    char guid[sizeof h.guid], why[512], fmt[9];
+    if (other_format(state, size, fmt)) {
+        fmu_log(I, fmi2Error, "logStatusError",
+                "%s: the state is of format %s, this FMU reads format %s only (another layout, written "
+                "by another version of the FMU); the previous state is kept", fn, fmt, STATE_MAGIC);
+        return 1;
+    }
     if (!state || size != STATE_SIZE) {
         fmu_log(I, fmi2Error, "logStatusError",
                 "%s: %lu bytes are not a state of this FMU (%lu expected); the previous state is kept", fn,

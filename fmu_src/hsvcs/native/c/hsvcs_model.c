@@ -20,7 +20,8 @@
  * [Phi | Gamma] the top rows of expm(h [[A, B], [0, 0]]), in one of these
  * ways, chosen by the FMU state (the condition held over the previous step)
  * and the inputs alone:
- *  - held condition (mach, q_inf, a_inf equal to the previous step's) and a
+ *  - held condition (mach, q_inf, a_inf and, local theory, alpha equal to the
+ *    previous step's: Model.held) and a
  *    T grid for h: quintic Lagrange interpolation in delta_T of exact step
  *    matrices on the grid T_k = k dT (six nodes k-2 .. k+3), dT per h the
  *    largest GRID_DT0 / 2^i (i <= GRID_MAX_HALVINGS) whose mid-cell error at
@@ -98,7 +99,7 @@ typedef struct {
     char init_error[1536];
     double x[NX];
     int has_held;               /* 0 after initialization and reset */
-    double held[3];             /* (mach, q_inf, a_inf) held over the last step */
+    double held[4];             /* (mach, q_inf, a_inf, alpha (local; else 0)) held over the last step */
     int warned[NWARN];          /* active warning episodes (W_*) */
     /* held outputs: tip, Q[1..N_EXPOSED], lift, moment, q_modal[1..N_EXPOSED] (sized by the
      * exposed count, which may exceed every baked configuration's n: those stay 0) */
@@ -512,8 +513,8 @@ int model_check_state(const void *state, char *why, size_t len) {
         return 1;
     }
     if (m->has_held) {
-        static const int IDX[3] = {IN_MACH, IN_Q, IN_A};
-        for (i = 0; i < 3; i++) {
+        static const int IDX[4] = {IN_MACH, IN_Q, IN_A, IN_ALPHA};
+        for (i = 0; i < 4; i++) {
             const int k = IDX[i];
             const double v = m->held[i];
             if (!is_finite(v) || outside(v, IN_HAS_LO[k], IN_HAS_HI[k], IN_LO_OPEN[k], IN_HI_OPEN[k], IN_LO[k], IN_HI[k])) {
@@ -1801,7 +1802,8 @@ static int advance(Instance *I, double h, double *xn) {
      * takes the exact step (no T grid, as in Python) only when one matrix serves at least
      * HEAT_EXACT_STEPS steps; else the Taylor action of the moving condition */
     if (m->has_held && m->held[0] == m->inp[IN_MACH] && m->held[1] == m->inp[IN_Q]
-        && m->held[2] == m->inp[IN_A] && (!m->heat_on || m->rpar[RPAR_TSTEP] >= HEAT_EXACT_STEPS * h)) {
+        && m->held[2] == m->inp[IN_A] && m->held[3] == key_alpha(m)
+        && (!m->heat_on || m->rpar[RPAR_TSTEP] >= HEAT_EXACT_STEPS * h)) {
         /* prescribed heating: the matrices of step_key(h), then the first-order step over
          * the remaining d = h - step_key(h) (|d| <= 2^-STEP_KEY_BITS h: its error
          * (d |A|)^2 / 2 is far below the T grid's tolerance), as HeldInputStepper.step */
@@ -1891,6 +1893,7 @@ fmi2Status model_do_step(Instance *I, double t, double h) {
     }
     memcpy(m->x, xn, sizeof(double) * (size_t)n2);
     m->held[0] = cond[0]; m->held[1] = cond[1]; m->held[2] = cond[2];
+    m->held[3] = key_alpha(m);  /* local piston theory: alpha enters A (the edge flow) */
     m->has_held = 1;
     I->time = t + h;
     m->y_ok = 0;
