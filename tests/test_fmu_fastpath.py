@@ -379,3 +379,52 @@ def test_local_theory_with_alpha_moving_at_a_held_condition_is_bit_identical(bui
     assert all(st != ERROR for (st, _), _ in trace)
     assert counts["pythonlpt"] == len(rows)
     assert 1 <= counts["fastlpt"] <= len(rows) // 50 + 40, counts
+
+
+#: what examples/ssp's run_ssp.py records of the surface each step (build_ssp.py's
+#: SURFACE_OUTPUTS), and its inputs
+RECORDED = ["tip_displacement", "lift", "pivot_moment", "stability_margin", "T_wall_max",
+            "T_leading_edge", "delta_T_equivalent"]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "params,walls",
+    [({"heating": "aerodynamic"}, True), (None, False), ({"aero_theory": "local"}, False)],
+    ids=["aero", "prescribed", "local"],
+)
+def test_a_host_that_records_the_margin_every_step_stays_on_the_fast_path(
+    built, monkeypatch, params, walls
+):
+    """stability_margin (and the computed field's wall temperatures) are served in C by the
+    function the slave calls on its compiled path: the same bits, and no step reaches
+    Python after the first (prescribed mode: its wall temperatures stay the slave's)."""
+    rows = list(ramp_rows(200))
+    if params and params.get("heating") == "aerodynamic":
+        for r in rows:
+            r[SIGNALS.index("delta_T")] = 0.0  # ignored by the computed field (a warning)
+    a, b = pair(built, monkeypatch, params, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+    assert a.new_messages() == b.new_messages()
+    names = [*SIGNALS, *RECORDED] if walls else [*SIGNALS, *RECORDED[:4]]
+    counts = count_python_steps(monkeypatch)
+    trace = run_both(a, b, rows, names=names)
+    assert all(st != ERROR for (st, _), _ in trace)
+    assert all(np.isfinite(y).all() for (_, y), _ in trace)
+    assert counts["python"] == len(rows) and counts["fast"] == 1, counts
+    if not walls:  # the slave's wall temperatures: every read after a step forwards
+        run_both(a, b, rows[:20], names=[*RECORDED])
+        assert counts["fast"] == 1 + 19, counts  # the first of these still in C
+
+
+def test_a_margin_whose_warning_is_due_is_the_slaves(built, monkeypatch):
+    """An overflowing A (delta_T = 1e308, past buckling): NaN, and the native FMU's warning
+    logged once by the slave on either path; the later reads of NaN are the shim's."""
+    rows = list(ramp_rows(30))
+    for r in rows[10:20]:
+        r[SIGNALS.index("delta_T")] = 1e308
+    a, b = pair(built, monkeypatch, inputs=dict(zip(SIGNALS, rows[0], strict=True)))
+    a.new_messages(), b.new_messages()
+    trace = run_both(a, b, rows, names=["tip_displacement", "stability_margin"])
+    margins = [y[1] for (_, y), _ in trace]
+    assert all(np.isnan(m) for m in margins[10:20]) and np.isfinite(margins[20:]).all()
+    said = [m for _, msgs in trace for _, m in msgs if m.startswith("stability_margin:")]
+    assert len(said) == 1 and "is not finite (overflow); the output is NaN" in said[0], said

@@ -63,6 +63,7 @@ OVERFLOW = 1000  # the new state is not below the bound (or NaN): nothing writte
 BAD_CALL = 1001  # h, an input or the state not finite / outside the ranges
 HEAT = 1002  # aerodynamic mode: the field cannot be advanced (CompiledStepper.why)
 EDGE = 1003  # local piston theory: no edge flow at the inputs (detached, vacuum; .why)
+MARGIN_MSG = 1004  # hsvrt_margin: NaN at the instance's first failure, with its message
 
 _P = ctypes.c_void_p
 
@@ -209,6 +210,10 @@ class RuntimeLibrary:
         lib.hsvrt_set_local.argtypes = [_P, ctypes.c_int]
         lib.hsvrt_edge_ok.restype = ctypes.c_int
         lib.hsvrt_edge_ok.argtypes = [_P, _P]
+        lib.hsvrt_margin.restype = ctypes.c_int
+        lib.hsvrt_margin.argtypes = [_P, _P, _P, ctypes.c_char_p, ctypes.c_size_t]
+        lib.hsvrt_walls.restype = ctypes.c_int
+        lib.hsvrt_walls.argtypes = [_P, _P]
         self.lib, self.path = lib, path
         self.nmax, self.nin, self.nout = lib.hsvrt_nmax(), lib.hsvrt_nin(), lib.hsvrt_nout()
 
@@ -298,6 +303,10 @@ class CompiledStepper:
         self._ip, self._yp = ctypes.addressof(self.inp), ctypes.addressof(self.y)
         self._wp = ctypes.addressof(self.warn)
         self._zp = 0
+        self._margin_fn = rt.lib.hsvrt_margin  # margin(): its result and message buffers
+        self._mv = ctypes.c_double(0.0)
+        self._mp = ctypes.addressof(self._mv)
+        self._msg = ctypes.create_string_buffer(1024)
 
     def bind(self, z: np.ndarray) -> None:
         """Step ``z = [x; u]`` (float64, C-contiguous, 2 n + 5; kept by the caller) in place."""
@@ -381,6 +390,27 @@ class CompiledStepper:
         """:attr:`y` at the bound state and the inputs ``inp``; False if they are invalid."""
         self.inp[:] = inp
         return self._out_fn(self.handle, self._zp, self._ip, self._yp) == 0
+
+    def margin(self, inp: Sequence[float]) -> tuple[float, str]:
+        """The stability margin -max Re eig(A) [1/s] at the inputs ``inp`` (checked by the
+        caller) and the instance's field (aerodynamic mode), by the native FMU's C code
+        (``hsvrt_margin``: cached under its full key, QR iteration), and "" or the warning
+        of the instance's first failure (NaN: A not finite, or no convergence; the
+        message is given once). NaN and "" at inputs the C checks refuse."""
+        self.inp[:] = inp
+        rc = self._margin_fn(self.handle, self._ip, self._mp, self._msg, len(self._msg))
+        text = self._msg.value.decode("utf-8", "replace") if rc == MARGIN_MSG else ""
+        return self._mv.value, text
+
+    @property
+    def margin_address(self) -> int:
+        """The address of the library's hsvrt_margin (the shim's fast path calls it)."""
+        return int(ctypes.cast(self._margin_fn, ctypes.c_void_p).value or 0)
+
+    @property
+    def walls_address(self) -> int:
+        """The address of the library's hsvrt_walls (the shim's fast path calls it)."""
+        return int(ctypes.cast(self.rt.lib.hsvrt_walls, ctypes.c_void_p).value or 0)
 
 
 def describe(why: str) -> str:

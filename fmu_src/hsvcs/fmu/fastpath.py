@@ -21,14 +21,18 @@ import ctypes
 import os
 from pathlib import Path
 
-__all__ = ["ABI", "ENV", "NIN", "NVR", "FastBlock", "attach", "enabled"]
+__all__ = ["ABI", "ENV", "MARGIN", "NIN", "NVR", "WALL", "FastBlock", "attach", "enabled"]
 
 #: the block layout's version (fmi2_shim.c, HSV_FAST_ABI)
-ABI = 2  # 2: held[4] (alpha, local theory) and i_alpha
+ABI = 3  # 2: held[4] (alpha, local theory) and i_alpha; 3: margin, walls
 #: environment variable: ``0`` keeps every call in Python
 ENV = "HSVCS_FMU_FASTPATH"
 NIN = 16  # inputs at most (HSV_FAST_NIN)
 NVR = 1024  # value references mapped (HSV_FAST_NVR)
+#: out_slot codes besides the slots of y (HSV_FAST_MARGIN, HSV_FAST_WALL): stability_margin,
+#: and the wall temperature k (THERMAL_OUTPUT_NAMES[k]) at ``WALL - k``
+MARGIN = -2
+WALL = -3
 
 _I, _D, _P = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
 
@@ -64,6 +68,8 @@ class FastBlock(ctypes.Structure):
         ("sync", _P),
         ("in_slot", ctypes.c_short * NVR),
         ("out_slot", ctypes.c_short * NVR),
+        ("margin", _P),
+        ("walls", _P),
     ]
 
 

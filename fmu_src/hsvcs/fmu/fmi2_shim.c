@@ -74,7 +74,7 @@
  * the fast path's block (layout: hsvcs.fmu.fastpath.FastBlock, HSV_FAST_ABI there)
  * ------------------------------------------------------------------------ */
 
-#define HSV_FAST_ABI 2  /* 2: held[4] (alpha, local theory) and i_alpha */
+#define HSV_FAST_ABI 3  /* 2: held[4] (alpha, local theory) and i_alpha; 3: margin, walls */
 #define HSV_FAST_NIN 16     /* inputs at most */
 #define HSV_FAST_NVR 1024   /* value references 0 .. HSV_FAST_NVR - 1 are mapped */
 
@@ -82,6 +82,13 @@
 typedef int HsvFastStep(void *rt, double *z, const double *inp, int held, double h, double *y,
                         int *warn);
 typedef void HsvFastSync(void);
+/* hsvrt_margin and hsvrt_walls of the runtime (runtime_api.c): 0 = written */
+typedef int HsvFastMargin(void *rt, const double *inp, double *margin, char *msg, size_t len);
+typedef int HsvFastWalls(void *rt, double *out4);
+/* out_slot codes besides the slots of y: stability_margin, and the four wall temperatures
+ * (T_wall_max, T_wall_mean, T_leading_edge, delta_T_equivalent: k = 0 .. 3) */
+#define HSV_FAST_MARGIN (-2)
+#define HSV_FAST_WALL (-3)  /* wall temperature k: HSV_FAST_WALL - k */
 
 typedef struct {
     int size;           /* sizeof, as the slave declares it (checked on attach) */
@@ -106,7 +113,10 @@ typedef struct {
     HsvFastStep *step;  /* hsvrt_step */
     HsvFastSync *sync;  /* the slave takes over the block's state (NULL: none) */
     short in_slot[HSV_FAST_NVR];  /* value reference -> slot of inp, or -1 */
-    short out_slot[HSV_FAST_NVR]; /* value reference -> slot of y, or -1 */
+    short out_slot[HSV_FAST_NVR]; /* value reference -> slot of y, HSV_FAST_MARGIN,
+                                     HSV_FAST_WALL - k, or -1 */
+    HsvFastMargin *margin; /* hsvrt_margin (NULL: stability_margin is the slave's) */
+    HsvFastWalls *walls;   /* hsvrt_walls (NULL: the wall temperatures are the slave's) */
 } HsvFast;
 
 /* Read-only anchor whose address identifies this shared object (dladdr). */
@@ -207,19 +217,40 @@ static int fast_set(HsvFast *f, const fmi2ValueReference vr[], size_t nvr, const
     return 1;
 }
 
-/* fmi2GetReal of outputs after a step, and of inputs: 1 if served */
+/* fmi2GetReal of outputs after a step, of inputs, of stability_margin at the inputs of
+ * the last step (the slave's SlaveCore.stability_margin on the compiled path: the same C
+ * function) and of the wall temperatures of the aerodynamic mode's field: 1 if served. A
+ * margin whose warning is still to be given is the slave's (hsvrt_margin with no buffer
+ * consumes nothing). */
 static int fast_get(const HsvFast *f, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
+    int need_margin = 0, need_walls = 0;
+    double margin = 0.0, walls[4] = {0.0, 0.0, 0.0, 0.0};
     if (nvr == 0 || vr == NULL || value == NULL) return 0;
     for (i = 0; i < nvr; i++) {
         const int o = vr[i] < HSV_FAST_NVR ? f->out_slot[vr[i]] : -1;
         const int k = vr[i] < HSV_FAST_NVR ? f->in_slot[vr[i]] : -1;
-        if (o >= 0 ? !f->y_valid || o >= f->nout : k < 0 || k >= f->nin) return 0;
+        if (o >= 0) {
+            if (!f->y_valid || o >= f->nout) return 0;
+        } else if (o == HSV_FAST_MARGIN) {
+            if (f->margin == NULL || !f->checked) return 0;
+            need_margin = 1;
+        } else if (o <= HSV_FAST_WALL && o > HSV_FAST_WALL - 4) {
+            if (f->walls == NULL) return 0;
+            need_walls = 1;
+        } else if (o != -1 || k < 0 || k >= f->nin) {
+            return 0;
+        }
     }
+    if (need_margin && f->margin(f->rt, f->inp, &margin, NULL, 0) != 0) return 0;
+    if (need_walls && f->walls(f->rt, walls) != 0) return 0;
     for (i = 0; i < nvr; i++) {
         const int o = f->out_slot[vr[i]];
-        value[i] = o >= 0 ? f->y[o] : f->inp[f->in_slot[vr[i]]];
+        value[i] = o >= 0                ? f->y[o]
+                   : o == HSV_FAST_MARGIN ? margin
+                   : o <= HSV_FAST_WALL   ? walls[HSV_FAST_WALL - o]
+                                          : f->inp[f->in_slot[vr[i]]];
     }
     return 1;
 }

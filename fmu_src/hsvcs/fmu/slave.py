@@ -473,9 +473,17 @@ class SlaveCore:
         return self._y
 
     def stability_margin(self) -> float:
+        """-max Re eig(A) [1/s] at the current inputs (and field), NaN while they are invalid:
+        on the compiled path by the C runtime (the native FMU's code and warning), else
+        :meth:`LoadedModel.stability_margin` (numpy: the reference)."""
         L = self._ready()
         if L is None or not self._accept(L):
             return math.nan
+        if L.compiled is not None:
+            margin, msg = L.compiled.margin(self.inp)
+            if msg:
+                self.log(msg, Status.WARNING)
+            return margin
         L.pull_heat()
         T = self.inp[self._i_T] if L.heat is None else L.heat.coefficients
         return L.stability_margin(T, self._scalars(L))
@@ -709,15 +717,24 @@ class SlaveCore:
 
     # -- the shim's fast path (hsvcs.fmu.fastpath) --------------------------------------
     def attach_fast(
-        self, binary: str | Path, input_vrs: Mapping[int, int], output_vrs: Mapping[int, int]
+        self,
+        binary: str | Path,
+        input_vrs: Mapping[int, int],
+        output_vrs: Mapping[int, int],
+        other_vrs: Mapping[int, str] | None = None,
     ) -> bool:
         """Take the fast-path block of the shim ``binary`` being instantiated (call from the
         slave's constructor), with the value references of :attr:`input_names` and
-        :attr:`out_names` (vr -> position); False (and no fast path) if there is none, or
-        the compiled runtime is not used (:data:`compiled.FORCE_ENV`)."""
+        :attr:`out_names` (vr -> position) and, served in C too, of ``other_vrs`` (vr ->
+        name: stability_margin, the :data:`THERMAL_OUTPUT_NAMES`); False (and no fast
+        path) if there is none, or the compiled runtime is not used
+        (:data:`compiled.FORCE_ENV`)."""
         if self.runtime is None or len(self.inp) > fastpath.NIN:
             return False
-        if any(not 0 <= vr < fastpath.NVR for vr in (*input_vrs, *output_vrs)):
+        codes = {"stability_margin": fastpath.MARGIN}
+        codes.update({n: fastpath.WALL - k for k, n in enumerate(THERMAL_OUTPUT_NAMES)})
+        other = {vr: codes[n] for vr, n in (other_vrs or {}).items() if n in codes}
+        if any(not 0 <= vr < fastpath.NVR for vr in (*input_vrs, *output_vrs, *other)):
             return False
         b = fastpath.attach(binary)
         if b is None:
@@ -728,6 +745,8 @@ class SlaveCore:
             b.in_slot[vr] = i
         for vr, i in output_vrs.items():
             b.out_slot[vr] = i
+        for vr, code in other.items():
+            b.out_slot[vr] = code
         b.nin = len(self.inp)
         b.i_mach, b.i_q, b.i_a = self._cond_idx
         b.i_T = self._i_T
@@ -749,6 +768,9 @@ class SlaveCore:
         b.known, b.served, b.pending = self._known_bits(L), 0, 0
         b.nout = len(cs.y)
         b.rt, b.z, b.y, b.step = cs.handle, self._z.ctypes.data, cs._yp, cs.step_address
+        # stability_margin and the computed field's wall temperatures: the slave's C calls
+        b.margin = cs.margin_address
+        b.walls = cs.walls_address if L.heat_in_c else None
         b.armed = 1
 
     def _fast_pull(self) -> None:

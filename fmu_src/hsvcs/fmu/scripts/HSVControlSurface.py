@@ -165,7 +165,8 @@ class HSVControlSurface(Fmi2Slave):
         # the shim's C fast path for the per-step calls (hsvcs.fmu.fastpath; none when this
         # binary is not the shim, i.e. a pythonfmu FMU built without it)
         binary = Path(self.resources).parent / "binaries" / "linux64" / f"{_SCRIPT}.so"
-        core.attach_fast(binary, self._input_slot, self._output_slot)
+        other = ("stability_margin", *hf.THERMAL_OUTPUT_NAMES)  # served in C where they can be
+        core.attach_fast(binary, self._input_slot, self._output_slot, {vr[n]: n for n in other})
 
     def _log(self, msg: str, status: hf.Status) -> None:
         # the FMI logger's message is a printf format string (FMI 2.0 section 2.1.5)

@@ -478,3 +478,81 @@ RT_EXPORT int hsvrt_edge_ok(void *p, const double *inp) {
     if (!inputs_ok(m)) return HSVRT_BAD_CALL;
     return local_error(&rt->I, rt->why, sizeof rt->why) ? HSVRT_EDGE : 0;
 }
+
+/* ---- the stability margin and the wall temperatures of an instance (issue 21: the
+ * pythonfmu FMU's slave and its shim's fast path serve them in C, as the native FMU) */
+
+#define HSVRT_MARGIN_MSG 1004   /* hsvrt_margin: NaN, and a message not yet given (below) */
+
+/* what stability_margin logs (once per instance, at its first failure), caught */
+typedef struct { char text[1024]; int got; } MarginNote;
+
+static void margin_catch(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                         fmi2String category, fmi2String message, ...) {
+    MarginNote *note = (MarginNote *)env;
+    size_t i, j = 0;
+    (void)name; (void)status; (void)category;
+    if (!note || !message) return;
+    /* fmu_log hands a format without conversions ('%' written "%%"): unescape it */
+    for (i = 0; message[i] && j + 1 < sizeof note->text; i++) {
+        if (message[i] == '%' && message[i + 1] == '%') i++;
+        note->text[j++] = message[i];
+    }
+    note->text[j] = '\0';
+    note->got = 1;
+}
+
+/* The stability margin -max Re eig(A) [1/s] of the instance at the inputs inp (NIN,
+ * value-reference order) and, in the aerodynamic mode, its field: the native FMU's
+ * stability_margin (hsvcs_model.c: cached under its full key, the QR iteration, NaN when
+ * A is not finite or the iteration does not converge). *margin is written on every
+ * return but a NULL pointer (NaN unless 0 or HSVRT_MARGIN_MSG's NaN). 0: computed
+ * (possibly a NaN whose message was given before); HSVRT_MARGIN_MSG: NaN at the
+ * instance's first failure, its message (the native FMU's warning) copied to msg (len
+ * bytes, NUL-terminated) -- with msg = NULL nothing is consumed (the failure is not
+ * cached, the message not marked given): a later call with a buffer gets it;
+ * HSVRT_BAD_CALL: a pointer is NULL, len is 0 with msg, or an input is not finite or out
+ * of its range; HSVRT_EDGE: local piston theory has no edge flow at inp (hsvrt_why). */
+RT_EXPORT int hsvrt_margin(void *p, const double *inp, double *margin, char *msg, size_t len) {
+    Runtime *rt = (Runtime *)p;
+    Model *m;
+    MarginNote note;
+    fmi2CallbackFunctions saved;
+    int logged;
+    double v;
+    if (!margin) return HSVRT_BAD_CALL;
+    *margin = NAN;
+    if (!rt || !inp || (msg && len == 0)) return HSVRT_BAD_CALL;
+    if (msg) msg[0] = '\0';
+    m = M_(&rt->I);
+    memcpy(m->inp, inp, sizeof m->inp);     /* every call loads its own inputs */
+    m->y_ok = 0;
+    if (!inputs_ok(m)) return HSVRT_BAD_CALL;
+    if (local_error(&rt->I, rt->why, sizeof rt->why)) return HSVRT_EDGE;
+    note.got = 0;
+    note.text[0] = '\0';
+    saved = rt->I.cb;
+    logged = m->out_error_logged;
+    rt->I.cb.logger = margin_catch;
+    rt->I.cb.componentEnvironment = &note;
+    v = stability_margin(&rt->I);
+    rt->I.cb = saved;
+    if (!note.got) { *margin = v; return 0; }
+    if (!msg) {                             /* not consumed: computed again with a buffer */
+        m->out_error_logged = logged;
+        C_(&rt->I)->margin.ok = 0;
+        return HSVRT_MARGIN_MSG;
+    }
+    snprintf(msg, len, "%s", note.text);
+    return HSVRT_MARGIN_MSG;
+}
+
+/* The wall temperatures of the aerodynamic mode's field (out4: T_wall_max, T_wall_mean,
+ * T_leading_edge, delta_T_equivalent [K], hsvrt_get_field's); 0, or HSVRT_BAD_CALL (out4
+ * not written) for a NULL pointer or an instance without a field (prescribed mode). */
+RT_EXPORT int hsvrt_walls(void *p, double *out4) {
+    Runtime *rt = (Runtime *)p;
+    if (!rt || !out4 || !M_(&rt->I)->heat_on) return HSVRT_BAD_CALL;
+    memcpy(out4, heat_of_field(&rt->I)->out, sizeof(double) * 4);
+    return 0;
+}
