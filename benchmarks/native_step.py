@@ -16,6 +16,8 @@ step times:
 - constant flight condition with the Fig. 15 heating ramp (delta_T changes
   every step at a held condition: quintic interpolation of cached exact step
   matrices on the T grid, a few small products per step);
+- the same with aero_theory = 'local': alpha moves every step and enters A (the edge
+  flow), so the condition moves too (the Taylor action, as in the moving row);
 - aerodynamic mode, moving: the ascent with heating = 'aerodynamic' (the computed
   field: a ROS2 step of the 400 cells, the edge flow, Eckert heating and radiation at the
   step's condition, and the field's KT, every thermal_step), at the FMU's default
@@ -190,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
                 {},
             ),
             "constant condition + heating ramp (Fig. 15)": (thesis_fig15(), {}),
+            "the same, aero_theory = 'local' (alpha moves)": (
+                thesis_fig15(),
+                {"aero_theory": "local"},
+            ),
             f"aerodynamic, moving, thermal_step = {ts_default:g} s (default)": (
                 aero,
                 {"heating": "aerodynamic"},

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -322,3 +323,41 @@ def test_a_held_mach_q_a_with_a_moving_alpha_is_a_moving_condition(runtime, path
         assert runs["local"][1] == steps  # one per step: alpha is new at every step
         assert runs["classical"][1] < steps // 4
         assert runs["local, alpha held"][1] < steps // 4
+
+
+@pytest.mark.parametrize("theory", ["classical", "local"])
+def test_a_version_5_state_still_loads(runtime, theory):  # noqa: F811
+    """A state of version 5 (held = [mach, q_inf, a_inf], no alpha): classical, the held
+    condition gets alpha 0 and continues bit for bit as the version-6 state (along a held
+    condition); local, the alpha of that step is unknown, so nothing is held (the next
+    step is a moving condition's, as it is anyway while alpha moves: the same bits)."""
+    p = {} if theory == "classical" else LOCAL
+    c = core(runtime, p)
+    c.initialize()
+    t = _steps(c, 30, 0.0)
+    s6 = c.get_state()
+    assert s6["version"] == 6 and len(s6["held"]) == 4
+    assert s6["held"][3] == (0.0 if theory == "classical" else c.inp[c.input_index["alpha"]])
+    s5 = {**json.loads(json.dumps(s6)), "version": 5, "held": s6["held"][:3]}
+    runs = []
+    for s in (s6, s5):
+        d = core(runtime, p)
+        d.initialize()
+        d.set_state(s)
+        if s is s5:
+            assert d.held == (None if theory == "local" else (*s5["held"], 0.0))
+        if theory == "classical":  # a held condition: the T grid's path continues
+            for k in range(20):
+                assert d.step(t + k * 1e-3, 1e-3) != Status.ERROR
+        else:
+            _steps(d, 20, t)
+        runs.append((d.x.copy(), list(d.outputs())))
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+    for bad, fragment in (
+        ({**s5, "held": s6["held"]}, "is not (mach, q_inf, a_inf)"),
+        ({**s6, "held": s6["held"][:3]}, "is not (mach, q_inf, a_inf, alpha)"),
+        ({**s6, "held": [*s6["held"][:3], 10.0]}, "held 'alpha'"),
+        ({**s6, "version": 4}, "of this version (6, or 5)"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(fragment)):
+            c.set_state(bad)
