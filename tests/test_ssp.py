@@ -49,13 +49,13 @@ def test_surface_inputs_equal_vehicle_outputs(cosim):
     from hsvcs.analysis.manoeuvre import SIGNALS, ascent
 
     assert len(d["time"]) == round(STOP / STEP)
-    first = ascent().inputs(0.0)
+    first = dict(zip(SIGNALS, ascent().scalar_inputs(0.0), strict=True))
     for s in SIGNALS:
         v, c = d[f"vehicle.{s}"], d[f"surface.{s}"]
         # the master passes the outputs at each communication point to the next step
         np.testing.assert_array_equal(c[1:], v[:-1], err_msg=s)
         # the first step already sees the vehicle's initial outputs (not zeros)
-        # (the vehicle FMU evaluates the same trajectory code at t = 0: exact)
+        # (the vehicle FMU evaluates the same trajectory code at t = 0, its scalar path: exact)
         assert c[0] == float(first[s]), s
         # and the vehicle's outputs are its trajectory at the step's end time: the FMU's time
         # (a sum of steps) and libcosim's (whole nanoseconds) differ by the rounding of the

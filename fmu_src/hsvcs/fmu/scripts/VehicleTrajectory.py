@@ -88,18 +88,20 @@ class VehicleTrajectory(Fmi2Slave):
                     description=text,
                 )
             )
-        for name in SIGNALS:
+        for i, name in enumerate(SIGNALS):
             self.register_variable(
                 Real(
                     name,
                     causality=Fmi2Causality.output,
                     variability=Fmi2Variability.continuous,
                     description=DESCRIPTIONS[name],
-                    getter=lambda n=name: self._values[n],
+                    getter=lambda i=i: self._values[i],
                 )
             )
         self._manoeuvre = base
-        self._values = {k: float(v) for k, v in base.inputs(0.0).items()}
+        # the signals at self.time, SIGNALS order (Manoeuvre.scalar_inputs: floats, no
+        # numpy or scipy call per step)
+        self._values: tuple[float, ...] = base.scalar_inputs(0.0)
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         base = ascent()
@@ -122,7 +124,7 @@ class VehicleTrajectory(Fmi2Slave):
         return enrich_model_description(super().to_xml(model_options or {}), specs)
 
     def _update(self) -> None:
-        self._values = {k: float(v) for k, v in self._manoeuvre.inputs(self.time).items()}
+        self._values = self._manoeuvre.scalar_inputs(self.time)
 
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
