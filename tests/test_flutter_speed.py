@@ -300,13 +300,24 @@ def test_a_callers_guess_changes_no_answer():
         flutter_point(m, 100.0, mach_guess=0.5)
 
 
-def test_a_callers_guess_reaches_the_first_worker():
+def test_a_callers_guess_reaches_the_first_worker(monkeypatch):
     """With ``workers`` > 1 the share that holds the first condition continues the caller's
-    ``mach_guess`` like one worker does: its first point is the same computation (exact)."""
+    ``mach_guess`` like one worker does: the first condition is predicted from it (a spy on
+    the continuation), and its point is the same computation as with one worker (exact)."""
+    import hsvcs.analysis.boundary as boundary
+
     m = _model("square")
     t = np.array([100.0, 150.0, 200.0])
     one = _quiet(flutter_boundary, m, t, mach_guess=10.0).points[0]
+    seen: list[tuple[float, float | None]] = []
+    predict = boundary._predict
+
+    def spy(history, t_ref, altitude):
+        out = predict(history, t_ref, altitude)
+        seen.append((t_ref, out))
+        return out
+
+    monkeypatch.setattr(boundary, "_predict", spy)
     two = _quiet(flutter_boundary, m, t, workers=2, mach_guess=10.0).points[0]
-    free = _quiet(flutter_boundary, m, t, workers=2).points[0]
+    assert (100.0, 10.0) in seen  # the first condition starts from the caller's guess
     assert two.mach == one.mach and two.result.n_eig == one.result.n_eig
-    assert free.mach != one.mach  # the guess changes where Newton starts: the test can fail
