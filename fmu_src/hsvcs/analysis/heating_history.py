@@ -16,7 +16,7 @@ import numpy as np
 from ..model.aero import PistonTheoryWarning
 from ..model.atmosphere import standard_atmosphere
 from ..model.coupling import ThermalCoupling
-from ..model.edgeflow import DetachedShockError
+from ..model.edgeflow import EdgeFlowError
 from ..model.heating import MAX_SUBSTEP
 from ..model.limits import ALPHA, ALTITUDE, MACH_INPUT, InputError, Range, RangeError, check_array
 from .boundary import MACH_MAX, MACH_MIN, check_times, flutter_margin, flutter_point
@@ -33,7 +33,8 @@ FieldAdvance = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """``advance(field, steps)``: the field [K] (n_cells,) after one ROS2 step per row of
 ``steps`` (k, 5) = h [s], Mach, q_inf [Pa], a_inf [m/s], alpha [rad] nose up, the condition
 held over its step (:func:`trajectory_steps`); raises
-:class:`hsvcs.model.edgeflow.DetachedShockError` where the edge flow has none."""
+:class:`hsvcs.model.edgeflow.EdgeFlowError` (a detached shock, subsonic flow behind a
+front-face shock, an expansion to vacuum) where the edge flow has none."""
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,7 @@ def heating_history(
     for i, rows in enumerate(trajectory_steps(coupling, t, M, h, al, max_substep)):
         try:
             field = step(field, rows)
-        except DetachedShockError as exc:
+        except EdgeFlowError as exc:
             raise InputError(f"trajectory between rows {i + 1} and {i + 2}: {exc}") from None
         fields.append(field)
     F = np.array(fields)

@@ -62,7 +62,7 @@ FORCE_ENV = "HSVCS_FMU_RUNTIME"
 OVERFLOW = 1000  # the new state is not below the bound (or NaN): nothing written
 BAD_CALL = 1001  # h, an input or the state not finite / outside the ranges
 HEAT = 1002  # aerodynamic mode: the field cannot be advanced (CompiledStepper.why)
-EDGE = 1003  # local piston theory: no edge flow at the inputs (detached, vacuum; .why)
+EDGE = 1003  # local piston theory: no edge flow at the inputs (detached, subsonic, vacuum; .why)
 MARGIN_MSG = 1004  # hsvrt_margin: NaN at the instance's first failure, with its message
 
 _P = ctypes.c_void_p

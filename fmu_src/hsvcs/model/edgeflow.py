@@ -13,11 +13,14 @@ The free stream comes from the FMU's inputs: ``T_inf = a_inf^2 / (gamma R)``,
 
 Relations: NACA Report 1135 (Ames Research Staff, 1953): the oblique-shock
 ratios in terms of ``M sin beta`` with the weak root of the theta-beta-M
-relation, and the Prandtl-Meyer function. A deflection beyond the maximum of the weak
-branch (a detached shock) is an :class:`DetachedShockError`; an attached shock with
-subsonic flow behind it (a deflection between the sonic one and the maximum) is a
-:class:`SubsonicEdgeError`: that flow cannot expand around the mid-chord ridge as a
-Prandtl-Meyer fan, so shock-expansion theory has no answer there.
+relation, the closed-form maximum and sonic deflections, and the Prandtl-Meyer function.
+Where the flow does not exist the error is an :class:`EdgeFlowError`: a deflection beyond
+the maximum of the weak branch (a detached shock) is a :class:`DetachedShockError`; an
+attached shock with subsonic flow behind it (a deflection between
+:func:`sonic_deflection` and :func:`max_deflection`) is a :class:`SubsonicEdgeError`:
+that flow cannot expand around the mid-chord ridge as a Prandtl-Meyer fan, so
+shock-expansion theory has no answer there; an expansion beyond the vacuum's
+Prandtl-Meyer angle is a :class:`VacuumExpansionError`.
 """
 
 from __future__ import annotations
@@ -33,11 +36,14 @@ __all__ = [
     "R_AIR",
     "CP_AIR",
     "FACES",
+    "EdgeFlowError",
     "DetachedShockError",
     "SubsonicEdgeError",
+    "VacuumExpansionError",
     "GasState",
     "free_stream",
     "max_deflection",
+    "sonic_deflection",
     "detachment",
     "oblique_shock",
     "prandtl_meyer",
@@ -69,8 +75,10 @@ VACUUM_MESSAGE = (
 #: the message of :class:`SubsonicEdgeError` (:func:`face_states`; C format generated too)
 SUBSONIC_MESSAGE = (
     "the flow behind the shock on the {face} front face is subsonic (local Mach "
-    "{mach_e:.4g} after a flow deflection of {deflection_deg:.4g} deg at Mach {mach:.4g}): "
-    "it cannot expand around the mid-chord ridge, so shock-expansion theory does not apply "
+    "{mach_e:.4g}): a flow deflection of {deflection_deg:.4g} deg (atan(thickness_ratio) "
+    "{sign} alpha, thickness_ratio = {thickness_ratio:.4g}, alpha = {alpha:.4g} rad) at Mach "
+    "{mach:.4g} exceeds the sonic limit {sonic_deg:.4g} deg: subsonic flow cannot expand "
+    "around the mid-chord ridge, so shock-expansion theory does not apply "
     "(thickness_ratio and |alpha| too large for this Mach number)"
 )
 
@@ -78,12 +86,22 @@ FACES = ("upper_front", "upper_rear", "lower_front", "lower_rear")
 """The four faces of the double wedge, in the order of :func:`face_states`."""
 
 
-class DetachedShockError(InputError):
+class EdgeFlowError(InputError):
+    """The shock-expansion edge flow does not exist at the flight condition (the base of
+    the three errors below: catch it to locate any of them, e.g. by trajectory row)."""
+
+
+class DetachedShockError(EdgeFlowError):
     """The flow deflection on a compression face exceeds the attached-shock maximum."""
 
 
-class SubsonicEdgeError(InputError):
-    """The shock on a front face is attached but the flow behind it is subsonic."""
+class SubsonicEdgeError(EdgeFlowError):
+    """The shock on a front face is attached but the flow behind it is subsonic (the
+    deflection exceeds :func:`sonic_deflection`)."""
+
+
+class VacuumExpansionError(EdgeFlowError):
+    """A Prandtl-Meyer expansion reaches vacuum (:data:`VACUUM_MESSAGE`)."""
 
 
 @dataclass(frozen=True)
@@ -216,6 +234,24 @@ def max_deflection(mach: float, gamma: float = GAMMA) -> float:
     return _deflection(mach, _beta_max(mach, gamma), gamma)
 
 
+def _beta_sonic(mach: float, gamma: float = GAMMA) -> float:
+    """Shock angle [rad] behind which the weak-branch flow is sonic (M2 = 1; NACA 1135's
+    closed form of sin^2 beta, no iteration)."""
+    m2 = mach * mach
+    s2 = (
+        (gamma + 1) * m2
+        - (3 - gamma)
+        + math.sqrt((gamma + 1) * ((gamma + 1) * m2 * m2 - 2 * (3 - gamma) * m2 + gamma + 9))
+    ) / (4 * gamma * m2)
+    return math.asin(math.sqrt(min(1.0, s2)))
+
+
+def sonic_deflection(mach: float, gamma: float = GAMMA) -> float:
+    """Largest deflection [rad] with supersonic flow behind the weak oblique shock at Mach
+    ``mach`` (> 1): the sonic deflection, just below :func:`max_deflection`."""
+    return _deflection(mach, _beta_sonic(mach, gamma), gamma)
+
+
 def oblique_shock(
     mach: float, deflection: float, gamma: float = GAMMA
 ) -> tuple[float, float, float, float]:
@@ -257,7 +293,7 @@ def inverse_prandtl_meyer(nu: float, gamma: float = GAMMA) -> float:
     """Mach number [-] with Prandtl-Meyer function ``nu`` [rad], 0 <= nu < nu_max."""
     nu_max = 0.5 * math.pi * (math.sqrt((gamma + 1.0) / (gamma - 1.0)) - 1.0)
     if not 0.0 <= nu < nu_max:
-        raise InputError(
+        raise VacuumExpansionError(
             VACUUM_MESSAGE.format(nu_deg=math.degrees(nu), max_deg=math.degrees(nu_max))
         )
     if nu == 0.0:
@@ -330,7 +366,8 @@ def face_states(
     lower rear) of the double wedge of ``thickness_ratio`` at pitch ``alpha`` [rad],
     nose up, in the free stream of :func:`free_stream`. Raises :class:`DetachedShockError`
     or :class:`SubsonicEdgeError` where a front face's shock-expansion flow does not exist,
-    InputError (:data:`VACUUM_MESSAGE`) where a rear face expands to vacuum."""
+    :class:`VacuumExpansionError` where a rear face expands to vacuum (all
+    :class:`EdgeFlowError`)."""
     inf = free_stream(mach, q_inf, a_inf)
     why = detachment(mach, alpha, thickness_ratio)
     if why is not None:
@@ -345,7 +382,11 @@ def face_states(
                     face=face,
                     mach_e=state.mach,
                     deflection_deg=math.degrees(deflection),
+                    sign="-" if face == "upper" else "+",
+                    thickness_ratio=thickness_ratio,
+                    alpha=alpha,
                     mach=mach,
+                    sonic_deg=math.degrees(sonic_deflection(mach)),
                 )
             )
     return uf, turn(uf, -2.0 * theta), lf, turn(lf, -2.0 * theta)

@@ -530,7 +530,7 @@ def heating_messages() -> dict[str, Message]:
         ),
         "heat_subsonic": _expect(
             _to_c("the temperature field cannot be advanced: " + _subsonic()),
-            ("face", "mach_e", "turn_deg", "mach"),
+            SUBSONIC_TAGS,
             "subsonic edge flow",
         ),
         "heat_warn_delta_t": _expect(
@@ -547,16 +547,25 @@ def heating_messages() -> dict[str, Message]:
 
 
 def _subsonic() -> str:
-    """hsvcs.model.edgeflow.SUBSONIC_MESSAGE with the C arguments' markers: the face, its
-    edge Mach, its deflection in degrees and mach."""
+    """hsvcs.model.edgeflow.SUBSONIC_MESSAGE with the C arguments' markers (the order of
+    :data:`SUBSONIC_TAGS`): the face, its edge Mach, its deflection in degrees, the sign of
+    alpha in it, thickness_ratio, alpha, mach and the sonic deflection in degrees."""
     from ..model.edgeflow import SUBSONIC_MESSAGE
 
     return SUBSONIC_MESSAGE.format(
         face=_mark("face", "s"),
         mach_e=_Sym(1.0, "mach_e"),
         deflection_deg=_Sym(1.0, "turn_deg"),
+        sign=_mark("sign", "s"),
+        thickness_ratio=_Sym(0.1, "tau"),
+        alpha=_Sym(0.0, "alpha"),
         mach=_Sym(12.0, "mach"),
+        sonic_deg=_Sym(1.0, "sonic_deg"),
     )
+
+
+#: the arguments hsvcs_model.c's subsonic_message passes, in this order
+SUBSONIC_TAGS = ("face", "mach_e", "turn_deg", "sign", "tau", "alpha", "mach", "sonic_deg")
 
 
 def local_messages() -> dict[str, Message]:
@@ -597,9 +606,7 @@ def local_messages() -> dict[str, Message]:
             ("nu_deg", "max_deg"),
             "local expansion to vacuum",
         ),
-        "local_subsonic": _expect(
-            _to_c(_subsonic()), ("face", "mach_e", "turn_deg", "mach"), "local subsonic edge flow"
-        ),
+        "local_subsonic": _expect(_to_c(_subsonic()), SUBSONIC_TAGS, "local subsonic edge flow"),
         "local_warn_mach_low": _expect(
             _to_c(warn),
             ("mach", "alpha", "mach_e", "face", "mach", "alpha"),

@@ -45,6 +45,17 @@ static double beta_max(double mach) {
 
 double hsv_max_deflection(double mach) { return deflection_of(mach, beta_max(mach)); }
 
+/* the shock angle of sonic flow behind the weak shock (hsvcs.model.edgeflow._beta_sonic:
+ * NACA 1135's closed form, no iteration) */
+static double beta_sonic(double mach) {
+    const double g = EDGE_GAMMA, m2 = mach * mach;
+    const double s2 = ((g + 1) * m2 - (3 - g)
+                       + sqrt((g + 1) * ((g + 1) * m2 * m2 - 2 * (3 - g) * m2 + g + 9))) / (4 * g * m2);
+    return asin(sqrt(s2 < 1.0 ? s2 : 1.0));
+}
+
+double hsv_sonic_deflection(double mach) { return deflection_of(mach, beta_sonic(mach)); }
+
 /* the weak root in [lo, hi] (hsvcs.model.edgeflow._weak_shock_angle) */
 static int weak_shock_angle(double mach, double defl, double lo, double hi, double *out) {
     const double g = EDGE_GAMMA, m2 = mach * mach, t = tan(defl);

@@ -30,6 +30,7 @@ double hsv_gas_sound(const HsvGas *g);           /* sqrt(gamma R T) [m/s] */
 double hsv_gas_velocity(const HsvGas *g);        /* M a [m/s] */
 int hsv_free_stream(double mach, double q_inf, double a_inf, HsvGas *out);
 double hsv_max_deflection(double mach);          /* [rad] */
+double hsv_sonic_deflection(double mach);        /* [rad]: M2 = 1 behind the weak shock */
 /* weak oblique shock by deflection [rad] >= 0: beta [rad], p2/p1, T2/T1, M2 */
 int hsv_oblique_shock(double mach, double deflection, double *beta, double *p, double *t, double *m2);
 double hsv_prandtl_meyer(double mach);            /* nu(M) [rad] */

@@ -259,8 +259,10 @@ static void subsonic_message(char *why, size_t len, const char *fmt, double mach
     memset(f, 0, sizeof f);
     (void)hsv_face_states(mach, 1.0, a_inf, alpha, tau, f, &nu);
     up = f[HSV_UPPER_FRONT].mach < 1.0;
+    /* (hsvcs.native.spec.SUBSONIC_TAGS: face, mach_e, turn_deg, sign, tau, alpha, mach, sonic_deg) */
     snprintf(why, len, fmt, up ? "upper" : "lower", f[up ? HSV_UPPER_FRONT : HSV_LOWER_FRONT].mach,
-             degrees(up ? th - alpha : th + alpha), mach);
+             degrees(up ? th - alpha : th + alpha), up ? "-" : "+", tau, alpha, mach,
+             degrees(hsv_sonic_deflection(mach)));
 }
 
 /* AerodynamicHeating.check: 1 and the message if a front-face shock detaches */
