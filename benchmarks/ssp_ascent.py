@@ -16,9 +16,10 @@ load):
   the surface's share is system - vehicle;
 - ``run_ssp``: examples/ssp/run_ssp.py's ``run``, the same system recording every
   connector at every step (what the example's CSV costs on top: the surface computes the
-  outputs that are read).
+  outputs that are read; the pythonfmu surface's shim serves them in C, stability_margin
+  and the wall temperatures included, docs/fmu.md "Fast path").
 
-Prints wall and CPU seconds, wall seconds per simulated second (< 1: faster than real
+Prints wall and CPU seconds, both per simulated second (wall < 1: faster than real
 time) and the surface's share. OPENBLAS_NUM_THREADS=1 as in the FMUs' own runs.
 """
 
@@ -117,7 +118,10 @@ def main(argv: list[str] | None = None) -> int:
         f"SSP open-loop ascent, heating = aerodynamic, {args.stop:g} s at h = {args.step:g} s "
         f"({os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}); fastest of {args.repeats}"
     )
-    print(f"{'surface':8s} {'case':8s} {'wall [s]':>9s} {'CPU [s]':>8s} {'wall/sim s':>11s}")
+    print(
+        f"{'surface':8s} {'case':8s} {'wall [s]':>9s} {'CPU [s]':>8s} {'wall/sim s':>11s} "
+        f"{'CPU/sim s':>10s}"
+    )
     for s, ssp in ssps.items():
         res = {}
         for case in CASES:
@@ -125,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
             res[case] = min(runs, key=lambda r: r["wall"])
             r = res[case]
             print(
-                f"{s:8s} {case:8s} {r['wall']:9.2f} {r['cpu']:8.2f} {r['wall'] / args.stop:11.3f}",
+                f"{s:8s} {case:8s} {r['wall']:9.2f} {r['cpu']:8.2f} {r['wall'] / args.stop:11.3f} "
+                f"{r['cpu'] / args.stop:10.3f}",
                 flush=True,
             )
         surf = res["system"]["wall"] - res["vehicle"]["wall"]

@@ -10,14 +10,16 @@ solvers of the same A, each backward stable, so each is within Bauer-Fike's boun
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from hsvcs.build import data_dir
 from hsvcs.fmu import compiled
 from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
-from test_compiled_runtime import N_EXPOSED, runtime  # noqa: F401  (the fixture)
+from test_compiled_runtime import N_EXPOSED
 from tolerance import eigenvalue
 
 H = 1e-3
@@ -26,6 +28,14 @@ H = 1e-3
 @pytest.fixture(autouse=True)
 def _not_forced(monkeypatch):
     monkeypatch.delenv(compiled.FORCE_ENV, raising=False)
+
+
+@pytest.fixture(scope="module")
+def runtime(tmp_path_factory) -> Path:
+    """libhsvcs_runtime.so, built as hsvcs build-fmu builds it into the FMU."""
+    from hsvcs.native.build import build_runtime
+
+    return build_runtime(tmp_path_factory.mktemp("rt") / compiled.LIBRARY, data_dir(), N_EXPOSED)
 
 
 def started(rt: Any, params: dict[str, Any], inputs: dict[str, float], steps: int) -> SlaveCore:
@@ -65,7 +75,7 @@ CASES = [
 
 
 @pytest.mark.parametrize("params,inputs", CASES, ids=["cold", "m9", "buckled", "aero", "local"])
-def test_compiled_margin_is_the_python_one_within_bauer_fike(runtime, params, inputs):  # noqa: F811
+def test_compiled_margin_is_the_python_one_within_bauer_fike(runtime, params, inputs):
     c = started(runtime, params, inputs, 40)
     assert c.loaded is not None and c.loaded.compiled is not None
     p = started(None, params, inputs, 0)  # the Python path (numpy eigvals)
@@ -83,7 +93,7 @@ def test_compiled_margin_is_the_python_one_within_bauer_fike(runtime, params, in
     assert c._log.take() == []  # type: ignore[attr-defined]
 
 
-def test_an_overflowing_system_is_nan_with_the_native_warning_once(runtime):  # noqa: F811
+def test_an_overflowing_system_is_nan_with_the_native_warning_once(runtime):
     c = started(runtime, {}, {}, 0)
     c.set_input("delta_T", 1e308)  # accepted (past buckling), A overflows
     assert math.isnan(c.stability_margin())
@@ -97,7 +107,7 @@ def test_an_overflowing_system_is_nan_with_the_native_warning_once(runtime):  # 
     assert math.isnan(p.stability_margin())  # the Python path: NaN too
 
 
-def test_hsvrt_margin_validates_its_arguments(runtime):  # noqa: F811
+def test_hsvrt_margin_validates_its_arguments(runtime):
     import ctypes
 
     c = started(runtime, {}, {}, 1)
@@ -126,7 +136,7 @@ def test_hsvrt_margin_validates_its_arguments(runtime):  # noqa: F811
     assert tuple(walls) == a.thermal_outputs()
 
 
-def test_a_message_probe_consumes_nothing(runtime):  # noqa: F811
+def test_a_message_probe_consumes_nothing(runtime):
     """hsvrt_margin without a buffer (the shim's) leaves the first failure's warning to
     the call with one (the slave's)."""
     import ctypes

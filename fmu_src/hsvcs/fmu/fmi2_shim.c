@@ -39,8 +39,9 @@
  * runtime, it fills the instance's HsvFast block (hsvcs.fmu.fastpath mirrors its layout)
  * and arms it: fmi2SetReal of input value references, fmi2DoStep and fmi2GetReal of
  * output value references are then served here -- the block's inputs, one call of the
- * runtime's hsvrt_step on the slave's own [x; u] and output buffers -- without entering
- * Python, doing what the slave's compiled path does, bit for bit.  Anything else (any
+ * runtime's hsvrt_step on the slave's own [x; u] and output buffers; stability_margin and
+ * the computed field's wall temperatures by the runtime's hsvrt_margin and hsvrt_walls --
+ * without entering Python, doing what the slave's compiled path does, bit for bit.  Anything else (any
  * other call or value reference, a step the runtime refuses, warnings that change, an
  * output read before a step) disarms the block: the shim first lets the slave take over
  * the state the C path changed (the block's sync callback) and forwards the call; the
