@@ -239,6 +239,8 @@ static void steps(Slot *s, Rng *r, fmi2Component c, int k, double *t) {
  * that the field checks behind it are reached */
 static void reseal(unsigned char *b, size_t size) { fmu_state_seal(b, size); }
 
+#define LEAD_BYTES 2048   /* the state's leading bytes: the header and Model up to init_error */
+
 static void mutate(Rng *r, unsigned char *b, size_t *size, size_t cap, size_t header) {
     const int body_only = rint_(r, 10) < 7;
     const size_t lo = body_only && *size > header ? header : 0;
@@ -262,6 +264,9 @@ static void mutate(Rng *r, unsigned char *b, size_t *size, size_t cap, size_t he
         case 3: {                                      /* an aligned int */
             static const int V[] = {-1, 0, 1, 2, 3, 4, 5, 15, 16, 31, 1000, 2147483647, -2147483647 - 1};
             int v = V[rint_(r, (int)(sizeof V / sizeof V[0]))];
+            /* half of them among the leading bytes, where the integer fields that index
+             * arrays (cfg, n, order, set_mask) are: found whatever the size of the rest */
+            if (rint_(r, 2) && span > LEAD_BYTES) at = lo + (size_t)rint_(r, LEAD_BYTES);
             at = lo + ((at - lo) & ~(size_t)3);
             if (at + 4 <= *size) memcpy(b + at, &v, 4);
             break;
