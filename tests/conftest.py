@@ -14,11 +14,12 @@ import os
 # before numpy loads, and inherited by the subprocesses the tests start
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-# the CLI's build of the compiled runtime (hsvcs.cli.runtime): one per source hash, shared by
-# the workers and kept between runs, never in the user's home
+# the CLI's build of the compiled runtime (hsvcs.cli.runtime; the `runtime` fixture): one per
+# source key, shared by the workers and kept between runs, never in the user's home
 os.environ.setdefault("HSVCS_CACHE_DIR", f"/tmp/hsvcs-test-cache-{os.getuid()}")
 
 import csv
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -125,6 +126,19 @@ def alpha_job() -> Callable[..., dict[str, Any]]:
     tip_displacement. Returns exe, job, out (the results file), unzipped, md, vr (the value
     references by name)."""
     return _alpha_job
+
+
+@pytest.fixture(scope="session")
+def runtime() -> Path:
+    """libhsvcs_runtime.so as ``hsvcs build-fmu`` builds it into the FMU, from the CLI's cache
+    (:func:`hsvcs.cli.runtime.ensure_library` under HSVCS_CACHE_DIR): built once per source
+    key for every worker and run (the workers' builds are serialized by a lock and land by
+    an atomic rename)."""
+    if not (shutil.which("gcc") or shutil.which("cc")):
+        pytest.fail("no C compiler: the compiled runtime cannot be built (apt-get install gcc)")
+    from hsvcs.cli.runtime import ensure_library
+
+    return ensure_library()
 
 
 @pytest.fixture(scope="session")

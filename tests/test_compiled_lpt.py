@@ -50,7 +50,6 @@ from test_compiled_runtime import (  # the same runtime build and helpers
     core,
     run,
     run_heated,
-    runtime,  # noqa: F401 (fixture)
     scenario_params,
 )
 from tolerance import rounding
@@ -84,7 +83,7 @@ def _params(scn: Scenario, heating: str) -> dict:
 @pytest.mark.parametrize(
     "scn,heating", CASES, ids=[f"{s.name}-{h}" for s, h in CASES]
 )  # fmt: skip
-def test_local_on_the_compiled_path_equals_the_python_path(runtime, scn, heating):  # noqa: F811
+def test_local_on_the_compiled_path_equals_the_python_path(runtime, scn, heating):
     p = _params(scn, heating)
     fast, ref = core(runtime, p), core(None, p)
     runner = run if heating == "prescribed" else run_heated
@@ -103,14 +102,14 @@ def test_local_on_the_compiled_path_equals_the_python_path(runtime, scn, heating
     assert fast._log.take() == ref._log.take()  # type: ignore[attr-defined]
 
 
-def test_local_takes_the_compiled_path_without_a_note(runtime):  # noqa: F811
+def test_local_takes_the_compiled_path_without_a_note(runtime):
     c = core(runtime, LOCAL)
     assert c.initialize() == Status.OK
     assert c.loaded is not None and c.loaded.compiled is not None
     assert not any("compiled runtime" in m for _, m in c._log.take())  # type: ignore[attr-defined]
 
 
-def test_forcing_the_python_path_still_works_for_local(runtime, monkeypatch):  # noqa: F811
+def test_forcing_the_python_path_still_works_for_local(runtime, monkeypatch):
     scn = SCENARIOS["lpt_ascent"]
     p = _params(scn, "prescribed")
     monkeypatch.setenv(compiled.FORCE_ENV, "python")
@@ -134,7 +133,7 @@ def _steps(c: SlaveCore, n: int, t: float, h: float = 1e-3) -> float:
 
 
 @pytest.mark.parametrize("heating", list(HEATING))
-def test_a_detached_shock_mid_run_is_the_same_error_and_keeps_the_state(runtime, heating):  # noqa: F811
+def test_a_detached_shock_mid_run_is_the_same_error_and_keeps_the_state(runtime, heating):
     """Mach 3 at alpha 0.6 rad detaches the lower front shock: fmi2Error with the message
     of edgeflow.detachment on both paths; x, the time, the outputs and the field are kept,
     and the next valid step succeeds."""
@@ -165,7 +164,7 @@ def test_a_detached_shock_mid_run_is_the_same_error_and_keeps_the_state(runtime,
     assert msgs[0][0].startswith(why), msgs
 
 
-def test_the_c_call_refuses_a_detached_shock_with_the_python_message(runtime):  # noqa: F811
+def test_the_c_call_refuses_a_detached_shock_with_the_python_message(runtime):
     """Behind the slave's own check: hsvrt_step and hsvrt_outputs return EDGE, hsvrt_why
     is edgeflow.detachment's message, and neither the state nor the outputs are written."""
     c = core(runtime, LOCAL)
@@ -184,7 +183,7 @@ def test_the_c_call_refuses_a_detached_shock_with_the_python_message(runtime):  
     assert not cs.outputs(inp) and list(cs.y) == y0
 
 
-def test_the_near_sonic_warning_is_the_same_on_both_paths(runtime):  # noqa: F811
+def test_the_near_sonic_warning_is_the_same_on_both_paths(runtime):
     """Local piston theory's own limit (an edge Mach below 2: Mach 2.5 at alpha 0.3
     compresses the lower front face to about 1.7), once per episode, at the same steps; the
     classical M tau and M alpha warnings are not given."""
@@ -206,7 +205,7 @@ def test_the_near_sonic_warning_is_the_same_on_both_paths(runtime):  # noqa: F81
     assert len(warned) == 2 and all("near-sonic" in m for m in warned), warned
 
 
-def test_a_local_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):  # noqa: F811
+def test_a_local_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):
     c = core(runtime, LOCAL)
     c.initialize()
     t = _steps(c, 40, 0.0)
@@ -224,7 +223,7 @@ def test_a_local_state_round_trips_bit_for_bit_on_the_compiled_path(runtime):  #
     assert worst <= 40 * PER_STEP
 
 
-def test_the_c_edge_flow_verdict_is_the_python_one(runtime):  # noqa: F811
+def test_the_c_edge_flow_verdict_is_the_python_one(runtime):
     """The monitor's edge-flow check on the compiled path (hsvrt_edge_ok) against the
     Python edge flow (ValidityMonitor's own) on a grid of Mach 1.2-40 and alpha -0.6..0.6
     rad: attached, detached shocks (either face) and expansions to vacuum (Mach 30 at
@@ -251,7 +250,7 @@ def test_the_c_edge_flow_verdict_is_the_python_one(runtime):  # noqa: F811
     assert E.detachment(1.2, 0.0, tau) is None  # the grid's low corner is attached at 0
 
 
-def test_an_expansion_to_vacuum_mid_run_is_the_same_error(runtime):  # noqa: F811
+def test_an_expansion_to_vacuum_mid_run_is_the_same_error(runtime):
     msgs = []
     for rt in (runtime, None):
         c = core(rt, LOCAL)
@@ -288,7 +287,7 @@ def _fig15_held_flags(c: SlaveCore, scn: Scenario, U: np.ndarray) -> list[bool]:
 
 
 @pytest.mark.parametrize("path", ["python", "compiled"])
-def test_a_held_mach_q_a_with_a_moving_alpha_is_a_moving_condition(runtime, path):  # noqa: F811
+def test_a_held_mach_q_a_with_a_moving_alpha_is_a_moving_condition(runtime, path):
     """Fig. 15 (mach, q_inf, a_inf constant, alpha moving every step): under local theory
     every step after the first is a moving condition's (the reference path: one exact
     step matrix per step, instead of a T grid's six nodes at every new alpha); under
@@ -326,7 +325,7 @@ def test_a_held_mach_q_a_with_a_moving_alpha_is_a_moving_condition(runtime, path
 
 
 @pytest.mark.parametrize("theory", ["classical", "local"])
-def test_a_version_5_state_still_loads(runtime, theory):  # noqa: F811
+def test_a_version_5_state_still_loads(runtime, theory):
     """A state of version 5 (held = [mach, q_inf, a_inf], no alpha): classical, the held
     condition gets alpha 0 and continues bit for bit as the version-6 state (along a held
     condition); local, the alpha of that step is unknown, so nothing is held (the next

@@ -46,16 +46,6 @@ def _not_forced(monkeypatch):
     monkeypatch.delenv(compiled.FORCE_ENV, raising=False)
 
 
-@pytest.fixture(scope="module")
-def runtime(tmp_path_factory) -> Path:
-    """libhsvcs_runtime.so, built as hsvcs build-fmu builds it into the FMU."""
-    if not (shutil.which("gcc") or shutil.which("cc")):
-        pytest.fail("no C compiler: the compiled runtime cannot be built (apt-get install gcc)")
-    from hsvcs.native.build import build_runtime
-
-    return build_runtime(tmp_path_factory.mktemp("rt") / compiled.LIBRARY, data_dir(), N_EXPOSED)
-
-
 def core(runtime: Path | str | None, params: dict[str, Any] | None = None) -> SlaveCore:
     c = SlaveCore(MessageLog(), n_exposed=N_EXPOSED, runtime=runtime)
     for k, v in (params or {}).items():

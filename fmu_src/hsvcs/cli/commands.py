@@ -432,13 +432,13 @@ def cmd_study(args: argparse.Namespace) -> int:
         ):
             if v is not None:
                 raise InputError(f"{opt} is an option of 'hsvcs study thesis' only")
-        from .runtime import integrator
+        from .runtime import RUNTIMES, integrator
 
         res = studies.run_heating_study(
             args.out,
             n_modes=args.n_modes,
             progress=not args.no_progress,
-            integrator=integrator(args.runtime),
+            integrator=integrator(args.runtime or RUNTIMES[0]),
         )
         for c in res.cases:
             print(
@@ -447,6 +447,11 @@ def cmd_study(args: argparse.Namespace) -> int:
             )
         print(f"wrote {len(res.files)} files and {res.report}")
         return 0
+    if args.runtime is not None:
+        raise InputError(
+            f"--runtime {args.runtime} is an option of 'hsvcs study heating' only (the "
+            "thesis study steps no temperature field)"
+        )
     fmu = args.fmu
     if studies.fig15 in studies.FIGURES:  # find (or build) the FMU before the long steps
         from ..analysis.fig15 import ensure_fmu
@@ -828,7 +833,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     from .heating import add_runtime
 
-    add_runtime(p)  # the heating study's field
+    add_runtime(p, default=None)  # the heating study's field (cmd_study: not on thesis)
     p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("plot", help="figures: modes, planform, frequencies, flutter")

@@ -220,16 +220,18 @@ def _add_thermal_options(p: argparse.ArgumentParser) -> None:
     add_runtime(p)
 
 
-def add_runtime(p: argparse.ArgumentParser) -> None:
-    """``--runtime`` (:data:`hsvcs.cli.runtime.RUNTIMES`) of the commands that step the field."""
+def add_runtime(p: argparse.ArgumentParser, default: str | None = "auto") -> None:
+    """``--runtime`` (:data:`hsvcs.cli.runtime.RUNTIMES`) of the commands that step the field;
+    ``default`` None where it applies to some sub-commands only (the command checks it)."""
     from .runtime import RUNTIMES
 
     p.add_argument(
         "--runtime",
         choices=RUNTIMES,
-        default=RUNTIMES[0],
-        help="auto (default): the compiled thermal step (built once into the user cache; "
-        "HSVCS_FMU_RUNTIME=python also forces Python), python: the Python reference",
+        default=default,
+        help="auto (default): the compiled thermal step (built once into the user cache, "
+        "about 7 s on first use; HSVCS_FMU_RUNTIME=python also forces Python), python: "
+        "the Python reference",
     )
 
 

@@ -3,30 +3,45 @@
 
 The installed package holds no binary: ``libhsvcs_runtime.so`` is built with the pythonfmu
 FMU (:func:`hsvcs.native.build.build_runtime`). The CLI builds the same library once into
-the user cache (:func:`cache_dir`), under a name keyed by the hash of the package's
-sources (:func:`source_key`: a changed or reinstalled package builds anew), and steps the
-chordwise field with it (:class:`hsvcs.fmu.compiled.CompiledThermal`: the same ROS2 step
-as the Python path, equal to rounding). Without a C compiler, with
+the user cache (:func:`cache_dir`; one ``hsvcs: note:`` line on stderr says so before the
+~7 s build), under a name keyed by the package's sources (:func:`source_key`: their
+sizes and modification times, ~1 ms; a changed or reinstalled package builds anew), and
+steps the chordwise field with it (:class:`hsvcs.fmu.compiled.CompiledThermal`: the same
+ROS2 step as the Python path, equal to rounding). Without a C compiler, with
 ``HSVCS_FMU_RUNTIME=python`` (:data:`hsvcs.fmu.compiled.FORCE_ENV`, the FMU's switch) or
 ``--runtime python``, the field is integrated in Python; a compiler that is missing or a
 build that fails is said once on stderr.
+
+The cache is shared by processes and installs: a build writes a temporary file and
+renames it into place (atomic; builds are serialized by a lock file where ``fcntl``
+exists), and then prunes the cache (:func:`prune`: the :data:`KEEP` most recently used
+libraries stay, temporary files of killed builds go after :data:`STALE_TEMP_S`). A
+library that vanishes between the check and the load (another process pruned it) is
+rebuilt once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 __all__ = [
     "CACHE_ENV",
+    "KEEP",
     "RUNTIMES",
+    "STALE_TEMP_S",
     "cache_dir",
+    "ensure_library",
     "integrator",
+    "library_path",
+    "prune",
     "runtime_library",
     "source_key",
 ]
@@ -36,6 +51,11 @@ CACHE_ENV = "HSVCS_CACHE_DIR"
 ``$XDG_CACHE_HOME/hsvcs``, else ``~/.cache/hsvcs``)."""
 RUNTIMES = ("auto", "python")
 """``--runtime``: auto (the compiled thermal step where it exists) or python (the reference)."""
+KEEP = 4
+"""Libraries (of other sources: other installs, versions, Pythons) a prune keeps, the most
+recently used first (a load sets the file's modification time)."""
+STALE_TEMP_S = 3600.0
+"""Age [s] after which a build's temporary file is a killed build's and pruned."""
 
 _PACKAGE = Path(__file__).resolve().parents[1]
 _SAID: set[str] = set()
@@ -53,19 +73,50 @@ def cache_dir() -> Path:
 #: what the library is generated from (hsvcs.native.generator reads the model, the FMU's
 #: variable table and messages, the shipped configurations): folders and files of the package
 _SOURCES = ("model", "fmu", "native", "data", "__init__.py", "build.py")
+_SUFFIXES = (".py", ".c", ".h", ".toml")
+
+
+def _source_files(root: Path) -> Iterator[os.DirEntry[str]]:
+    with os.scandir(root) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    for e in entries:
+        if e.is_dir(follow_symlinks=False):
+            if e.name != "__pycache__":
+                yield from _source_files(Path(e.path))
+        elif e.name.endswith(_SUFFIXES):
+            yield e
 
 
 def source_key() -> str:
-    """sha256 (16 hex digits) of every source the library is generated from
-    (:data:`_SOURCES`: the Python, C and TOML files, names and contents), the Python
-    version and the platform."""
-    h = hashlib.sha256(f"{sys.version_info[:2]} {sys.platform}\n".encode())
+    """sha256 (16 hex digits) of the package version, the Python version, the platform and
+    every source the library is generated from (:data:`_SOURCES`: the Python, C and TOML
+    files' names, sizes, inodes and modification times [ns]; stat only, no file is read).
+    An edit, a reinstall or another install gives another key."""
+    from .. import __version__
+
+    h = hashlib.sha256(f"{__version__} {sys.version_info[:2]} {sys.platform}\n".encode())
     for top in _SOURCES:
         root = _PACKAGE / top
-        for p in sorted(root.rglob("*")) if root.is_dir() else [root]:
-            if p.suffix in (".py", ".c", ".h", ".toml") and "__pycache__" not in p.parts:
-                h.update(p.relative_to(_PACKAGE).as_posix().encode() + b"\0" + p.read_bytes())
+        if root.is_dir():
+            files = [(Path(e.path), e.stat()) for e in _source_files(root)]
+        else:
+            files = [(root, root.stat())]
+        for p, st in files:
+            name = p.relative_to(_PACKAGE).as_posix()
+            h.update(f"{name}\0{st.st_size} {st.st_ino} {st.st_mtime_ns}\n".encode())
     return h.hexdigest()[:16]
+
+
+def _stem() -> str:
+    """The library's file name without ``.so`` (:data:`hsvcs.fmu.compiled.LIBRARY`)."""
+    from ..fmu.compiled import LIBRARY
+
+    return Path(LIBRARY).stem
+
+
+def library_path(key: str | None = None) -> Path:
+    """The cached library of the sources' ``key`` (default :func:`source_key`)."""
+    return cache_dir() / f"{_stem()}-{source_key() if key is None else key}.so"
 
 
 def _say(why: str) -> None:
@@ -79,39 +130,121 @@ def _say(why: str) -> None:
         )
 
 
-def _build(dest: Path) -> None:
-    """Build the library into ``dest`` atomically (a concurrent build writes its own file)."""
+def prune(folder: Path, keep: Path, now: float | None = None) -> list[Path]:
+    """Remove from ``folder`` the libraries beyond the :data:`KEEP` most recently modified
+    (never ``keep``, the one about to be loaded) and the temporary files of builds older
+    than :data:`STALE_TEMP_S` at ``now`` [s since the epoch]; returns what was removed.
+    Files that vanish meanwhile (another process pruning) are skipped."""
+    now = time.time() if now is None else now
+    stem = _stem()
+
+    def mtime(p: Path) -> float | None:
+        try:
+            return p.stat().st_mtime
+        except OSError:
+            return None
+
+    libs = [(m, p) for p in folder.glob(f"{stem}-*.so") if (m := mtime(p)) is not None]
+    libs.sort(key=lambda mp: (-mp[0], mp[1].name))
+    old = [p for _, p in libs[KEEP:] if p != keep]
+    temps = folder.glob(f"{stem}-*.so.*")
+    old += [p for p in temps if (m := mtime(p)) is not None and m < now - STALE_TEMP_S]
+    removed = []
+    for p in old:
+        with contextlib.suppress(OSError):
+            p.unlink()
+            removed.append(p)
+    return removed
+
+
+@contextlib.contextmanager
+def _build_lock(folder: Path) -> Iterator[None]:
+    """Serialize the builds into ``folder`` (the atomic rename alone is safe; the lock only
+    spares a second process the same build). A killed holder releases it."""
+    try:
+        import fcntl
+    except ImportError:  # no flock: builds may run twice, each renames a whole file
+        yield
+        return
+    with open(folder / f"{_stem()}.lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _build(dest: Path, key: str) -> None:
+    """Build the library of the sources' ``key`` into ``dest``: into a temporary file, renamed
+    into place unless the sources changed meanwhile (RuntimeError); then :func:`prune`."""
     from ..build import build_info, data_dir
     from ..native.build import build_runtime
 
-    dest.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=dest.name + ".", dir=dest.parent)
     os.close(fd)
     try:
         build_runtime(tmp, data_dir(), build_info()["n_exposed"])
+        now = source_key()
+        if now != key:
+            raise RuntimeError(f"the package's sources changed during the build ({key} -> {now})")
         os.replace(tmp, dest)
-        for old in dest.parent.glob(f"{dest.name.split('-')[0]}-*.so"):
-            if old != dest:  # the builds of other sources
-                old.unlink(missing_ok=True)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+    prune(dest.parent, dest)
+
+
+def ensure_library(attempts: int = 3) -> Path:
+    """The cached library of the current sources, built first if missing (one note on
+    stderr before the build; another build of the same sources waits for the lock). Raises
+    RuntimeError (no compiler, a failed build, sources changing during ``attempts`` builds)
+    or OSError (an unwritable cache)."""
+    for _ in range(attempts):
+        key = source_key()
+        path = library_path(key)
+        if path.is_file():
+            return path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        note = (
+            f"hsvcs: note: building the compiled thermal step once for these sources "
+            f"(about 7 s) into {path.parent} (--runtime python skips it)"
+        )
+        if note not in _SAID:  # once per process (a failing build is then said by _say)
+            _SAID.add(note)
+            print(note, file=sys.stderr)
+        with _build_lock(path.parent):
+            if path.is_file():  # built by another process meanwhile
+                return path
+            try:
+                _build(path, key)
+            except RuntimeError as e:
+                if "sources changed during the build" not in str(e):
+                    raise
+                continue
+        return path
+    raise RuntimeError(f"the package's sources changed during {attempts} builds")
 
 
 def runtime_library() -> tuple[Any, str]:
     """The loaded :class:`hsvcs.fmu.compiled.RuntimeLibrary` of the cache (built first if
-    missing) and "", or None and why not."""
-    from ..fmu.compiled import LIBRARY, forced, load_runtime
+    missing, rebuilt once if it vanishes before the load) and "", or None and why not."""
+    from ..fmu import compiled
 
-    if forced():
-        return load_runtime(None)
-    path = cache_dir() / f"{Path(LIBRARY).stem}-{source_key()}.so"
-    if not path.is_file():
+    if compiled.forced():
+        return compiled.load_runtime(None)
+    for _ in range(2):  # a library pruned before it loads is rebuilt once
         try:
-            _build(path)
+            path = ensure_library()
         except (RuntimeError, OSError) as e:  # no compiler, an unwritable cache
             return None, f"the runtime could not be built: {str(e).splitlines()[0]}"
-    return load_runtime(path)
+        lib, why = compiled.load_runtime(path)
+        if lib is not None:
+            with contextlib.suppress(OSError):  # most recently used (prune); read-only cache
+                os.utime(path)
+            return lib, ""
+        if path.exists():  # a file that does not load
+            return None, why
+    return None, f"the cached runtime {path} was removed twice before it loaded (pruned?)"
 
 
 def integrator(runtime: str = "auto") -> Callable[[Any], Any] | None:
