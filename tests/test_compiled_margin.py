@@ -10,13 +10,11 @@ solvers of the same A, each backward stable, so each is within Bauer-Fike's boun
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from hsvcs.build import data_dir
 from hsvcs.fmu import compiled
 from hsvcs.fmu.slave import MessageLog, SlaveCore, Status
 from test_compiled_runtime import N_EXPOSED
@@ -28,14 +26,6 @@ H = 1e-3
 @pytest.fixture(autouse=True)
 def _not_forced(monkeypatch):
     monkeypatch.delenv(compiled.FORCE_ENV, raising=False)
-
-
-@pytest.fixture(scope="module")
-def runtime(tmp_path_factory) -> Path:
-    """libhsvcs_runtime.so, built as hsvcs build-fmu builds it into the FMU."""
-    from hsvcs.native.build import build_runtime
-
-    return build_runtime(tmp_path_factory.mktemp("rt") / compiled.LIBRARY, data_dir(), N_EXPOSED)
 
 
 def started(rt: Any, params: dict[str, Any], inputs: dict[str, float], steps: int) -> SlaveCore:
