@@ -157,6 +157,10 @@ def prune(folder: Path, keep: Path, now: float | None = None) -> list[Path]:
     return removed
 
 
+class _SourcesChanged(RuntimeError):
+    """The package's sources changed while the library was built from them."""
+
+
 @contextlib.contextmanager
 def _build_lock(folder: Path) -> Iterator[None]:
     """Serialize the builds into ``folder`` (the atomic rename alone is safe; the lock only
@@ -176,7 +180,8 @@ def _build_lock(folder: Path) -> Iterator[None]:
 
 def _build(dest: Path, key: str) -> None:
     """Build the library of the sources' ``key`` into ``dest``: into a temporary file, renamed
-    into place unless the sources changed meanwhile (RuntimeError); then :func:`prune`."""
+    into place unless the sources changed meanwhile (:class:`_SourcesChanged`); then
+    :func:`prune`."""
     from ..build import build_info, data_dir
     from ..native.build import build_runtime
 
@@ -186,7 +191,7 @@ def _build(dest: Path, key: str) -> None:
         build_runtime(tmp, data_dir(), build_info()["n_exposed"])
         now = source_key()
         if now != key:
-            raise RuntimeError(f"the package's sources changed during the build ({key} -> {now})")
+            raise _SourcesChanged(f"the sources changed during the build ({key} -> {now})")
         os.replace(tmp, dest)
     finally:
         if os.path.exists(tmp):
@@ -217,9 +222,7 @@ def ensure_library(attempts: int = 3) -> Path:
                 return path
             try:
                 _build(path, key)
-            except RuntimeError as e:
-                if "sources changed during the build" not in str(e):
-                    raise
+            except _SourcesChanged:
                 continue
         return path
     raise RuntimeError(f"the package's sources changed during {attempts} builds")
