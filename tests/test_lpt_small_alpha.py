@@ -168,10 +168,11 @@ def test_a_subsonic_edge_flow_is_a_clear_error(alpha):
 
 
 @pytest.fixture(scope="module")
-def thermal_lib():
-    """The compiled runtime of ``hsvcs heating`` (hsvcs.cli.runtime)."""
+def thermal_lib(runtime):
+    """The compiled runtime of ``hsvcs heating`` (hsvcs.cli.runtime): the session's build."""
     rt, why = runtime_library()
     assert rt is not None, why
+    assert rt.path == runtime  # not a second build
     return rt
 
 
