@@ -444,7 +444,7 @@ class CompiledThermal:
         try:
             lib.hsvrt_thermal_cells_max.restype = ctypes.c_int
             lib.hsvrt_thermal_new.restype = _P
-            lib.hsvrt_thermal_new.argtypes = [ctypes.c_int, _P, _P, ctypes.c_size_t]
+            lib.hsvrt_thermal_new.argtypes = [ctypes.c_int, _P, ctypes.c_size_t, _P, ctypes.c_size_t]
             lib.hsvrt_thermal_free.restype = None
             lib.hsvrt_thermal_free.argtypes = [_P]
             lib.hsvrt_thermal_steps.restype = ctypes.c_int
@@ -461,9 +461,14 @@ class CompiledThermal:
             )
         sc = np.array([v for _, v in tt.scalars])
         powers = dict(tt.arrays)["powers"]
-        handle = lib.hsvrt_thermal_new(tt.n_cells, sc.ctypes.data, powers.ctypes.data, powers.size)
+        handle = lib.hsvrt_thermal_new(
+            tt.n_cells, sc.ctypes.data, sc.size, powers.ctypes.data, powers.size
+        )
         if not handle:
-            raise ValueError("the compiled runtime refused the thermal model (not finite?)")
+            raise ValueError(
+                "the compiled runtime refused the thermal model (a value not finite, or a "
+                "scalar count other than its HSVRT_THERMAL_SCALARS)"
+            )
         self.rt, self.handle, self.n_cells, self.fallback = rt, handle, tt.n_cells, fallback
         self._finalizer = weakref.finalize(self, lib.hsvrt_thermal_free, handle)
         self._done = ctypes.c_int(0)

@@ -53,6 +53,14 @@ def _model_identifier(zf: zipfile.ZipFile) -> str:
     return mid
 
 
+#: the floating-point flags of every C build of the project (this compile_c: the shim, the
+#: runtime, the cross-built native binaries, hsvcs-cdriver; and the native FMU's CMake
+#: build, hsvcs.native.build.CMAKE_OPTIONS): no fused multiply-add, whatever the compiler's
+#: default (gnu99, clang and FMA-baseline targets such as aarch64 fuse a*b + c), so that
+#: every platform rounds each operation as the Python reference does
+FP_FLAGS: tuple[str, ...] = ("-ffp-contract=off",)
+
+
 def compile_c(
     sources: list[Path],
     out: Path,
@@ -62,8 +70,9 @@ def compile_c(
     cc: str | None = None,
 ) -> Path:
     """Compile C99 ``sources`` against the FMI 2.0 headers that fmpy ships into ``out`` (an
-    executable, or a shared library with ``flags=("-shared", "-fPIC")``); the one place
-    that finds the compiler and says what to install when it is missing."""
+    executable, or a shared library with ``flags=("-shared", "-fPIC")``), with
+    :data:`FP_FLAGS`; the one place that finds the compiler and says what to install when it
+    is missing."""
     exe = shutil.which(cc) if cc else (shutil.which("gcc") or shutil.which("cc"))
     if exe is None:
         raise RuntimeError(
@@ -77,6 +86,7 @@ def compile_c(
         exe,
         "-std=c99",
         "-O2",
+        *FP_FLAGS,
         *flags,
         f"-I{fmi2_header_dir()}",
         *map(str, sources),

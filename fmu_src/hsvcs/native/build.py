@@ -21,12 +21,17 @@ import zipfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
+from ..fmu.shim import FP_FLAGS
 from . import generator
 from .platforms import ToolchainError, compile_cross, resolve_platforms
 
-#: CMake cache entries of every build: C99, the math library linked last
+#: CMake cache entries of every build: C99 without GNU extensions (-std=c99, not gnu99),
+#: no fused multiply-add (FP_FLAGS, as compile_c: gnu99 and clang contract by default), the
+#: math library linked last
 CMAKE_OPTIONS: dict[str, str] = {
     "CMAKE_C_STANDARD:STRING": "99",
+    "CMAKE_C_EXTENSIONS:BOOL": "OFF",
+    "CMAKE_C_FLAGS:STRING": " ".join(FP_FLAGS),
     "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
 }
 

@@ -76,8 +76,10 @@ PLATFORMS: dict[str, Platform] = {
         ".dll",
         "x86_64-w64-mingw32-gcc",
         # libgcc linked in: the DLL needs no MinGW DLL at run time (FMI 2.0: "shared
-        # libraries should be statically linked against their dependencies")
-        ("-static-libgcc",),
+        # libraries should be statically linked against their dependencies"); the
+        # assembler writes every vector move unaligned (vmovupd): Win64 aligns the stack to
+        # 16 bytes only, and GCC may spill ymm registers with aligned moves (GCC PR 54412)
+        ("-static-libgcc", "-Wa,-muse-unaligned-vector-move"),
         ("wine",),
         (("WINEDEBUG", "-all"),),
         frozenset({"kernel32.dll", "msvcrt.dll"}),

@@ -11,10 +11,10 @@
 #include "aeroheat.h"
 
 /* The flux loops and the ROS2 step (hsv_heat_flux, hsv_heat_step, hsv_heat_advance) are
- * compiled twice on x86 with GCC or clang: for the baseline ISA and for AVX2 (no FMA: the same operations in the same order on more lanes,
+ * compiled twice on x86_64 with GCC or clang: for the baseline ISA and for AVX2 (no FMA: the same operations in the same order on more lanes,
  * so both give the same bits), chosen at run time by the CPU; -DHSVN_NO_AVX keeps the
  * baseline only (as hsvcs_model.c's Taylor series). */
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(HSVN_NO_AVX)
 #define HEAT_AVX 1
 #define HEAT_INLINE static inline __attribute__((always_inline))
 #else
@@ -114,7 +114,7 @@ HEAT_INLINE double inv_fifth_root(double x) {
 
 /* 1 / sqrt(x) for a positive normal x: the bit-level first guess (3.4e-2), then four
  * Newton steps y (3 - x y^2) / 2 (relative error 1.5 eps^2 each: 1.4e-21, below 1 ulp); NaN
- * for x <= 0 (as 1 / sqrt(x) for x < 0; T* = 0 cannot occur: T* > 0.42 T_e for T_w > 0).
+ * for x <= 0 and for a subnormal x (as 1 / sqrt(x) for x < 0; T* = 0 cannot occur: T* > 0.42 T_e for T_w > 0).
  * No call (sqrt sets errno) and no floating-point branch: the flux loops vectorize. */
 HEAT_INLINE double inv_sqrt(double x) {
     uint64_t b, u, bad;
@@ -126,7 +126,7 @@ HEAT_INLINE double inv_sqrt(double x) {
     y = y * (1.5 - (0.5 * x) * (y * y));
     y = y * (1.5 - (0.5 * x) * (y * y));
     y = y * (1.5 - (0.5 * x) * (y * y));
-    bad = 0 - ((b >> 63) | (uint64_t)(b == 0));     /* all ones for x <= 0 */
+    bad = 0 - ((b >> 63) | (uint64_t)((b >> 52) == 0)); /* all ones: x <= 0, subnormal */
     memcpy(&u, &y, sizeof u);
     u |= bad & 0x7ff8000000000000ULL;               /* a quiet NaN */
     memcpy(&y, &u, sizeof y);

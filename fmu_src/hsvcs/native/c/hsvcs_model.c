@@ -74,7 +74,7 @@
  * baseline ISA and for AVX (no FMA: the same operations in the same order on twice the
  * lanes, so both give the same bits), chosen at run time by the CPU; -DHSVN_NO_AVX keeps
  * the baseline only. */
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && !defined(HSVN_NO_AVX)
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(HSVN_NO_AVX)
 #define HSV_AVX 1
 #define HSV_INLINE static inline __attribute__((always_inline))
 #else

@@ -356,15 +356,17 @@ RT_EXPORT void hsvrt_thermal_free(void *p) {
 }
 
 /* A thermal-only instance of n_cells (2 .. HEAT_NCELLS_MAX) cells: hsvrt_set_thermal's
- * HSVRT_THERMAL_SCALARS scalars (hsvcs.fmu.compiled.thermal_tables) and its first table,
- * the cell edges' powers (2 x (n_cells + 1) = len doubles, copied); NULL if a size is out
- * of range, a value not finite, the chord, rho c h or the profile norm not > 0, k h / dx^2
+ * n_scalars = HSVRT_THERMAL_SCALARS scalars (hsvcs.fmu.compiled.thermal_tables) and its
+ * first table, the cell edges' powers (2 x (n_cells + 1) = len doubles, copied); NULL if a
+ * size or count is out of range, a value not finite, the chord, rho c h or the profile norm not > 0, k h / dx^2
  * or 2 eps sigma < 0, or memory is short. */
-RT_EXPORT void *hsvrt_thermal_new(int n_cells, const double *scalars, const double *powers, size_t len) {
+RT_EXPORT void *hsvrt_thermal_new(int n_cells, const double *scalars, size_t n_scalars,
+                                  const double *powers, size_t len) {
     ThermalRun *t;
     HsvThermal *th;
     size_t i;
     if (!scalars || !powers || n_cells < 2 || n_cells > HEAT_NCELLS_MAX) return NULL;
+    if (n_scalars != HSVRT_THERMAL_SCALARS) return NULL;
     if (len != 2 * ((size_t)n_cells + 1)) return NULL;
     for (i = 0; i < HSVRT_THERMAL_SCALARS; i++) if (!is_finite(scalars[i])) return NULL;
     for (i = 0; i < len; i++) if (!is_finite(powers[i])) return NULL;
