@@ -444,7 +444,9 @@ class CompiledThermal:
         try:
             lib.hsvrt_thermal_cells_max.restype = ctypes.c_int
             lib.hsvrt_thermal_new.restype = _P
-            lib.hsvrt_thermal_new.argtypes = [ctypes.c_int, _P, ctypes.c_size_t, _P, ctypes.c_size_t]
+            lib.hsvrt_thermal_new.argtypes = [
+                ctypes.c_int, _P, ctypes.c_size_t, _P, ctypes.c_size_t
+            ]  # fmt: skip
             lib.hsvrt_thermal_free.restype = None
             lib.hsvrt_thermal_free.argtypes = [_P]
             lib.hsvrt_thermal_steps.restype = ctypes.c_int

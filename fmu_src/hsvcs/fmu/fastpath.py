@@ -6,9 +6,11 @@ finds it while it is constructed (during the forwarded fmi2Instantiate or fmi2Re
 :func:`attach`) and, after each step on the compiled runtime, publishes its state there
 and arms it. The shim then serves fmi2SetReal of the inputs, fmi2DoStep and fmi2GetReal
 of the outputs itself (one hsvrt_step call on the slave's own buffers) until anything
-else happens; before it forwards a call it calls the block's ``sync`` callback, by which
-the slave takes the state back. The layout below is the C struct ``HsvFast`` of
-fmi2_shim.c, field for field (``size`` and :data:`ABI` are checked on attach).
+else happens; before it forwards a call it calls the block's ``sync`` callback
+(:data:`SYNC`), by which the slave takes the state back: 0, or nonzero if it could not
+(the shim then returns fmi2Error from every call until fmi2Reset). The layout below is
+the C struct ``HsvFast`` of fmi2_shim.c, field for field (``size`` and :data:`ABI` are
+checked on attach).
 
 Off when :data:`ENV` = ``0``, when the compiled runtime is not used, and when the FMU's
 binary is not the shim (a pythonfmu FMU built without it): the slave then serves every
@@ -21,12 +23,17 @@ import ctypes
 import os
 from pathlib import Path
 
-__all__ = ["ABI", "ENV", "MARGIN", "NIN", "NVR", "WALL", "FastBlock", "attach", "enabled"]
+__all__ = [
+    "ABI", "ENV", "FAIL_SYNC", "MARGIN", "NIN", "NVR", "SYNC", "WALL", "FastBlock", "attach",
+    "enabled", "fail_sync",
+]  # fmt: skip
 
 #: the block layout's version (fmi2_shim.c, HSV_FAST_ABI)
-ABI = 3  # 2: held[4] (alpha, local theory) and i_alpha; 3: margin, walls
-#: environment variable: ``0`` keeps every call in Python
+ABI = 4  # 2: held[4], i_alpha; 3: margin, walls; 4: ycap, sync returns int
+#: environment variable: ``0`` keeps every call in Python; :data:`FAIL_SYNC` (a test hook)
+#: makes every sync fail
 ENV = "HSVCS_FMU_FASTPATH"
+FAIL_SYNC = "test-fail-sync"
 NIN = 16  # inputs at most (HSV_FAST_NIN)
 NVR = 1024  # value references mapped (HSV_FAST_NVR)
 #: out_slot codes besides the slots of y (HSV_FAST_MARGIN, HSV_FAST_WALL): stability_margin,
@@ -35,6 +42,8 @@ MARGIN = -2
 WALL = -3
 
 _I, _D, _P = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
+#: the sync callback's type (HsvFastSync): 0 = the slave took the state over
+SYNC = ctypes.CFUNCTYPE(_I)
 
 
 class FastBlock(ctypes.Structure):
@@ -70,12 +79,18 @@ class FastBlock(ctypes.Structure):
         ("out_slot", ctypes.c_short * NVR),
         ("margin", _P),
         ("walls", _P),
+        ("ycap", _I),
     ]
 
 
 def enabled() -> bool:
     """False if :data:`ENV` switches the fast path off."""
     return os.environ.get(ENV, "").strip() != "0"
+
+
+def fail_sync() -> bool:
+    """True if :data:`ENV` is the test hook :data:`FAIL_SYNC` (read once per slave)."""
+    return os.environ.get(ENV, "").strip() == FAIL_SYNC
 
 
 def attach(binary: str | Path) -> FastBlock | None:

@@ -51,9 +51,16 @@
  * makes a new Python slave) through hsvcs_shim_attach, which answers only on the thread
  * of that call (thread-local).
  *
- * Global state: only that once-only exit hook (a mutex-guarded flag and the inner
- * library's finalizer) and the thread-local instance being instantiated; everything
- * else lives in the per-instance Shim struct.
+ * After the exit handler has run (shim_finalized, set before the interpreter is
+ * finalized: a host's exit handler registered before the first fmi2Instantiate, or a static
+ * destructor, runs later) no call is served or forwarded: each returns fmi2Error with a
+ * message (fmi2Instantiate NULL; fmi2FreeInstance frees the shim's own instance only).  A
+ * sync that fails (the slave could not take its state back) leaves the instance broken:
+ * every call returns fmi2Error with a message until fmi2Reset makes a new Python slave.
+ *
+ * Global state: only that once-only exit hook (a mutex-guarded flag, the inner library's
+ * finalizer and shim_finalized) and the thread-local instance being instantiated;
+ * everything else lives in the per-instance Shim struct.
  * C99 + POSIX (dlopen/dladdr, pthread).  Build:
  *   gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -I<fmi2 headers> \
  *       fmi2_shim.c -o <id>.so -ldl -lpthread
@@ -75,14 +82,16 @@
  * the fast path's block (layout: hsvcs.fmu.fastpath.FastBlock, HSV_FAST_ABI there)
  * ------------------------------------------------------------------------ */
 
-#define HSV_FAST_ABI 3  /* 2: held[4] (alpha, local theory) and i_alpha; 3: margin, walls */
+#define HSV_FAST_ABI 4  /* 2: held[4], i_alpha; 3: margin, walls; 4: ycap, sync returns int */
 #define HSV_FAST_NIN 16     /* inputs at most */
 #define HSV_FAST_NVR 1024   /* value references 0 .. HSV_FAST_NVR - 1 are mapped */
 
 /* hsvrt_step of the runtime (runtime_api.c): 0 = stepped, z, y and *warn written */
 typedef int HsvFastStep(void *rt, double *z, const double *inp, int held, double h, double *y,
                         int *warn);
-typedef void HsvFastSync(void);
+/* the slave takes over the block's state: 0, or nonzero if it could not (then the
+ * instance is broken: every later call returns fmi2Error until fmi2Reset) */
+typedef int HsvFastSync(void);
 /* hsvrt_margin and hsvrt_walls of the runtime (runtime_api.c): 0 = written */
 typedef int HsvFastMargin(void *rt, const double *inp, double *margin, char *msg, size_t len);
 typedef int HsvFastWalls(void *rt, double *out4);
@@ -118,6 +127,7 @@ typedef struct {
                                      HSV_FAST_WALL - k, or -1 */
     HsvFastMargin *margin; /* hsvrt_margin (NULL: stability_margin is the slave's) */
     HsvFastWalls *walls;   /* hsvrt_walls (NULL: the wall temperatures are the slave's) */
+    int ycap;           /* doubles at y (nout <= ycap) */
 } HsvFast;
 
 /* Read-only anchor whose address identifies this shared object (dladdr). */
@@ -154,8 +164,16 @@ typedef struct {
     fmi2Component inner;
     InnerApi api;
     char instanceName[256];         /* for messages the shim itself emits */
+    int broken;                     /* a sync failed: fmi2Error until fmi2Reset */
     HsvFast fast;                   /* the fast path (armed by the slave) */
 } Shim;
+
+/* Set first by the exit handler (shim_at_exit), before the interpreter is finalized: no
+ * call is forwarded into Python (nor served on the runtime, which Python frees) after. */
+static volatile int shim_finalized;
+
+static void shim_log(const fmi2CallbackFunctions *cb, fmi2String instanceName,
+                     fmi2Status status, const char *fmt, ...);
 
 /* the instance whose inner fmi2Instantiate / fmi2Reset runs on this thread */
 static __thread Shim *shim_attaching;
@@ -179,8 +197,33 @@ static void shim_unfast(Shim *s)
     f->armed = 0;
     if (f->served) {
         f->served = 0;
-        if (f->sync != NULL) f->sync();
+        /* after the interpreter was finalized: no callback (the call is refused anyway) */
+        if (f->sync != NULL && !shim_finalized && f->sync() != 0) {
+            s->broken = 1;
+            f->sync = NULL;
+            f->pending = 0;
+        }
     }
+}
+
+/* Why a call cannot be forwarded (the interpreter finalized at exit, or a failed sync;
+ * logged through the host's logger): fmi2Error; 0 if it can. */
+static int shim_refused(Shim *s, const char *name)
+{
+    if (shim_finalized) {
+        shim_log(&s->host, s->instanceName, fmi2Error,
+                 "%s: the FMU's Python interpreter was finalized at process exit; the call "
+                 "returns fmi2Error", name);
+        return 1;
+    }
+    if (s->broken) {
+        shim_log(&s->host, s->instanceName, fmi2Error,
+                 "%s: the fast path could not hand its state back to the Python slave (its "
+                 "sync failed), so the state is undefined; every call returns fmi2Error until "
+                 "fmi2Reset", name);
+        return 1;
+    }
+    return 0;
 }
 
 /* Before the Python slave is replaced or freed: the block is no longer its, and the state
@@ -198,8 +241,12 @@ static void shim_detach(Shim *s)
 static HsvFast *shim_fast(Shim *s)
 {
     HsvFast *f = &s->fast;
+    if (shim_finalized || s->broken) return NULL;
     if (!f->armed || f->step == NULL || f->rt == NULL || f->z == NULL || f->y == NULL) return NULL;
-    if (f->nin < 1 || f->nin > HSV_FAST_NIN || f->nout < 1) return NULL;
+    if (f->nin < 1 || f->nin > HSV_FAST_NIN) return NULL;
+    if (f->nout < 1 || f->nout > f->ycap || f->nout > HSV_FAST_NVR) return NULL;
+    if (f->i_mach < 0 || f->i_mach >= f->nin || f->i_q < 0 || f->i_q >= f->nin) return NULL;
+    if (f->i_a < 0 || f->i_a >= f->nin || f->i_T < 0 || f->i_T >= f->nin) return NULL;
     if (f->i_alpha < -1 || f->i_alpha >= f->nin) return NULL;
     return f;
 }
@@ -431,6 +478,7 @@ static ShimFinalizer *shim_inner_finalize; /* set once, before the handler is re
 
 static void shim_at_exit(void)
 {
+    shim_finalized = 1;  /* first: nothing enters Python or the runtime from here on */
     if (shim_inner_finalize != NULL) shim_inner_finalize();
 }
 
@@ -490,6 +538,11 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     const char *err;
 
     if (functions == NULL) return NULL;
+    if (shim_finalized) {
+        shim_log(functions, instanceName, fmi2Error,
+                 "fmi2Instantiate: the FMU's Python interpreter was finalized at process exit");
+        return NULL;
+    }
     s = (Shim *)calloc(1, sizeof *s);
     if (s == NULL) {
         shim_log(functions, instanceName, fmi2Fatal, "out of memory");
@@ -558,6 +611,13 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     if (s == NULL) return;
     s->logged = 0;
     shim_detach(s);
+    if (shim_finalized) {  /* the Python slave is gone with the interpreter: ours only */
+        shim_log(&s->host, s->instanceName, fmi2Error,
+                 "fmi2FreeInstance: the FMU's Python interpreter was finalized at process exit; "
+                 "only the shim's instance is freed");
+        shim_free(s);
+        return;
+    }
     if (s->inner != NULL) s->api.fmi2FreeInstance(s->inner);
     shim_free(s);
 }
@@ -572,6 +632,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
 
     if (s == NULL) return fmi2Error;
     shim_unfast(s);
+    if (shim_refused(s, "fmi2SetDebugLogging")) return fmi2Error;
     if (loggingOn && nCategories > 0 && categories != NULL) {
         copy = (char **)calloc(nCategories, sizeof *copy);
         if (copy == NULL) return fmi2Error;
@@ -602,6 +663,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
     if (s == NULL) return fmi2Error;                                           \
     if (s->api.name == NULL) return shim_missing(s, #name);                    \
     shim_unfast(s);                                                            \
+    if (shim_refused(s, #name)) return fmi2Error;                              \
     s->logged = 0;                                                             \
     return shim_map(s, s->api.name(s->inner, __VA_ARGS__));
 
@@ -610,6 +672,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
     if (s == NULL) return fmi2Error;                                           \
     if (s->api.name == NULL) return shim_missing(s, #name);                    \
     shim_unfast(s);                                                            \
+    if (shim_refused(s, #name)) return fmi2Error;                              \
     s->logged = 0;                                                             \
     return shim_map(s, s->api.name(s->inner));
 
@@ -633,6 +696,11 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     if (s == NULL) return fmi2Error;
     if (s->api.fmi2Reset == NULL) return shim_missing(s, "fmi2Reset");
     shim_detach(s);
+    if (shim_finalized) {
+        shim_refused(s, "fmi2Reset");
+        return fmi2Error;
+    }
+    s->broken = 0;  /* a new Python slave: a failed sync's state is discarded */
     s->logged = 0;
     shim_attaching = s;
     st = s->api.fmi2Reset(s->inner);

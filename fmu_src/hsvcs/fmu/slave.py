@@ -395,7 +395,8 @@ class SlaveCore:
         #: the shim's fast-path block (:mod:`hsvcs.fmu.fastpath`; :meth:`attach_fast`)
         self.fast: fastpath.FastBlock | None = None
         self._fast_sync: Any = None  # its sync callback (kept alive here)
-        self._fast_error: str | None = None
+        self._fast_error: str | None = None  # why the last sync failed
+        self._fast_fail = False  # the test hook fastpath.FAIL_SYNC
 
     def log(self, msg: str, status: Status) -> None:
         self._log(msg, status)
@@ -583,7 +584,7 @@ class SlaveCore:
         """One communication step [t, t + h] [s] with the inputs held."""
         L: LoadedModel | None = None
         warned_before: dict[str, bool] | None = None
-        if self.fast is not None and (self.fast.pending or self._fast_error):
+        if self.fast is not None and self.fast.pending:
             return self._fast_finish(t, h)
         try:
             if not 0.0 < h < math.inf:
@@ -750,7 +751,8 @@ class SlaveCore:
         b.nin = len(self.inp)
         b.i_mach, b.i_q, b.i_a = self._cond_idx
         b.i_T = self._i_T
-        self._fast_sync = ctypes.CFUNCTYPE(None)(self._fast_pull)
+        self._fast_fail = fastpath.fail_sync()
+        self._fast_sync = fastpath.SYNC(self._fast_pull)
         b.sync = ctypes.cast(self._fast_sync, ctypes.c_void_p).value
         self.fast = b
         return True
@@ -766,19 +768,23 @@ class SlaveCore:
         b.i_alpha = self._i_alpha if L.local else -1  # classical: held[3] = 0
         b.has_held = b.checked = b.y_valid = 1
         b.known, b.served, b.pending = self._known_bits(L), 0, 0
-        b.nout = len(cs.y)
+        b.nout = b.ycap = len(cs.y)  # y: the compiled stepper's buffer of its outputs
         b.rt, b.z, b.y, b.step = cs.handle, self._z.ctypes.data, cs._yp, cs.step_address
         # stability_margin and the computed field's wall temperatures: the slave's C calls
         b.margin = cs.margin_address
         b.walls = cs.walls_address if L.heat_in_c else None
         b.armed = 1
 
-    def _fast_pull(self) -> None:
+    def _fast_pull(self) -> int:
         """The shim's sync callback: take over the state its C path changed (the inputs,
-        the time, the held condition, whether the inputs are checked and y current)."""
+        the time, the held condition, whether the inputs are checked and y current); 0, or 1
+        if that failed (the shim then refuses every call until fmi2Reset: the C path has
+        already moved x and the field, so no state can be claimed kept)."""
         try:
             b, L = self.fast, self.loaded
             assert b is not None and L is not None and L.compiled is not None
+            if self._fast_fail:
+                raise RuntimeError(f"{fastpath.ENV}={fastpath.FAIL_SYNC} (a test hook)")
             inp = self.inp
             inp[:] = b.inp[: len(inp)]
             self.time = b.time
@@ -795,18 +801,24 @@ class SlaveCore:
             self._y_valid = bool(b.y_valid)
             if self._y_valid:
                 self._y = L.compiled.y
-        except BaseException as e:  # never into the shim; the next step reports it
+        except BaseException as e:  # never into the shim: it refuses every call from here
             self._fast_error = f"{type(e).__name__}: {e}"
+            self.fast = None  # never armed again (a new slave after fmi2Reset)
+            return 1
+        return 0
 
     def _fast_finish(self, t: float, h: float) -> Status:
         """fmi2DoStep forwarded by the shim after it stepped (``pending``: the warnings
-        changed): the step's warnings; or the error of a failed sync."""
+        changed): the step's warnings. (A failed sync never gets here: the shim refuses.)"""
         b, L = self.fast, self.loaded
         assert b is not None
         b.pending = 0
-        if self._fast_error is not None or L is None:
-            why, self._fast_error = self._fast_error, None
-            return self._reject(t, h, f"internal error of the fast path ({why})")
+        if L is None:  # unreachable: the block is armed only after a compiled step
+            self.log(
+                f"internal error of the fast path at doStep(t={t!r}, h={h!r}): no model",
+                Status.ERROR,
+            )
+            return Status.ERROR
         warned = self._compiled_warnings(L, b.warn)
         self._fast_arm(L)
         return Status.WARNING if warned else Status.OK
