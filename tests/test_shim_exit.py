@@ -38,7 +38,10 @@ static fmi2ValueReference vin, vout;
 static double t = 0.0;
 #define F(name) ((name##TYPE *)dlsym(lib, #name))
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String cat,
-                   fmi2String m, ...) { (void)e; (void)n; (void)cat; fprintf(stderr, "LOG %d %s\n", s, m); }
+                   fmi2String m, ...) {
+    (void)e; (void)n; (void)cat;
+    fprintf(stderr, "LOG %d %s\n", s, m);
+}
 static int run(void) {
     F(fmi2SetupExperiment)(c, fmi2False, 0, 0, fmi2False, 0);
     F(fmi2EnterInitializationMode)(c);
