@@ -101,8 +101,13 @@ def scenario(m: man.Manoeuvre, window: float = WINDOW) -> np.ndarray:
     return np.stack([np.asarray(s[k], dtype=float) * np.ones_like(t) for k in SIGNALS], axis=1)
 
 
-def run_cs(b: dict[str, Any], config: str, U: np.ndarray, outputs: list[str]) -> np.ndarray:
-    inst = Inst(b, params={"config": config}, inputs=dict(zip(SIGNALS, U[0], strict=False)))
+def run_cs(
+    b: dict[str, Any], config: str | dict[str, Any], U: np.ndarray, outputs: list[str]
+) -> np.ndarray:
+    """The outputs after each step of U's inputs; ``config``: the config parameter, or all the
+    parameters to set."""
+    params = config if isinstance(config, dict) else {"config": config}
+    inst = Inst(b, params=params, inputs=dict(zip(SIGNALS, U[0], strict=False)))
     vin = [b["vr"][k].valueReference for k in SIGNALS]
     vout = [b["vr"][k].valueReference for k in outputs]
     Y = np.empty((len(U), len(outputs)))
@@ -218,16 +223,7 @@ def test_default_parameters_are_the_default_config_in_both_fmus(native, pyfmu):
     U = scenario(man.thesis_fig15(), window=0.2)
 
     def run(b: dict[str, Any], params: dict[str, Any]) -> np.ndarray:
-        inst = Inst(b, params=params, inputs=dict(zip(SIGNALS, U[0], strict=False)))
-        vin = [b["vr"][k].valueReference for k in SIGNALS]
-        vout = [b["vr"][k].valueReference for k in outs]
-        Y = np.empty((len(U), len(outs)))
-        for k, u in enumerate(U):
-            inst.fmu.setReal(vin, list(u))
-            assert inst.step() in (OK, WARNING), inst.messages
-            Y[k] = inst.fmu.getReal(vout)
-        inst.free()
-        return Y
+        return run_cs(b, params, U, outs)
 
     default = {k: run(b, {}) for k, b in (("native", native), ("py", pyfmu))}
     assert rel_peak_error(default["native"], default["py"]).max() < 1e-9

@@ -213,6 +213,23 @@ RT_EXPORT int hsvrt_outputs(void *p, const double *z, const double *inp, double 
     return 0;
 }
 
+/* th's scalars from hsvcs.fmu.compiled.thermal_tables' HSVRT_THERMAL_SCALARS values (checked
+ * by the caller): chord, thickness ratio, transition Reynolds number, T0, k h / dx^2, heat
+ * capacity, radiation, the two exponents m, the two weight factors, the profile norm */
+static void thermal_scalars(HsvThermal *th, int n_cells, const double *scalars) {
+    th->n_cells = n_cells;
+    th->chord = scalars[0];
+    th->thickness_ratio = scalars[1];
+    th->transition_reynolds = scalars[2];
+    th->t0 = scalars[3];
+    th->kh_dx2 = scalars[4];
+    th->heat_capacity = scalars[5];
+    th->radiation = scalars[6];
+    th->m[0] = scalars[7]; th->m[1] = scalars[8];
+    th->weight_factor[0] = scalars[9]; th->weight_factor[1] = scalars[10];
+    th->profile_norm = scalars[11];
+}
+
 /* The aerodynamic mode (hsvcs.fmu.heating.AerodynamicHeating) for this instance: the
  * thermal model of hsvcs.fmu.compiled.thermal_tables -- n_cells, nkt, the
  * HSVRT_THERMAL_SCALARS scalars (chord [m], tau_w, Re_tr, T_0 [K], k h / dx^2 [W/(m^2
@@ -244,17 +261,7 @@ RT_EXPORT int hsvrt_set_thermal(void *p, int n_cells, int nkt, const double *sca
     free(rt->th_arrays);
     rt->th_arrays = a;
     th = &rt->th;
-    th->n_cells = n_cells;
-    th->chord = scalars[0];
-    th->thickness_ratio = scalars[1];
-    th->transition_reynolds = scalars[2];
-    th->t0 = scalars[3];
-    th->kh_dx2 = scalars[4];
-    th->heat_capacity = scalars[5];
-    th->radiation = scalars[6];
-    th->m[0] = scalars[7]; th->m[1] = scalars[8];
-    th->weight_factor[0] = scalars[9]; th->weight_factor[1] = scalars[10];
-    th->profile_norm = scalars[11];
+    thermal_scalars(th, n_cells, scalars);
     th->nkt = nkt;
     th->powers = a; a += 2 * (NC + 1);
     th->projection = a; a += (size_t)nkt * NC;
@@ -378,17 +385,7 @@ RT_EXPORT void *hsvrt_thermal_new(int n_cells, const double *scalars, size_t n_s
     if (!t->powers) { hsvrt_thermal_free(t); return NULL; }
     memcpy(t->powers, powers, sizeof(double) * len);
     th = &t->th;
-    th->n_cells = n_cells;
-    th->chord = scalars[0];
-    th->thickness_ratio = scalars[1];
-    th->transition_reynolds = scalars[2];
-    th->t0 = scalars[3];
-    th->kh_dx2 = scalars[4];
-    th->heat_capacity = scalars[5];
-    th->radiation = scalars[6];
-    th->m[0] = scalars[7]; th->m[1] = scalars[8];
-    th->weight_factor[0] = scalars[9]; th->weight_factor[1] = scalars[10];
-    th->profile_norm = scalars[11];
+    thermal_scalars(th, n_cells, scalars);
     th->powers = t->powers;
     th->nkt = 0;                /* no KT: the projection, modal KT and profile are not read */
     return t;
