@@ -207,7 +207,10 @@ def test_margin_names_the_margin_in_words(tmp_path, capsys):
     assert f"{worst['kind']} at Mach {float(worst['mach_flutter']):.4g}" in text
 
 
-def test_margin_and_heating_reject_decreasing_times_alike(tmp_path, capsys):
+def test_margin_and_heating_reject_decreasing_times_alike(tmp_path, capsys, monkeypatch):
+    # an empty runtime cache: a bad file is refused before the compiled runtime is built
+    # (no build note on stderr)
+    monkeypatch.setenv("HSVCS_CACHE_DIR", str(tmp_path / "cache"))
     path = _write(
         tmp_path / "t.csv",
         "time_s,mach,altitude_m,t_ref_k",

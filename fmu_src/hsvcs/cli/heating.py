@@ -80,8 +80,10 @@ def _history(args: argparse.Namespace):
 
     model = cli_model(args)
     tr = read_columns(args.trajectory, REQUIRED, OPTIONAL)
+    from ..analysis.boundary import check_times
     from .runtime import integrator
 
+    check_times("time_s", tr["time_s"])  # a bad file is refused before any runtime build
     coupling = ThermalCoupling.of(model, n_cells=args.cells)
     of = integrator(args.runtime)
     return coupling, heating_history(
