@@ -1042,6 +1042,17 @@ def _status(fn, *args) -> int:
         return e.status
 
 
+def _refuses_double(inst: Inst, blob: bytes, at: int, value: float) -> list[str]:
+    """Restore ``blob`` with the double at byte ``at`` replaced by ``value`` (checksum
+    resealed): it must be refused; the error messages it logged."""
+    bad = bytearray(blob)
+    bad[at : at + 8] = np.float64(value).tobytes()
+    inst.new_messages()
+    with pytest.raises(FMICallException):
+        inst.fmu.deSerializeFMUstate(_reseal(bad))
+    return [m for st, m in inst.new_messages() if st == ERROR]
+
+
 def _snapshot(inst: Inst) -> list[float]:
     names = [*real_outputs(inst.b), *(f"x[{k}]" for k in range(1, 5))]
     return inst.get(names)
@@ -1130,12 +1141,7 @@ def test_the_held_condition_carries_alpha_under_local_theory(native, theory):
     assert alpha == (0.01 if theory == "local" else 0.0)
     before = _snapshot(inst)
     for bad_alpha in (math.nan, 10.0):
-        bad = bytearray(blob)
-        bad[at : at + 8] = np.float64(bad_alpha).tobytes()
-        inst.new_messages()
-        with pytest.raises(FMICallException):
-            inst.fmu.deSerializeFMUstate(_reseal(bad))
-        errs = [m for st, m in inst.new_messages() if st == ERROR]
+        errs = _refuses_double(inst, blob, at, bad_alpha)
         assert errs and "held condition alpha" in errs[0], errs
         assert _snapshot(inst) == before
     inst.free()

@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
 
 from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs.analysis import manoeuvre as man
@@ -35,7 +34,7 @@ from hsvcs.model.limits import InputError
 from hsvcs.model.system import load_model
 from hsvcs.native import generator
 from hsvcs.native.platforms import HOST_PLATFORM
-from test_native_fmu import _reseal  # the serialized state layout, defined once
+from test_native_fmu import _refuses_double  # the serialized state layout, defined once
 
 #: the C entry points the tests read the baked thermal model through (test code only)
 _SHIM = """
@@ -393,12 +392,7 @@ def test_a_corrupted_field_in_a_saved_state_is_refused(fmus) -> None:
     }
     before = inst.get([*STRUCTURAL, *THERMAL])
     for fragment, (at, value) in cases.items():
-        bad = bytearray(blob)
-        bad[at : at + 8] = np.float64(value).tobytes()
-        inst.new_messages()
-        with pytest.raises(FMICallException):
-            inst.fmu.deSerializeFMUstate(_reseal(bad))
-        errs = [m for s, m in inst.new_messages() if s == ERROR]
+        errs = _refuses_double(inst, blob, at, value)
         assert errs and fragment in errs[0], (fragment, errs)
         assert inst.get([*STRUCTURAL, *THERMAL]) == before  # the state is kept
     inst.free()
