@@ -450,14 +450,19 @@ class SlaveCore:
         inp = self.inp
         if not L.monitor.valid(inp):
             return False
-        ci = self._cond_idx
-        self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
-        self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
-        self._key = (*self._cond, inp[self._i_alpha] if L.local else 0.0)
+        self._take_inputs(L)
         # the compiled stepper forms its own system: the scalars when a Python path needs them
         self._s = () if L.compiled is not None else L.scalars(self._cond, inp[self._i_alpha])
         self._checked = self._warn_due = True
         return True
+
+    def _take_inputs(self, L: LoadedModel) -> None:
+        """Put the (checked) inputs into [x; u], with their flight condition and the held
+        key (the condition, and alpha under local theory: 0 for classical)."""
+        inp, ci = self.inp, self._cond_idx
+        self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
+        self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
+        self._key = (*self._cond, inp[self._i_alpha] if L.local else 0.0)
 
     def outputs(self) -> Sequence[float]:
         """The exposed Real outputs (``out_names``) at the current state and inputs; the
@@ -793,10 +798,7 @@ class SlaveCore:
             self._warn_due = False
             self._checked = bool(b.checked)
             if self._checked:
-                self._z[-len(INPUT_NAMES) :] = inp[: len(INPUT_NAMES)]
-                ci = self._cond_idx
-                self._cond = (inp[ci[0]], inp[ci[1]], inp[ci[2]])
-                self._key = (*self._cond, inp[self._i_alpha] if L.local else 0.0)
+                self._take_inputs(L)
                 self._s = ()
             self._y_valid = bool(b.y_valid)
             if self._y_valid:
