@@ -24,10 +24,10 @@ from fmu_instance import ERROR, OK, WARNING, Inst
 from hsvcs.analysis import manoeuvre as man
 from hsvcs.model import edgeflow as E
 from hsvcs.model.system import load_model
+from test_native_fmu import _reseal  # the serialized state layout, defined once
 from test_native_heating import (  # the same builds and helpers as the heating tests
     STRUCTURAL,
     THERMAL,
-    _reseal,
     fmus,  # noqa: F401 (fixture)
 )
 from test_native_heating import _run as _run_outputs
